@@ -1,0 +1,172 @@
+"""The immutable triangle mesh.
+
+Corner convention (used everywhere in bemap): corner ``c`` of face ``f`` sits at
+vertex ``F[f, c]`` and is opposite the edge ``(F[f, (c+1) % 3], F[f, (c+2) % 3])``.
+Per-element data are plain arrays: ``(n,)`` per vertex, ``(m,)`` per face,
+``(m, 3)`` per corner.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from bemap._typing import ArrayLike, FloatArray, IndexArray
+from bemap.errors import InvalidMeshArrayError
+
+__all__ = ["TriMesh"]
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class TriMesh:
+    """Triangle mesh with cached, read-only topology.
+
+    Parameters
+    ----------
+    vertices : (n, 3) float array
+        Vertex positions (a planar ``(n, 2)`` array is lifted to z = 0). Stored
+        as a read-only float64 copy.
+    faces : (m, 3) int array
+        Triangles, zero-based indices into `vertices`. Order and orientation are
+        kept exactly as given.
+
+    Raises
+    ------
+    InvalidMeshArrayError
+        If shapes or dtypes are wrong, coordinates are not finite, an index is
+        out of range or a face repeats a vertex. Topology (manifoldness, disk,
+        ...) is checked by the ``require_*`` functions that need it.
+
+    Examples
+    --------
+    >>> mesh = TriMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])
+    >>> mesh.n_vertices, mesh.n_faces, mesh.euler_characteristic
+    (3, 1, 1)
+    """
+
+    vertices: FloatArray
+    faces: IndexArray
+
+    def __post_init__(self) -> None:
+        F0 = np.asarray(self.faces)
+        if F0.size and F0.dtype.kind not in "iu":
+            if F0.dtype.kind == "f" and np.all(np.isfinite(F0)) and np.all(F0 == np.round(F0)):
+                F0 = F0.astype(np.int64)
+            else:
+                raise InvalidMeshArrayError(
+                    f"faces must be integer indices, got dtype {F0.dtype}; "
+                    "pass an (m, 3) integer array")
+        try:
+            V = np.array(self.vertices, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise InvalidMeshArrayError(
+                f"vertices must be an (n, 3) array of numbers: {exc}") from None
+        F = np.array(F0, dtype=np.int64)
+        if V.ndim != 2 or V.shape[1] not in (2, 3) or len(V) == 0:
+            raise InvalidMeshArrayError(
+                f"vertices must have shape (n, 3) with n >= 1, got {V.shape}")
+        if V.shape[1] == 2:
+            V = np.column_stack([V, np.zeros(len(V))])
+        if F.ndim != 2 or F.shape[1] != 3 or len(F) == 0:
+            raise InvalidMeshArrayError(
+                f"faces must have shape (m, 3) with m >= 1 (triangles only), got {F.shape}")
+        finite = np.isfinite(V).all(axis=1)
+        if not finite.all():
+            bad = np.flatnonzero(~finite)
+            raise InvalidMeshArrayError(
+                f"expected finite coordinates, found {bad.size} vertices with NaN/inf, "
+                f"first: {bad[:5].tolist()}; fix or remove them before loading",
+                vertices=bad)
+        out = (F < 0) | (F >= len(V))
+        if out.any():
+            bad = np.flatnonzero(out.any(axis=1))
+            raise InvalidMeshArrayError(
+                f"expected face indices in [0, {len(V)}), found {bad.size} faces out of range "
+                f"(values {F.min()}..{F.max()}), first faces: {bad[:5].tolist()}; "
+                "indices must be zero-based", faces=bad)
+        rep = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0])
+        if rep.any():
+            bad = np.flatnonzero(rep)
+            raise InvalidMeshArrayError(
+                f"expected three distinct vertices per face, found {bad.size} faces with a "
+                f"repeated index, first: {bad[:5].tolist()}; remove these collapsed faces",
+                faces=bad)
+        object.__setattr__(self, "vertices", _frozen(V))
+        object.__setattr__(self, "faces", _frozen(F))
+
+    @classmethod
+    def from_arrays(cls, vertices: ArrayLike, faces: ArrayLike) -> TriMesh:
+        """Build a validated mesh from array-likes (same as the constructor)."""
+        return cls(np.asarray(vertices), np.asarray(faces))
+
+    @property
+    def n_vertices(self) -> int:
+        """Number of vertices n."""
+        return int(self.vertices.shape[0])
+
+    @property
+    def n_faces(self) -> int:
+        """Number of faces m."""
+        return int(self.faces.shape[0])
+
+    @cached_property
+    def halfedges(self) -> IndexArray:
+        """(3m, 2) directed edges; row ``3*f + c`` goes ``F[f, c] -> F[f, c+1]``."""
+        F = self.faces
+        return _frozen(np.stack([F, np.roll(F, -1, axis=1)], axis=-1).reshape(-1, 2))
+
+    @cached_property
+    def _edge_data(self) -> tuple[IndexArray, IndexArray, IndexArray]:
+        H = self.halfedges
+        key = np.sort(H, axis=1)
+        n = np.int64(self.n_vertices)
+        code = key[:, 0] * n + key[:, 1]
+        uniq, inverse, counts = np.unique(code, return_inverse=True, return_counts=True)
+        edges = np.column_stack([uniq // n, uniq % n]).astype(np.int64)
+        return _frozen(edges), _frozen(inverse.astype(np.int64)), _frozen(counts.astype(np.int64))
+
+    @cached_property
+    def edges(self) -> IndexArray:
+        """(e, 2) unique undirected edges, each row sorted ``(i < j)``."""
+        return self._edge_data[0]
+
+    @cached_property
+    def halfedge_edges(self) -> IndexArray:
+        """(3m,) index into `edges` of each halfedge."""
+        return self._edge_data[1]
+
+    @cached_property
+    def edge_face_counts(self) -> IndexArray:
+        """(e,) number of faces on each edge (1 boundary, 2 interior, >2 non-manifold)."""
+        return self._edge_data[2]
+
+    @cached_property
+    def boundary_halfedges(self) -> IndexArray:
+        """(b, 2) halfedges on edges with one face, in face orientation."""
+        mask = self.edge_face_counts[self.halfedge_edges] == 1
+        return _frozen(self.halfedges[mask].copy())
+
+    @cached_property
+    def vertex_face_counts(self) -> IndexArray:
+        """(n,) number of faces at each vertex (0 means unreferenced)."""
+        return _frozen(np.bincount(self.faces.ravel(), minlength=self.n_vertices))
+
+    @cached_property
+    def boundary_mask(self) -> np.ndarray:
+        """(n,) True at vertices on a boundary edge."""
+        mask = np.zeros(self.n_vertices, dtype=bool)
+        mask[self.boundary_halfedges.ravel()] = True
+        return _frozen(mask)
+
+    @cached_property
+    def euler_characteristic(self) -> int:
+        """V - E + F over referenced vertices (a disk has 1: boundary loops are not faces)."""
+        n_ref = int(np.count_nonzero(self.vertex_face_counts))
+        return n_ref - len(self.edges) + self.n_faces

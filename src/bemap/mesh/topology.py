@@ -1,0 +1,149 @@
+"""Vectorised topology queries on a :class:`~bemap.mesh.core.TriMesh`."""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components as _cc
+
+from bemap._typing import IndexArray
+from bemap.errors import NonManifoldError
+from bemap.mesh.core import TriMesh
+
+__all__ = [
+    "boundary_loops",
+    "connected_components",
+    "vertex_adjacency",
+    "vertex_fan_counts",
+]
+
+
+def vertex_adjacency(mesh: TriMesh) -> sp.csr_array:
+    """(n, n) symmetric 0/1 adjacency matrix of the mesh edges.
+
+    Examples
+    --------
+    >>> m = TriMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])
+    >>> int(vertex_adjacency(m).sum())
+    6
+    """
+    E = mesh.edges
+    n = mesh.n_vertices
+    rows = np.concatenate([E[:, 0], E[:, 1]])
+    cols = np.concatenate([E[:, 1], E[:, 0]])
+    A = sp.coo_array((np.ones(rows.size, dtype=np.int8), (rows, cols)), shape=(n, n))
+    return sp.csr_array(A)
+
+
+def connected_components(mesh: TriMesh) -> tuple[int, IndexArray]:
+    """Connected components of the faces (through shared vertices).
+
+    Returns
+    -------
+    count : int
+    face_labels : (m,) int array
+        Component index of every face.
+
+    Examples
+    --------
+    >>> m = TriMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [5, 0, 0], [6, 0, 0], [5, 1, 0]],
+    ...             [[0, 1, 2], [3, 4, 5]])
+    >>> connected_components(m)[0]
+    2
+    """
+    count, labels = _cc(vertex_adjacency(mesh), directed=False)
+    face_labels = labels[mesh.faces[:, 0]]
+    # relabel by first appearance among faces so labels do not depend on unreferenced vertices
+    _, first = np.unique(face_labels, return_index=True)
+    order = np.argsort(first)
+    remap = np.empty(labels.max() + 1, dtype=np.int64)
+    remap[np.unique(face_labels)[order]] = np.arange(order.size)
+    return int(order.size), remap[face_labels].astype(np.int64)
+
+
+def vertex_fan_counts(mesh: TriMesh) -> IndexArray:
+    """(n,) number of face fans around each vertex (1 for a manifold vertex).
+
+    A fan is a maximal set of faces at a vertex connected through edges at that
+    vertex. Two fans touching at a single vertex make a pinched (hourglass)
+    vertex. Edges with more than two faces join all their faces.
+    """
+    F = mesh.faces
+    m = mesh.n_faces
+    he_edge = mesh.halfedge_edges  # (3m,), halfedge 3f+c goes F[f,c] -> F[f,c+1]
+    he_face = np.repeat(np.arange(m), 3)
+    he_corner = np.tile(np.arange(3), m)
+    # sort halfedges by edge, link consecutive halfedges of the same edge
+    order = np.argsort(he_edge, kind="stable")
+    same = he_edge[order[1:]] == he_edge[order[:-1]]
+    a, b = order[:-1][same], order[1:][same]
+    # corner nodes: 3f + c at vertex F[f, c]. halfedge h = (f, c) joins corners c and c+1 of f.
+    fa, ca, fb, cb = he_face[a], he_corner[a], he_face[b], he_corner[b]
+    va0, va1 = F[fa, ca], F[fa, (ca + 1) % 3]
+    vb0 = F[fb, cb]
+    # corner of face fb at vertex va0 is cb if same direction as vb0 == va0 else (cb+1)%3
+    cb_for_va0 = np.where(vb0 == va0, cb, (cb + 1) % 3)
+    cb_for_va1 = np.where(vb0 == va1, cb, (cb + 1) % 3)
+    rows = np.concatenate([3 * fa + ca, 3 * fa + (ca + 1) % 3])
+    cols = np.concatenate([3 * fb + cb_for_va0, 3 * fb + cb_for_va1])
+    G = sp.coo_array((np.ones(rows.size, dtype=np.int8), (rows, cols)), shape=(3 * m, 3 * m))
+    _, labels = _cc(sp.csr_array(G), directed=False)
+    corner_vertex = F.ravel()
+    pairs = np.unique(np.column_stack([corner_vertex, labels]), axis=0)
+    return np.bincount(pairs[:, 0], minlength=mesh.n_vertices).astype(np.int64)
+
+
+def boundary_loops(mesh: TriMesh) -> list[IndexArray]:
+    """The boundary loops, each oriented like the faces and starting at its smallest index.
+
+    Loops are sorted longest first (ties by first vertex). Trusts an
+    edge-manifold, consistently oriented mesh (see `require_manifold`).
+
+    Returns
+    -------
+    loops : list of (b_i,) int arrays
+
+    Raises
+    ------
+    NonManifoldError
+        If a boundary vertex has more than two boundary edges (pinched boundary).
+
+    Examples
+    --------
+    >>> m = TriMesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], [[0, 1, 2], [0, 2, 3]])
+    >>> [loop.tolist() for loop in boundary_loops(m)]
+    [[0, 1, 2, 3]]
+    """
+    H = mesh.boundary_halfedges
+    if len(H) == 0:
+        return []
+    n = mesh.n_vertices
+    out_deg = np.bincount(H[:, 0], minlength=n)
+    in_deg = np.bincount(H[:, 1], minlength=n)
+    bad = np.flatnonzero((out_deg > 1) | (in_deg > 1))
+    if bad.size:
+        raise NonManifoldError(
+            f"expected each boundary vertex on exactly two boundary edges, found {bad.size} "
+            f"pinched boundary vertices (several boundary loops meet there), first: "
+            f"{bad[:5].tolist()}; split the mesh at these vertices", vertices=bad)
+    nxt = np.full(n, -1, dtype=np.int64)
+    nxt[H[:, 0]] = H[:, 1]
+    visited = np.zeros(n, dtype=bool)
+    loops: list[IndexArray] = []
+    for start in np.sort(H[:, 0]):  # loop over boundary loops; the walk is O(b)
+        if visited[start]:
+            continue
+        loop = [int(start)]
+        visited[start] = True
+        v = nxt[start]
+        while v != start:
+            if v < 0 or visited[v]:
+                raise NonManifoldError(
+                    f"boundary does not close into loops near vertex {int(v)}; the mesh is "
+                    "not edge-manifold or inconsistently oriented there", vertices=[v])
+            visited[v] = True
+            loop.append(int(v))
+            v = nxt[v]
+        loops.append(np.asarray(loop, dtype=np.int64))
+    loops.sort(key=lambda lp: (-len(lp), int(lp[0])))
+    return loops

@@ -1,0 +1,132 @@
+"""Distortion metrics of Section 4 and triangle quality of Section 5.1."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from bemap._typing import FloatArray, IndexArray
+from bemap.errors import InvalidMeshArrayError
+from bemap.mesh.core import TriMesh
+from bemap.operators.geometry import corner_angles, face_areas, signed_areas
+
+__all__ = [
+    "angle_distortion",
+    "area_ratios",
+    "distortion_summary",
+    "folded_faces",
+    "triangle_quality",
+]
+
+
+def _check_uv(mesh: TriMesh, uv: FloatArray) -> FloatArray:
+    U = np.asarray(uv, dtype=np.float64)
+    if U.ndim != 2 or U.shape != (mesh.n_vertices, 2):
+        raise InvalidMeshArrayError(
+            f"expected uv of shape ({mesh.n_vertices}, 2) (one 2D point per vertex), got "
+            f"{U.shape}; the map must belong to this mesh")
+    if not np.isfinite(U).all():
+        bad = np.flatnonzero(~np.isfinite(U).all(axis=1))
+        raise InvalidMeshArrayError(
+            f"expected finite uv, found {bad.size} vertices with NaN/inf, first: "
+            f"{bad[:5].tolist()}", vertices=bad)
+    return U
+
+
+def angle_distortion(mesh: TriMesh, uv: FloatArray) -> FloatArray:
+    """(m, 3) angle difference (4.1) in degrees at every corner, unsigned angles.
+
+    Raises
+    ------
+    InvalidMeshArrayError
+        If `uv` has the wrong shape or non-finite values.
+
+    Examples
+    --------
+    >>> m = TriMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])
+    >>> angle_distortion(m, m.vertices[:, :2]).max()
+    0.0
+    """
+    U = _check_uv(mesh, uv)
+    d = corner_angles(mesh.vertices, mesh.faces) - corner_angles(U, mesh.faces)
+    return np.degrees(np.abs(d))
+
+
+def area_ratios(mesh: TriMesh, uv: FloatArray) -> FloatArray:
+    """(n,) area ratio (4.2) per vertex over its 1-ring, with normalised total areas.
+
+    Raises
+    ------
+    InvalidMeshArrayError
+        If `uv` has the wrong shape or non-finite values.
+    """
+    U = _check_uv(mesh, uv)
+    F = mesh.faces
+    a3 = face_areas(mesh.vertices, F)
+    a2 = np.abs(signed_areas(U, F))
+    n = mesh.n_vertices
+    ring3 = np.bincount(F.ravel(), np.repeat(a3 / a3.sum(), 3), n)
+    ring2 = np.bincount(F.ravel(), np.repeat(a2 / a2.sum(), 3), n)
+    return ring2 / ring3
+
+
+def folded_faces(mesh: TriMesh, uv: FloatArray) -> IndexArray:
+    """Indices of faces with signed area <= 0 relative to the whole map's orientation."""
+    s = signed_areas(_check_uv(mesh, uv), mesh.faces)
+    return np.flatnonzero(s * (1.0 if s.sum() >= 0 else -1.0) <= 0).astype(np.int64)
+
+
+def triangle_quality(vertices: FloatArray, faces: IndexArray) -> tuple[FloatArray, FloatArray]:
+    """Triangle quality Q (5.1): ``||(l1, l2, l3) - mean(l)||_2`` per face, and Q / mean(l).
+
+    0 for an equilateral triangle.
+
+    Returns
+    -------
+    Q : (m,) float array
+        In mesh length units.
+    Qrel : (m,) float array
+        Scale-free.
+    """
+    P = np.asarray(vertices, dtype=np.float64)[np.asarray(faces)]
+    L = np.linalg.norm(np.roll(P, -1, axis=1) - P, axis=2)
+    mean = L.mean(axis=1, keepdims=True)
+    Q = np.linalg.norm(L - mean, axis=1)
+    return Q, Q / mean[:, 0]
+
+
+def distortion_summary(mesh: TriMesh, uv: FloatArray, *, boundary: IndexArray | None = None
+                       ) -> dict[str, Any]:
+    """The numbers of Table 4.1 and more, as a JSON-ready dict.
+
+    Keys: ``angle_mean``, ``angle_sd`` (degrees, SD with ddof 1), ``area_mean``,
+    ``area_sd``, ``folds``, ``log_area_mean`` (mean abs log area ratio),
+    ``quality_mean``, ``quality_rel_mean`` (Q of the input mesh), and, when
+    `boundary` is given, ``boundary_radius_min``, ``boundary_radius_max``,
+    ``boundary_centre``.
+
+    Raises
+    ------
+    InvalidMeshArrayError
+        If `uv` has the wrong shape or non-finite values.
+    """
+    ang = angle_distortion(mesh, uv)
+    ar = area_ratios(mesh, uv)
+    Q, Qr = triangle_quality(mesh.vertices, mesh.faces)
+    out: dict[str, Any] = {
+        "angle_mean": float(ang.mean()),
+        "angle_sd": float(ang.std(ddof=1)) if ang.size > 1 else 0.0,
+        "area_mean": float(ar.mean()),
+        "area_sd": float(ar.std(ddof=1)) if ar.size > 1 else 0.0,
+        "log_area_mean": float(np.abs(np.log(np.maximum(ar, 1e-300))).mean()),
+        "folds": int(folded_faces(mesh, uv).size),
+        "quality_mean": float(Q.mean()),
+        "quality_rel_mean": float(Qr.mean()),
+    }
+    if boundary is not None:
+        r = np.linalg.norm(np.asarray(uv)[boundary], axis=1)
+        out["boundary_radius_min"] = float(r.min())
+        out["boundary_radius_max"] = float(r.max())
+        out["boundary_centre"] = float(np.linalg.norm(np.asarray(uv)[boundary].mean(axis=0)))
+    return out

@@ -1,0 +1,26 @@
+"""Discrete differential operators."""
+
+from bemap.operators.geometry import corner_angles, corner_dots, face_areas, signed_areas
+from bemap.operators.laplacian import (
+    assemble_laplacian,
+    balanced_weights,
+    cotangent_laplacian,
+    cotangent_weights,
+    dirichlet_energy,
+    laplacian_frobenius_norm,
+    stretch_weights,
+)
+
+__all__ = [
+    "assemble_laplacian",
+    "balanced_weights",
+    "corner_angles",
+    "corner_dots",
+    "cotangent_laplacian",
+    "cotangent_weights",
+    "dirichlet_energy",
+    "face_areas",
+    "laplacian_frobenius_norm",
+    "signed_areas",
+    "stretch_weights",
+]

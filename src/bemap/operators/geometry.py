@@ -1,0 +1,73 @@
+"""Per-face and per-corner geometry, vectorised over all faces."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bemap._typing import FloatArray, IndexArray
+
+__all__ = ["corner_angles", "corner_dots", "face_areas", "signed_areas"]
+
+
+def face_areas(vertices: FloatArray, faces: IndexArray) -> FloatArray:
+    """(m,) unsigned face areas of a 2D or 3D mesh.
+
+    Examples
+    --------
+    >>> face_areas(np.array([[0., 0.], [1., 0.], [0., 1.]]), np.array([[0, 1, 2]])).tolist()
+    [0.5]
+    """
+    V = np.asarray(vertices, dtype=np.float64)
+    F = np.asarray(faces)
+    a = V[F[:, 1]] - V[F[:, 0]]
+    b = V[F[:, 2]] - V[F[:, 0]]
+    if V.shape[1] == 2:
+        return 0.5 * np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+    return 0.5 * np.linalg.norm(np.cross(a, b), axis=1)
+
+
+def signed_areas(uv: FloatArray, faces: IndexArray) -> FloatArray:
+    """(m,) signed areas of the planar triangles ``uv[faces]`` (positive = counter-clockwise).
+
+    Examples
+    --------
+    >>> signed_areas(np.array([[0., 0.], [1., 0.], [0., 1.]]), np.array([[0, 2, 1]])).tolist()
+    [-0.5]
+    """
+    U = np.asarray(uv, dtype=np.float64)
+    F = np.asarray(faces)
+    a = U[F[:, 1]] - U[F[:, 0]]
+    b = U[F[:, 2]] - U[F[:, 0]]
+    return 0.5 * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+
+
+def corner_dots(vertices: FloatArray, faces: IndexArray) -> FloatArray:
+    """(m, 3) dot product of the two edge vectors leaving each corner."""
+    V = np.asarray(vertices, dtype=np.float64)
+    F = np.asarray(faces)
+    P = V[F]
+    a = np.roll(P, -1, axis=1) - P
+    b = np.roll(P, -2, axis=1) - P
+    return np.einsum("fcd,fcd->fc", a, b)
+
+
+def corner_angles(vertices: FloatArray, faces: IndexArray) -> FloatArray:
+    """(m, 3) unsigned interior angle (radians) at each corner, ``atan2(|a x b|, a . b)``.
+
+    Examples
+    --------
+    >>> np.degrees(corner_angles(np.array([[0., 0.], [1., 0.], [0., 1.]]),
+    ...                          np.array([[0, 1, 2]]))).round(6).tolist()
+    [[90.0, 45.0, 45.0]]
+    """
+    V = np.asarray(vertices, dtype=np.float64)
+    F = np.asarray(faces)
+    P = V[F]
+    a = np.roll(P, -1, axis=1) - P
+    b = np.roll(P, -2, axis=1) - P
+    dot = np.einsum("fcd,fcd->fc", a, b)
+    if V.shape[1] == 2:
+        cross = np.abs(a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0])
+    else:
+        cross = np.linalg.norm(np.cross(a, b), axis=-1)
+    return np.arctan2(cross, dot)

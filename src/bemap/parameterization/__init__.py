@@ -1,0 +1,31 @@
+"""Disk parameterizations: conformal, equiareal and balanced (BEM)."""
+
+from bemap.parameterization._registry import (
+    METHODS,
+    DiskMap,
+    GEvaluation,
+    parameterize_disk,
+    register_method,
+)
+from bemap.parameterization.balanced import (
+    BetaAtBoundWarning,
+    balanced_disk_map,
+    conformal_disk_map,
+    count_folds,
+    equiareal_disk_map,
+    initial_disk_map,
+)
+
+__all__ = [
+    "METHODS",
+    "BetaAtBoundWarning",
+    "DiskMap",
+    "GEvaluation",
+    "balanced_disk_map",
+    "conformal_disk_map",
+    "count_folds",
+    "equiareal_disk_map",
+    "initial_disk_map",
+    "parameterize_disk",
+    "register_method",
+]

@@ -1,0 +1,471 @@
+r"""Balanced energy minimization (BEM): conformal, equiareal and balanced disk maps.
+
+Implements Algorithm 1 of the paper: the initial map (2.4)-(2.6), the iteration
+(2.7)-(2.10) on the balanced Laplacian (2.3), and the search for
+:math:`\beta^* = \arg\max_\beta g(\beta)` with bounded golden-section search and
+parabolic interpolation (MATLAB's ``fminbnd``; SciPy's bounded Brent method).
+
+Two modes:
+
+``paper=True``
+    The algorithm exactly as published, with the conventions of
+    ``shared/paper/NOTES.md`` that reproduce Table 4.1.
+``paper=False`` (default)
+    The same search, then two documented additions: a fold-aware final step
+    (Tutte-Floater: positive weights and an ordered circular boundary give a
+    bijective map) that removes the folds the published algorithm leaves on
+    non-Delaunay scans, and an explicit report when g(beta) is monotone so that
+    beta* lands on a bound (nearly developable surfaces).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from typing import Any
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from bemap._typing import FloatArray, IndexArray
+from bemap.errors import FoldoverWarning, SolverError
+from bemap.mesh.checks import require_disk, require_well_conditioned
+from bemap.mesh.core import TriMesh
+from bemap.operators.geometry import signed_areas
+from bemap.parameterization._registry import DiskMap, GEvaluation, register_method
+from bemap.parameterization._system import DiskSystem
+from bemap.solvers.sparse import SPDPattern
+
+__all__ = [
+    "BetaAtBoundWarning",
+    "balanced_disk_map",
+    "conformal_disk_map",
+    "count_folds",
+    "equiareal_disk_map",
+    "initial_disk_map",
+]
+
+#: beta* within this distance of 0 or 1 counts as "on the bound" (fminbnd never evaluates 0 or 1)
+_BOUND_TOL = 1e-3
+
+
+class BetaAtBoundWarning(UserWarning):
+    """g(beta) is monotone on [0, 1], so beta* is a bound and balances nothing."""
+
+
+def count_folds(uv: FloatArray, faces: IndexArray) -> int:
+    """Number of faces with signed area <= 0 relative to the orientation of the whole map.
+
+    Examples
+    --------
+    >>> uv = np.array([[0., 0.], [1., 0.], [0., 1.], [1., 1.]])
+    >>> count_folds(uv, np.array([[0, 1, 2], [1, 3, 2], [1, 2, 3]]))
+    1
+    """
+    s = signed_areas(uv, faces)
+    sign = 1.0 if s.sum() >= 0 else -1.0
+    return int(np.count_nonzero(s * sign <= 0))
+
+
+def _mass_centre_face(mesh: TriMesh, mass_centre: str) -> int:
+    V, F = mesh.vertices, mesh.faces
+    centroids = V[F].mean(axis=1)
+    if mass_centre == "vertex":
+        c = V.mean(axis=0)
+    elif mass_centre == "area":
+        P = V[F]
+        a = 0.5 * np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1)
+        c = (centroids * a[:, None]).sum(axis=0) / a.sum()
+    else:
+        raise ValueError(f"mass_centre must be 'vertex' or 'area', got {mass_centre!r}")
+    return int(np.argmin(np.einsum("fd,fd->f", centroids - c, centroids - c)))
+
+
+def _dipole_rhs(mesh: TriMesh, face: int) -> FloatArray:
+    """(n, 2) right-hand side b of (2.5) (real, imaginary parts), with p_c read as v_c."""
+    a, b, c = mesh.faces[face]
+    va, vb, vc = mesh.vertices[[a, b, c]]
+    ab = vb - va
+    alpha = float(np.dot(vc - va, ab) / np.dot(ab, ab))
+    h = float(np.linalg.norm(vc - (va + alpha * ab)))
+    lab = float(np.linalg.norm(ab))
+    rhs = np.zeros((mesh.n_vertices, 2))
+    rhs[a] = (-1.0 / lab, (1.0 - alpha) / h)
+    rhs[b] = (1.0 / lab, alpha / h)
+    rhs[c] = (0.0, -1.0 / h)
+    return rhs
+
+
+def _normalise_boundary(fb: FloatArray) -> FloatArray:
+    fb = fb - fb.mean(axis=0)
+    r = np.linalg.norm(fb, axis=1)
+    if not np.all(r > 0):
+        raise SolverError("a boundary vertex landed on the centre during normalisation")
+    return fb / r[:, None]
+
+
+def initial_disk_map(mesh: TriMesh, system: DiskSystem, *, mass_centre: str = "vertex",
+                     boundary_init: str = "dipole") -> FloatArray:
+    """(n, 2) initial map of (2.4)-(2.6): dipole boundary, then harmonic interior.
+
+    ``boundary_init="arclength"`` uses arc-length spacing on the circle instead of (2.5).
+    The result is conjugated when its total signed area is negative ((2.5) maps the
+    boundary like 1/z).
+    """
+    B = system.B
+    uv = np.zeros((mesh.n_vertices, 2))
+    if boundary_init == "dipole":
+        face = _mass_centre_face(mesh, mass_centre)
+        rhs = _dipole_rhs(mesh, face)
+        # L_D f = b is singular with sum(b) = 0: pin the last vertex to 0 (exact)
+        n = mesh.n_vertices
+        keep = np.ones(n, dtype=bool)
+        keep[n - 1] = False
+        E = mesh.edges
+        inner = keep[E[:, 0]] & keep[E[:, 1]]
+        rows = np.concatenate([np.arange(n - 1), E[inner, 0]])
+        cols = np.concatenate([np.arange(n - 1), E[inner, 1]])
+        pat = SPDPattern(n - 1, rows, cols, backend=system.backend)
+        pat.factor(np.concatenate([system.degree(system.w_d)[:-1], -system.w_d[inner]]))
+        full = np.zeros((n, 2))
+        full[:-1] = pat.solve(rhs[:-1])
+        uv[B] = _normalise_boundary(full[B])
+    elif boundary_init == "arclength":
+        V = mesh.vertices
+        seg = np.linalg.norm(V[np.roll(B, -1)] - V[B], axis=1)
+        t = 2.0 * np.pi * np.concatenate([[0.0], np.cumsum(seg)[:-1]]) / seg.sum()
+        uv[B] = np.column_stack([np.cos(t), np.sin(t)])
+    else:
+        raise ValueError(f"boundary_init must be 'dipole' or 'arclength', got {boundary_init!r}")
+    uv = system.solve_interior(system.w_d, uv)
+    if signed_areas(uv, mesh.faces).sum() < 0:
+        uv[:, 1] = -uv[:, 1]
+    return uv
+
+
+class _Engine:
+    """g(beta) evaluations on one mesh, sharing the factorization patterns."""
+
+    def __init__(self, system: DiskSystem, f0: FloatArray, *, max_iter: int) -> None:
+        self.sys = system
+        self.f0 = f0
+        self.max_iter = max_iter
+        self.cache: dict[float, tuple[FloatArray, float, int, tuple[float, ...]]] = {}
+        self.order: list[float] = []
+
+    def weights(self, beta: float, uv: FloatArray) -> tuple[FloatArray, float]:
+        s = self.sys
+        e_d = s.edge_energy(s.w_d, uv) / s.norm_d
+        if beta == 0.0:
+            return s.w_d / s.norm_d, e_d
+        ws = s.stretch_weights(uv)
+        ns = s.norm(ws)
+        w = (1.0 - beta) / s.norm_d * s.w_d + beta / ns * ws
+        return w, (1.0 - beta) * e_d + beta * s.edge_energy(ws, uv) / ns
+
+    def run(self, beta: float) -> tuple[FloatArray, float, int, tuple[float, ...]]:
+        if beta in self.cache:
+            return self.cache[beta]
+        s = self.sys
+        f = self.f0
+        w, E = self.weights(beta, f)
+        energies = [E]
+        accepted = 0
+        for _ in range(self.max_iter):
+            g = np.zeros_like(f)
+            fi = f[s.I]
+            g[s.I] = fi / np.maximum(np.einsum("id,id->i", fi, fi), 1e-300)[:, None]
+            new = f.copy()
+            new[s.B] = _normalise_boundary(s.solve_boundary(w, g))
+            new = s.solve_interior(w, new)
+            w_new, E_new = self.weights(beta, new)
+            if E_new > E:
+                break
+            f, w, E = new, w_new, E_new
+            energies.append(E)
+            accepted += 1
+        out = (f, E, accepted, tuple(energies))
+        self.cache[beta] = out
+        self.order.append(beta)
+        return out
+
+    def evaluations(self) -> tuple[GEvaluation, ...]:
+        return tuple(GEvaluation(b, self.cache[b][1], self.cache[b][2], self.cache[b][3])
+                     for b in self.order)
+
+
+def _monotone_boundary(mesh: TriMesh, B: IndexArray, fb: FloatArray) -> tuple[FloatArray, int]:
+    """Put the boundary points in cyclic order on the circle; return them and the count moved.
+
+    Vertices whose angle is not between the running maximum before and the running
+    minimum after them ("back-steps") are re-spaced by 3D arc length between their
+    ordered neighbours. Falls back to arc length when the boundary does not wind once.
+    """
+    theta = np.unwrap(np.arctan2(fb[:, 1], fb[:, 0]))
+    V = mesh.vertices
+    seg = np.linalg.norm(V[np.roll(B, -1)] - V[B], axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])  # arc length, closing point at s[-1]
+    closing = theta[0] + 2.0 * np.pi
+    winding = (theta[-1] + np.angle(np.exp(1j * (theta[0] - theta[-1]))) - theta[0]) / (2 * np.pi)
+    if abs(winding - 1.0) > 0.5:
+        t = theta[0] + 2.0 * np.pi * s[:-1] / s[-1]
+        return np.column_stack([np.cos(t), np.sin(t)]), int(B.size)
+    ext = np.concatenate([theta, [closing]])
+    run_max = np.maximum.accumulate(ext)
+    run_min = np.minimum.accumulate(ext[::-1])[::-1]
+    prev_max = np.concatenate([[-np.inf], run_max[:-1]])
+    next_min = np.concatenate([run_min[1:], [np.inf]])
+    good = (ext > prev_max) & (ext < next_min)
+    good[0] = good[-1] = True
+    if good[:-1].all():
+        return fb, 0
+    gi = np.flatnonzero(good)
+    t = np.interp(s, s[gi], ext[gi])[:-1]
+    return np.column_stack([np.cos(t), np.sin(t)]), int((~good[:-1]).sum())
+
+
+def _fold_free(system: DiskSystem, uv: FloatArray, w: FloatArray) -> tuple[FloatArray, dict]:
+    """Fold-aware final step: clamp negative weights near folds until the map is fold-free.
+
+    Each round clamps the weights of every edge within k rings of a folded face to
+    at least ``1e-3`` times the median positive weight and re-solves the interior.
+    k doubles each round; the last round clamps every edge, which by the
+    Tutte-Floater theorem (positive weights, boundary in cyclic order on a
+    convex curve) yields a bijective map.
+    """
+    mesh = system.mesh
+    F, E = mesh.faces, mesh.edges
+    info: dict[str, Any] = {"folds_before": count_folds(uv, F)}
+    fb, moved = _monotone_boundary(mesh, system.B, uv[system.B])
+    info["boundary_reordered"] = moved
+    uv = uv.copy()
+    uv[system.B] = fb
+    floor = 1e-3 * float(np.median(w[w > 0]))
+    folds = count_folds(uv, F) if moved else info["folds_before"]
+    if moved:
+        uv = system.solve_interior(w, uv)
+        folds = count_folds(uv, F)
+    rounds, clamped = 0, 0
+    rings = 1
+    n = mesh.n_vertices
+    while folds:
+        s = signed_areas(uv, F)
+        bad_v = np.zeros(n, dtype=bool)
+        bad_v[F[s * np.sign(s.sum()) <= 0].ravel()] = True
+        for _ in range(rings):  # grow by one ring of edges per pass (vectorised over edges)
+            hit = bad_v[E[:, 0]] | bad_v[E[:, 1]]
+            bad_v[E[hit].ravel()] = True
+        hit = bad_v[E[:, 0]] | bad_v[E[:, 1]]
+        if rounds >= 6:
+            hit[:] = True
+        w = np.where(hit, np.maximum(w, floor), w)
+        clamped = int(np.count_nonzero(w == floor))
+        uv = system.solve_interior(w, uv)
+        folds = count_folds(uv, F)
+        rounds += 1
+        rings *= 2
+        if rounds > 7:
+            break
+    info.update(rounds=rounds, clamped_edges=clamped, folds_after=folds)
+    return uv, info
+
+
+def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol: float,
+         mass_centre: str, boundary_init: str, backend: str, allow_ears: bool,
+         method: str) -> DiskMap:
+    t0 = time.perf_counter()
+    boundary = require_disk(mesh)
+    wc = require_well_conditioned(mesh, boundary, allow_ears=allow_ears)
+    system = DiskSystem(mesh, boundary, backend=backend)
+    f0 = initial_disk_map(mesh, system, mass_centre=mass_centre, boundary_init=boundary_init)
+    t1 = time.perf_counter()
+    engine = _Engine(system, f0, max_iter=max_iter)
+    info: dict[str, Any] = {"mode": "paper" if paper else "default",
+                            "backend": system.backend, "ears": wc.ears.tolist()}
+    if beta == "auto":
+        res = minimize_scalar(lambda b: -engine.run(float(b))[1], bounds=(0.0, 1.0),
+                              method="bounded", options={"xatol": xatol})
+        beta_v = float(res.x)
+        if beta_v not in engine.cache:  # fminbnd returns an evaluated point; be safe
+            engine.run(beta_v)
+    else:
+        beta_v = float(beta)
+        if not 0.0 <= beta_v <= 1.0:
+            raise ValueError(f"beta must be in [0, 1] or 'auto', got {beta!r}")
+        engine.run(beta_v)
+    uv, E, iterations, energies = engine.run(beta_v)
+    t2 = time.perf_counter()
+    if beta == "auto" and (beta_v < _BOUND_TOL or beta_v > 1.0 - _BOUND_TOL):
+        stops = [ev.iterations for ev in engine.evaluations()]
+        info["beta_at_bound"] = True
+        msg = (f"beta* = {beta_v:.4f} is at a bound: g(beta) is monotone on [0, 1] "
+               f"(iterations accepted per evaluation: {stops}); the surface is nearly "
+               "developable, so one energy already controls both distortions. The map is "
+               f"the {'conformal' if beta_v < 0.5 else 'equiareal'} end; pass --beta VALUE "
+               "to choose a balance yourself")
+        info["note"] = msg
+        warnings.warn(msg, BetaAtBoundWarning, stacklevel=3)
+    else:
+        info["beta_at_bound"] = False
+    folds = count_folds(uv, mesh.faces)
+    info["folds_bem"] = folds
+    if not paper and folds:
+        w, _ = engine.weights(beta_v, uv)
+        uv, repair = _fold_free(system, uv, w)
+        info["fold_repair"] = repair
+        w_new, E = engine.weights(beta_v, uv)
+        folds = repair["folds_after"]
+    if folds:
+        warnings.warn(f"the {method} map has {folds} folded faces", FoldoverWarning,
+                      stacklevel=3)
+    t3 = time.perf_counter()
+    info["factorizations"] = system.factorizations
+    info["folds"] = folds
+    return DiskMap(mesh=mesh, uv=uv, boundary=boundary, method=method, beta=beta_v,
+                   energy=float(E), iterations=iterations, energies=energies,
+                   evaluations=engine.evaluations() if beta == "auto" else (),
+                   seconds={"initial": t1 - t0, "search": t2 - t1, "fold_repair": t3 - t2,
+                            "total": t3 - t0},
+                   info=info)
+
+
+_DOC_PARAMS = """
+    Parameters
+    ----------
+    mesh : TriMesh
+        A simply connected open surface (one boundary loop, Euler characteristic 1).
+    paper : bool, optional
+        Run Algorithm 1 exactly as published (no fold repair). Default False.
+    max_iter : int, optional
+        Iterations (2.7)-(2.10) per g(beta) evaluation (the paper: 10).
+    mass_centre : {"vertex", "area"}, optional
+        Which "mass centre" picks the face of (2.5): the vertex mean (reproduces
+        Table 4.1) or the area-weighted centroid.
+    boundary_init : {"dipole", "arclength"}, optional
+        Initial boundary: (2.5) or arc-length spacing.
+    backend : {"auto", "pardiso", "cholmod", "scipy"}, optional
+        Sparse Cholesky backend.
+    allow_ears : bool, optional
+        Accept boundary vertices with no interior neighbour (Definition 3.1 ii).
+"""
+
+
+@register_method("balanced")
+def balanced_disk_map(mesh: TriMesh, /, *, beta: float | str = "auto", paper: bool = False,
+                      max_iter: int = 10, xatol: float = 1e-4, mass_centre: str = "vertex",
+                      boundary_init: str = "dipole", backend: str = "auto",
+                      allow_ears: bool = True) -> DiskMap:
+    """Balanced disk map minimizing E_beta, with beta* found automatically by default.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    beta : float or "auto", optional
+        Balancing coefficient in [0, 1]; "auto" searches beta* = argmax g(beta)
+        with bounded Brent search (fminbnd, tolerance `xatol`).
+    xatol : float, optional
+        fminbnd's TolX (MATLAB default 1e-4).
+    paper, max_iter, mass_centre, boundary_init, backend, allow_ears
+        See `conformal_disk_map`.
+
+    Returns
+    -------
+    DiskMap
+        ``uv`` (n, 2) on the unit disk, beta, E_beta, iterations, energies,
+        the g(beta) evaluations and timings.
+
+    Raises
+    ------
+    MeshError
+        From `require_disk` / `require_well_conditioned`, before any numerical work.
+    SolverError
+        If a factorization fails or produces non-finite values.
+    ValueError
+        If `beta` is outside [0, 1].
+
+    Warns
+    -----
+    BetaAtBoundWarning
+        If beta* lands on a bound (g monotone).
+    FoldoverWarning
+        If the returned map has folded faces (only possible with ``paper=True``).
+
+    References
+    ----------
+    Algorithm 1, eqs. (2.3)-(2.11) of the paper in ``shared/paper``.
+
+    Examples
+    --------
+    >>> from bemap.shapes import bumpy_cap
+    >>> result = balanced_disk_map(bumpy_cap(rings=8))
+    >>> bool(np.allclose(np.linalg.norm(result.uv[result.boundary], axis=1), 1.0))
+    True
+    >>> 0.0 < result.beta < 1.0
+    True
+    """
+    return _bem(mesh, beta=beta, paper=paper, max_iter=max_iter, xatol=xatol,
+                mass_centre=mass_centre, boundary_init=boundary_init, backend=backend,
+                allow_ears=allow_ears, method="balanced")
+
+
+@register_method("conformal")
+def conformal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int = 10,
+                       mass_centre: str = "vertex", boundary_init: str = "dipole",
+                       backend: str = "auto", allow_ears: bool = True) -> DiskMap:
+    """Conformal disk map: BEM with beta = 0 (conformal energy minimization).
+
+    {params}
+    Returns
+    -------
+    DiskMap
+
+    Raises
+    ------
+    MeshError
+        From `require_disk` / `require_well_conditioned`.
+    SolverError
+        If a factorization fails.
+
+    Examples
+    --------
+    >>> from bemap.shapes import planar_disk
+    >>> result = conformal_disk_map(planar_disk(rings=6))
+    >>> result.beta
+    0.0
+    """
+    return _bem(mesh, beta=0.0, paper=paper, max_iter=max_iter, xatol=1e-4,
+                mass_centre=mass_centre, boundary_init=boundary_init, backend=backend,
+                allow_ears=allow_ears, method="conformal")
+
+
+@register_method("equiareal")
+def equiareal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int = 10,
+                       mass_centre: str = "vertex", boundary_init: str = "dipole",
+                       backend: str = "auto", allow_ears: bool = True) -> DiskMap:
+    """Equiareal disk map: BEM with beta = 1 (stretch energy minimization).
+
+    {params}
+    Returns
+    -------
+    DiskMap
+
+    Raises
+    ------
+    MeshError
+        From `require_disk` / `require_well_conditioned`.
+    SolverError
+        If a factorization fails.
+
+    Examples
+    --------
+    >>> from bemap.shapes import bumpy_cap
+    >>> equiareal_disk_map(bumpy_cap(rings=6)).beta
+    1.0
+    """
+    return _bem(mesh, beta=1.0, paper=paper, max_iter=max_iter, xatol=1e-4,
+                mass_centre=mass_centre, boundary_init=boundary_init, backend=backend,
+                allow_ears=allow_ears, method="equiareal")
+
+
+for _f in (conformal_disk_map, equiareal_disk_map):
+    _f.__doc__ = _f.__doc__.replace("{params}", _DOC_PARAMS.strip("\n").lstrip())

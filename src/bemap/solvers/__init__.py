@@ -1,0 +1,5 @@
+"""Sparse linear solvers (factor once, solve many)."""
+
+from bemap.solvers.sparse import BACKENDS, SPDPattern, available_backends, default_backend
+
+__all__ = ["BACKENDS", "SPDPattern", "available_backends", "default_backend"]

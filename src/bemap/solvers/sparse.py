@@ -1,0 +1,213 @@
+"""Sparse symmetric positive-definite solves with a fixed pattern: analyse once, factor many.
+
+Backends, in order of preference for ``backend="auto"``:
+
+``"pardiso"``
+    Intel MKL PARDISO through the ``pypardiso`` wheel (mtype 2, METIS ordering).
+    The symbolic analysis (phase 11) runs once per pattern; each new set of values
+    costs one numeric factorization (phase 22). Fastest on x86_64.
+``"cholmod"``
+    CHOLMOD through ``scikit-sparse`` when it is installed (needs SuiteSparse).
+``"scipy"``
+    SciPy's SuperLU, always available, with no symbolic reuse (slowest).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import importlib.util
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from bemap._typing import FloatArray, IndexArray
+from bemap.errors import SolverError
+
+__all__ = ["BACKENDS", "SPDPattern", "available_backends", "default_backend"]
+
+BACKENDS = ("pardiso", "cholmod", "scipy")
+
+
+def available_backends() -> list[str]:
+    """Backends whose libraries are importable here."""
+    found = []
+    if importlib.util.find_spec("pypardiso") is not None:
+        found.append("pardiso")
+    if importlib.util.find_spec("sksparse") is not None:
+        found.append("cholmod")
+    found.append("scipy")
+    return found
+
+
+def default_backend() -> str:
+    """The fastest available backend."""
+    return available_backends()[0]
+
+
+class SPDPattern:
+    """A symmetric sparsity pattern whose values change between factorizations.
+
+    The pattern is given once as COO coordinates of the *upper* triangle
+    (diagonal included, no duplicates). Values are passed in the same order.
+
+    Parameters
+    ----------
+    size : int
+        Matrix dimension k.
+    rows, cols : (nnz,) int arrays
+        Upper-triangle coordinates (``rows <= cols``), each at most once.
+    backend : {"auto", "pardiso", "cholmod", "scipy"}, optional
+
+    Raises
+    ------
+    ValueError
+        Unknown or unavailable backend.
+
+    Examples
+    --------
+    >>> pat = SPDPattern(2, np.array([0, 0, 1]), np.array([0, 1, 1]), backend="scipy")
+    >>> pat.factor(np.array([2.0, -1.0, 2.0]))
+    >>> pat.solve(np.array([1.0, 1.0])).round(6).tolist()
+    [1.0, 1.0]
+    """
+
+    def __init__(self, size: int, rows: IndexArray, cols: IndexArray, *,
+                 backend: str = "auto") -> None:
+        if backend == "auto":
+            backend = default_backend()
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {('auto', *BACKENDS)}, got {backend!r}")
+        if backend not in available_backends():
+            raise ValueError(f"backend {backend!r} is not installed here; available: "
+                             f"{available_backends()}")
+        self.size = int(size)
+        self.backend = backend
+        rows = np.asarray(rows, dtype=np.int64)
+        cols = np.asarray(cols, dtype=np.int64)
+        # CSR of the upper triangle with sorted indices; order[k] = input slot of CSR entry k
+        key = rows * self.size + cols
+        self._order = np.argsort(key, kind="stable")
+        r = rows[self._order]
+        self._indptr = np.searchsorted(r, np.arange(self.size + 1)).astype(np.int32)
+        self._indices = cols[self._order].astype(np.int32)
+        self._data = np.zeros(len(rows))
+        # lower-to-full helpers for the scipy/cholmod backends
+        self._rows, self._cols = rows, cols
+        self._state: Any = None
+        self.factorizations = 0
+        if backend == "pardiso":
+            self._pardiso_init()
+
+    # -- PARDISO -------------------------------------------------------------
+    def _pardiso_init(self) -> None:
+        import pypardiso  # imported lazily: loads MKL
+
+        wrapper = pypardiso.PyPardisoSolver(mtype=2)
+        self._lib = wrapper._mkl_pardiso
+        self._pt = np.zeros(64, dtype=np.int64)
+        iparm = np.zeros(64, dtype=np.int32)
+        iparm[0] = 1    # non-default iparm
+        iparm[1] = 2    # METIS nested dissection
+        iparm[7] = 0    # no iterative refinement requested
+        iparm[9] = 8    # pivot perturbation 1e-8
+        iparm[34] = 1   # zero-based indices
+        self._iparm = iparm
+        self._wrapper = wrapper  # keep the library loaded
+        self._pardiso_call(11, np.zeros((self.size, 1)))
+
+    def _pardiso_call(self, phase: int, b: np.ndarray) -> np.ndarray:
+        b = np.asfortranarray(b, dtype=np.float64)
+        x = np.zeros_like(b)
+        err = ctypes.c_int32(0)
+        i32 = ctypes.POINTER(ctypes.c_int32)
+        f64 = ctypes.POINTER(ctypes.c_double)
+        self._lib(
+            self._pt.ctypes.data_as(ctypes.POINTER(ctypes.c_int64)),
+            ctypes.byref(ctypes.c_int32(1)), ctypes.byref(ctypes.c_int32(1)),
+            ctypes.byref(ctypes.c_int32(2)), ctypes.byref(ctypes.c_int32(phase)),
+            ctypes.byref(ctypes.c_int32(self.size)),
+            self._data.ctypes.data_as(f64), self._indptr.ctypes.data_as(i32),
+            self._indices.ctypes.data_as(i32), None,
+            ctypes.byref(ctypes.c_int32(b.shape[1])), self._iparm.ctypes.data_as(i32),
+            ctypes.byref(ctypes.c_int32(0)), b.ctypes.data_as(f64), x.ctypes.data_as(f64),
+            ctypes.byref(err))
+        if err.value != 0:
+            raise SolverError(
+                f"PARDISO phase {phase} failed with error {err.value} (matrix not positive "
+                "definite or out of memory)")
+        return x
+
+    def __del__(self) -> None:
+        if getattr(self, "backend", None) == "pardiso" and hasattr(self, "_pt"):
+            try:
+                self._pardiso_call(-1, np.zeros((self.size, 1)))
+            except Exception:  # pragma: no cover - interpreter shutdown
+                pass
+
+    # -- common --------------------------------------------------------------
+    def factor(self, values: FloatArray) -> None:
+        """Numerically factor the matrix with upper-triangle `values` (input order).
+
+        Raises
+        ------
+        SolverError
+            If the matrix is not positive definite or has non-finite values.
+        """
+        values = np.asarray(values, dtype=np.float64)
+        if not np.isfinite(values).all():
+            raise SolverError("matrix to factor has non-finite entries")
+        self._data[:] = values[self._order]
+        self.factorizations += 1
+        if self.backend == "pardiso":
+            self._pardiso_call(22, np.zeros((self.size, 1)))
+            self._state = True
+            return
+        A = self._full_csc(values)
+        if self.backend == "cholmod":
+            from sksparse.cholmod import CholmodNotPositiveDefiniteError, cholesky
+
+            try:
+                if self._state is None:
+                    self._state = cholesky(A)
+                else:
+                    self._state.cholesky_inplace(A)
+            except CholmodNotPositiveDefiniteError as exc:
+                raise SolverError(f"CHOLMOD: matrix is not positive definite: {exc}") from exc
+            return
+        try:
+            self._state = spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                                    options={"SymmetricMode": True})
+        except RuntimeError as exc:
+            raise SolverError(f"SuperLU: matrix is singular: {exc}") from exc
+
+    def _full_csc(self, values: FloatArray) -> sp.csc_array:
+        off = self._rows != self._cols
+        r = np.concatenate([self._rows, self._cols[off]])
+        c = np.concatenate([self._cols, self._rows[off]])
+        v = np.concatenate([values, values[off]])
+        return sp.csc_array(sp.coo_array((v, (r, c)), shape=(self.size, self.size)))
+
+    def solve(self, b: FloatArray) -> FloatArray:
+        """Solve with the last factorization; `b` is (k,) or (k, r).
+
+        Raises
+        ------
+        SolverError
+            If nothing was factored or the solution is not finite.
+        """
+        if self._state is None:
+            raise SolverError("solve called before factor")
+        b = np.asarray(b, dtype=np.float64)
+        B = b.reshape(self.size, -1)
+        if self.backend == "pardiso":
+            X = self._pardiso_call(33, B)
+        elif self.backend == "cholmod":
+            X = self._state(B)
+        else:
+            X = self._state.solve(B)
+        X = np.ascontiguousarray(X).reshape(b.shape)
+        if not np.isfinite(X).all():
+            raise SolverError(f"{self.backend} solve produced non-finite values")
+        return X
