@@ -22,13 +22,14 @@ from __future__ import annotations
 
 import time
 import warnings
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 from scipy.optimize import minimize_scalar
 
 from bemap._typing import FloatArray, IndexArray
-from bemap.errors import FoldoverWarning, SolverError
+from bemap.errors import FoldoverWarning, NotWellConditionedWarning, SolverError
 from bemap.mesh.checks import require_disk, require_well_conditioned
 from bemap.mesh.core import TriMesh
 from bemap.operators.geometry import signed_areas
@@ -146,8 +147,10 @@ def initial_disk_map(mesh: TriMesh, system: DiskSystem, *, mass_centre: str = "v
 class _Engine:
     """g(beta) evaluations on one mesh, sharing the factorization patterns."""
 
-    def __init__(self, system: DiskSystem, f0: FloatArray, *, max_iter: int) -> None:
+    def __init__(self, system: DiskSystem, f0: FloatArray, *, max_iter: int,
+                 callback: Callable[[GEvaluation], None] | None = None) -> None:
         self.sys = system
+        self.callback = callback
         self.f0 = f0
         self.max_iter = max_iter
         self.cache: dict[float, tuple[FloatArray, float, int, tuple[float, ...]]] = {}
@@ -187,6 +190,8 @@ class _Engine:
         out = (f, E, accepted, tuple(energies))
         self.cache[beta] = out
         self.order.append(beta)
+        if self.callback is not None:
+            self.callback(GEvaluation(beta, E, accepted, tuple(energies)))
         return out
 
     def evaluations(self) -> tuple[GEvaluation, ...]:
@@ -272,14 +277,20 @@ def _fold_free(system: DiskSystem, uv: FloatArray, w: FloatArray) -> tuple[Float
 
 def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol: float,
          mass_centre: str, boundary_init: str, backend: str, allow_ears: bool,
-         method: str) -> DiskMap:
+         method: str, callback: Callable[[GEvaluation], None] | None = None) -> DiskMap:
     t0 = time.perf_counter()
     boundary = require_disk(mesh)
     wc = require_well_conditioned(mesh, boundary, allow_ears=allow_ears)
+    if wc.ears.size:
+        warnings.warn(
+            f"{wc.ears.size} boundary vertices have no interior neighbour (ears, outside the "
+            f"paper's Definition 3.1), first: {wc.ears[:5].tolist()}; they are kept; remove "
+            "them with --remove-ears (bemap.mesh.remove_ears) if they fold",
+            NotWellConditionedWarning, stacklevel=3)
     system = DiskSystem(mesh, boundary, backend=backend)
     f0 = initial_disk_map(mesh, system, mass_centre=mass_centre, boundary_init=boundary_init)
     t1 = time.perf_counter()
-    engine = _Engine(system, f0, max_iter=max_iter)
+    engine = _Engine(system, f0, max_iter=max_iter, callback=callback)
     info: dict[str, Any] = {"mode": "paper" if paper else "default",
                             "backend": system.backend, "ears": wc.ears.tolist()}
     if beta == "auto":
@@ -354,7 +365,8 @@ _DOC_PARAMS = """
 def balanced_disk_map(mesh: TriMesh, /, *, beta: float | str = "auto", paper: bool = False,
                       max_iter: int = 10, xatol: float = 1e-4, mass_centre: str = "vertex",
                       boundary_init: str = "dipole", backend: str = "auto",
-                      allow_ears: bool = True) -> DiskMap:
+                      allow_ears: bool = True,
+                      callback: Callable[[GEvaluation], None] | None = None) -> DiskMap:
     """Balanced disk map minimizing E_beta, with beta* found automatically by default.
 
     Parameters
@@ -365,6 +377,8 @@ def balanced_disk_map(mesh: TriMesh, /, *, beta: float | str = "auto", paper: bo
         with bounded Brent search (fminbnd, tolerance `xatol`).
     xatol : float, optional
         fminbnd's TolX (MATLAB default 1e-4).
+    callback : callable, optional
+        Called with each `GEvaluation` as the beta* search proceeds (progress).
     paper, max_iter, mass_centre, boundary_init, backend, allow_ears
         See `conformal_disk_map`.
 
@@ -405,7 +419,7 @@ def balanced_disk_map(mesh: TriMesh, /, *, beta: float | str = "auto", paper: bo
     """
     return _bem(mesh, beta=beta, paper=paper, max_iter=max_iter, xatol=xatol,
                 mass_centre=mass_centre, boundary_init=boundary_init, backend=backend,
-                allow_ears=allow_ears, method="balanced")
+                allow_ears=allow_ears, method="balanced", callback=callback)
 
 
 @register_method("conformal")

@@ -1,0 +1,108 @@
+"""bemap: balanced energy minimization disk maps of triangle meshes.
+
+A bijective map from a simply connected open surface to the unit disk whose
+angle distortion is close to a conformal map's and whose area distortion is far
+lower, with the balancing coefficient beta* found automatically.
+
+Examples
+--------
+>>> import bemap
+>>> mesh = bemap.shapes.bumpy_cap(rings=6)
+>>> result = bemap.balanced_disk_map(mesh)
+>>> result.uv.shape == (mesh.n_vertices, 2)
+True
+"""
+
+from bemap import shapes
+from bemap.errors import (
+    BemapError,
+    ConvergenceError,
+    DegenerateMeshError,
+    FoldoverWarning,
+    InvalidMeshArrayError,
+    MeshError,
+    MeshIOError,
+    MultipleBoundariesError,
+    NonManifoldError,
+    NotADiskError,
+    NotWellConditionedError,
+    NotWellConditionedWarning,
+    OrientationError,
+    SolverError,
+    TopologyError,
+    UnreferencedVerticesError,
+)
+from bemap.io import read_mesh, read_uv, write_map, write_mesh
+from bemap.mesh import (
+    TriMesh,
+    boundary_loops,
+    is_disk,
+    remove_ears,
+    remove_unreferenced,
+    require_disk,
+    require_manifold,
+)
+from bemap.metrics import (
+    angle_distortion,
+    area_ratios,
+    distortion_summary,
+    folded_faces,
+    triangle_quality,
+)
+from bemap.operators import cotangent_laplacian
+from bemap.parameterization import (
+    METHODS,
+    BetaAtBoundWarning,
+    DiskMap,
+    balanced_disk_map,
+    conformal_disk_map,
+    equiareal_disk_map,
+    parameterize_disk,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "METHODS",
+    "BemapError",
+    "BetaAtBoundWarning",
+    "ConvergenceError",
+    "DegenerateMeshError",
+    "DiskMap",
+    "FoldoverWarning",
+    "InvalidMeshArrayError",
+    "MeshError",
+    "MeshIOError",
+    "MultipleBoundariesError",
+    "NonManifoldError",
+    "NotADiskError",
+    "NotWellConditionedError",
+    "NotWellConditionedWarning",
+    "OrientationError",
+    "SolverError",
+    "TopologyError",
+    "TriMesh",
+    "UnreferencedVerticesError",
+    "__version__",
+    "angle_distortion",
+    "area_ratios",
+    "balanced_disk_map",
+    "boundary_loops",
+    "conformal_disk_map",
+    "cotangent_laplacian",
+    "distortion_summary",
+    "equiareal_disk_map",
+    "folded_faces",
+    "is_disk",
+    "parameterize_disk",
+    "read_mesh",
+    "read_uv",
+    "remove_ears",
+    "remove_unreferenced",
+    "require_disk",
+    "require_manifold",
+    "shapes",
+    "triangle_quality",
+    "write_map",
+    "write_mesh",
+]

@@ -1,0 +1,85 @@
+"""Helpers shared by the subcommands."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+from bemap.errors import MeshIOError
+from bemap.mesh.core import TriMesh
+from bemap.mesh.repair import remove_ears, remove_unreferenced
+
+
+def beta_arg(text: str) -> float | str:
+    """argparse type for ``--beta``: "auto" or a number in [0, 1]."""
+    if text == "auto":
+        return "auto"
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected 'auto' or a number in [0, 1], got {text!r}"
+                                         ) from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"beta must lie in [0, 1], got {value}")
+    return value
+
+
+def add_repair_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--remove-unreferenced", action="store_true",
+                   help="drop vertices that belong to no face (else they are an error)")
+    p.add_argument("--remove-ears", action="store_true",
+                   help="drop leaf faces whose tip vertex has no interior neighbour")
+
+
+def apply_repairs(mesh: TriMesh, args: argparse.Namespace, log: Progress) -> tuple[TriMesh, dict]:
+    info: dict[str, Any] = {}
+    if args.remove_unreferenced:
+        r = remove_unreferenced(mesh)
+        info["removed_unreferenced"] = mesh.n_vertices - r.mesh.n_vertices
+        log(f"removed {info['removed_unreferenced']} unreferenced vertices")
+        mesh = r.mesh
+    if args.remove_ears:
+        r = remove_ears(mesh)
+        info["removed_ear_faces"] = mesh.n_faces - r.mesh.n_faces
+        log(f"removed {info['removed_ear_faces']} ear faces")
+        mesh = r.mesh
+    return mesh, info
+
+
+class Progress:
+    """Progress lines on stderr, only when stderr is a terminal and not ``--quiet``."""
+
+    def __init__(self, args: argparse.Namespace) -> None:
+        self.on = (not getattr(args, "quiet", False)) and sys.stderr.isatty()
+        self.command = args.command
+        self.t0 = time.perf_counter()
+
+    def __call__(self, message: str) -> None:
+        if self.on:
+            print(f"[{time.perf_counter() - self.t0:7.2f}s] {message}", file=sys.stderr,
+                  flush=True)
+
+
+def emit_json(obj: dict[str, Any]) -> None:
+    def default(o: Any) -> Any:
+        if isinstance(o, np.integer):
+            return int(o)
+        if isinstance(o, np.floating):
+            return float(o)
+        if isinstance(o, np.ndarray):
+            return o.tolist()
+        raise TypeError(type(o).__name__)
+
+    print(json.dumps(obj, default=default, indent=None))
+
+
+def check_output_suffix(path: str, allowed: tuple[str, ...]) -> None:
+    low = path.lower()
+    if not low.endswith(allowed):
+        raise MeshIOError(f"cannot write {path}: the suffix picks the format, use one of "
+                          f"{', '.join(allowed)}")

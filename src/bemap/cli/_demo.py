@@ -1,0 +1,55 @@
+"""``bemap demo``: the whole disk-map job on a surface bemap generates itself."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from bemap.cli._common import Progress
+from bemap.io import atomic_path, write_map, write_mesh
+from bemap.metrics.distortion import distortion_summary
+from bemap.parameterization import METHODS
+from bemap.shapes import relief
+
+HELP = "run bemap on its own face-like relief surface (no data needed)"
+
+
+def add_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("-o", "--output-dir", default="bemap-demo",
+                   help="folder for the outputs (default: ./bemap-demo)")
+    p.add_argument("--rings", type=int, default=60,
+                   help="resolution of the generated surface (default 60: 21,961 vertices)")
+
+
+def run(args: argparse.Namespace) -> int:
+    log = Progress(args)
+    if args.rings < 4 or args.rings > 400:
+        raise SystemExit(2)
+    out = Path(args.output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    mesh = relief(args.rings)
+    log(f"generated relief surface: {mesh.n_vertices} vertices, {mesh.n_faces} faces")
+    write_mesh(out / "relief.ply", mesh)
+    maps = {}
+    for name in ("conformal", "balanced", "equiareal"):
+        maps[name] = METHODS[name](mesh)
+        log(f"{name}: beta = {maps[name].beta:.4f} in {maps[name].seconds['total']:.2f} s")
+    write_map(out / "relief_balanced.obj", mesh, maps["balanced"].uv)
+    write_map(out / "relief_balanced_disk.obj", mesh, maps["balanced"].uv, flat=True)
+    from bemap.viz import plot_disk_maps
+
+    plot_disk_maps(out / "relief_maps.png", list(maps.values()), title="bemap demo: relief")
+    rows = {}
+    print(f"{'map':<10} {'beta':>7} {'angle mean':>11} {'angle SD':>9} {'area SD':>8} "
+          f"{'folds':>6} {'seconds':>8}")
+    for name, m in maps.items():
+        s = distortion_summary(mesh, m.uv)
+        rows[name] = {"beta": m.beta, "energy": m.energy, **s, "seconds": m.seconds["total"]}
+        print(f"{name:<10} {m.beta:7.4f} {s['angle_mean']:11.3f} {s['angle_sd']:9.3f} "
+              f"{s['area_sd']:8.4f} {s['folds']:6d} {m.seconds['total']:8.2f}")
+    with atomic_path(out / "report.json") as tmp:
+        tmp.write_text(json.dumps(rows, indent=2))
+    print(f"wrote {out}/relief.ply, relief_balanced.obj (UVs), relief_balanced_disk.obj, "
+          "relief_maps.png, report.json")
+    return 0

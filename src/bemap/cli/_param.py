@@ -1,0 +1,126 @@
+"""``bemap param IN -o OUT``: a disk map of a mesh."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from typing import Any
+
+from bemap.cli._common import (
+    Progress,
+    add_repair_args,
+    apply_repairs,
+    beta_arg,
+    check_output_suffix,
+    emit_json,
+)
+from bemap.io import read_mesh, write_map
+from bemap.metrics.distortion import distortion_summary
+from bemap.parameterization import METHODS
+from bemap.parameterization._registry import DiskMap, GEvaluation
+from bemap.solvers.sparse import BACKENDS
+
+HELP = "disk map (balanced, conformal or equiareal) of a simply connected open mesh"
+OUTPUTS = (".obj", ".ply", ".npy", ".csv")
+
+
+def add_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("input", help="mesh file (.obj, .ply, .off, .stl)")
+    p.add_argument("-o", "--output", required=True,
+                   help="output; the suffix picks the format: .obj (vt UVs), .ply (u, v), "
+                        ".npy or .csv (the (n, 2) map)")
+    p.add_argument("-m", "--method", default="balanced", choices=sorted(METHODS))
+    p.add_argument("--beta", type=beta_arg, default="auto",
+                   help="balancing coefficient in [0, 1] or 'auto' (beta*, default)")
+    p.add_argument("--paper", action="store_true",
+                   help="the published algorithm exactly (no fold repair)")
+    p.add_argument("--flat", action="store_true",
+                   help="write the flattened disk itself as the mesh (z = 0)")
+    p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
+    p.add_argument("--plot", metavar="PNG",
+                   help="PNG of conformal, balanced and equiareal maps with their distortion")
+    p.add_argument("--backend", default="auto", choices=("auto", *BACKENDS),
+                   help="sparse Cholesky backend")
+    add_repair_args(p)
+
+
+def report(result: DiskMap, summary: dict[str, Any]) -> dict[str, Any]:
+    """The JSON report of one map (keys documented in the README)."""
+    info = result.info
+    out: dict[str, Any] = {
+        "method": result.method,
+        "mode": info.get("mode"),
+        "beta": result.beta,
+        "energy": result.energy,
+        "angle_mean": summary["angle_mean"],
+        "angle_sd": summary["angle_sd"],
+        "area_mean": summary["area_mean"],
+        "area_sd": summary["area_sd"],
+        "log_area_mean": summary["log_area_mean"],
+        "folds": summary["folds"],
+        "folds_before_repair": info.get("folds_bem"),
+        "iterations": result.iterations,
+        "energies": list(result.energies),
+        "evaluations": [{"beta": e.beta, "g": e.energy, "iterations": e.iterations}
+                        for e in result.evaluations],
+        "beta_at_bound": info.get("beta_at_bound", False),
+        "seconds": result.seconds["total"],
+        "timings": result.seconds,
+        "factorizations": info.get("factorizations"),
+        "backend": info.get("backend"),
+        "n_vertices": result.mesh.n_vertices,
+        "n_faces": result.mesh.n_faces,
+        "boundary_vertices": int(result.boundary.size),
+        "boundary_radius_min": summary.get("boundary_radius_min"),
+        "boundary_radius_max": summary.get("boundary_radius_max"),
+    }
+    if "fold_repair" in info:
+        out["fold_repair"] = info["fold_repair"]
+    if "note" in info:
+        out["note"] = info["note"]
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    t0 = time.perf_counter()
+    log = Progress(args)
+    check_output_suffix(args.output, OUTPUTS)
+    if args.plot:
+        check_output_suffix(args.plot, (".png",))
+    mesh = read_mesh(args.input)
+    log(f"read {args.input}: {mesh.n_vertices} vertices, {mesh.n_faces} faces")
+    mesh, repairs = apply_repairs(mesh, args, log)
+    common = {"paper": args.paper, "backend": args.backend}
+    if args.method == "balanced":
+        def progress(ev: GEvaluation) -> None:
+            log(f"g(beta = {ev.beta:.4f}) = {ev.energy:.6g} after {ev.iterations} iterations")
+
+        result = METHODS["balanced"](mesh, beta=args.beta, callback=progress, **common)
+    else:
+        result = METHODS[args.method](mesh, **common)
+    log(f"{result.method} map: beta = {result.beta:.4f}, E = {result.energy:.6g}, "
+        f"{result.seconds['total']:.2f} s")
+    summary = distortion_summary(mesh, result.uv, boundary=result.boundary)
+    write_map(args.output, mesh, result.uv, flat=args.flat)
+    log(f"wrote {args.output}")
+    if args.plot:
+        from bemap.viz import plot_disk_maps
+
+        others = {name: METHODS[name](mesh, **common) for name in ("conformal", "equiareal")}
+        maps = [others["conformal"], result, others["equiareal"]] if result.method == "balanced" \
+            else [others.get("conformal", result), result]
+        plot_disk_maps(args.plot, maps, title=f"{args.input}: {mesh.n_faces} faces")
+        log(f"wrote {args.plot}")
+    out = report(result, summary)
+    out.update(repairs)
+    out["input"] = args.input
+    out["output"] = args.output
+    out["wall_seconds"] = time.perf_counter() - t0
+    if args.json:
+        emit_json(out)
+    elif not args.quiet:
+        print(f"{result.method} map of {args.input}: beta = {result.beta:.4f}, "
+              f"E_beta = {result.energy:.6g}, angle {out['angle_mean']:.3f}/{out['angle_sd']:.3f}"
+              f" deg, area ratio {out['area_mean']:.4f}/{out['area_sd']:.4f}, "
+              f"{out['folds']} folds, {out['seconds']:.2f} s -> {args.output}")
+    return 0

@@ -1,0 +1,240 @@
+"""Mesh and map input/output.
+
+Reading goes through meshio (OBJ, PLY ascii/binary, OFF, STL) with no
+processing: vertices are never merged, reordered or dropped (STL, a triangle
+soup, is the exception: meshio merges its identical corner points). Every write
+is atomic: a temporary file in the target folder, renamed into place.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import numpy as np
+
+from bemap._typing import FloatArray
+from bemap.errors import BemapError, MeshIOError
+from bemap.mesh.core import TriMesh
+
+__all__ = ["MESH_SUFFIXES", "UV_SUFFIXES", "atomic_path", "read_mesh", "read_uv",
+           "write_map", "write_mesh"]
+
+MESH_SUFFIXES = (".obj", ".ply", ".off", ".stl")
+UV_SUFFIXES = (".npy", ".csv")
+
+
+def read_mesh(path: str | os.PathLike[str]) -> TriMesh:
+    """Read a triangle mesh (OBJ, PLY, OFF, STL) into a validated `TriMesh`.
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Returns
+    -------
+    TriMesh
+        Vertices and faces in file order.
+
+    Raises
+    ------
+    MeshIOError
+        Missing or unreadable file, unknown suffix, no triangles, or polygons
+        other than triangles.
+    InvalidMeshArrayError
+        NaN coordinates, bad indices (from `TriMesh`).
+    """
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix not in MESH_SUFFIXES:
+        raise MeshIOError(f"cannot read {p.name}: unknown mesh suffix {p.suffix!r}; use one of "
+                          f"{', '.join(MESH_SUFFIXES)}")
+    if not p.is_file():
+        raise MeshIOError(f"cannot read {p}: no such file")
+    import meshio
+
+    try:
+        with contextlib.redirect_stdout(None):
+            m = meshio.read(str(p), file_format={".obj": "obj", ".ply": "ply", ".off": "off",
+                                                 ".stl": "stl"}[suffix])
+    except BemapError:
+        raise
+    except Exception as exc:  # meshio raises many types on malformed files
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise MeshIOError(f"cannot read {p.name}: malformed {suffix[1:].upper()} file ({msg})"
+                          ) from None
+    blocks = [c for c in m.cells if len(c.data)]
+    other = sorted({c.type for c in blocks if c.type != "triangle"})
+    if other:
+        raise MeshIOError(f"cannot read {p.name}: expected triangles only, found {other} cells; "
+                          "triangulate the mesh first")
+    if not blocks:
+        raise MeshIOError(f"cannot read {p.name}: the file holds no triangles")
+    faces = np.concatenate([c.data for c in blocks]).astype(np.int64)
+    points = np.asarray(m.points, dtype=np.float64)
+    if points.ndim != 2 or points.shape[1] not in (2, 3):
+        raise MeshIOError(f"cannot read {p.name}: expected 3D points, got shape {points.shape}")
+    return TriMesh(points, faces)
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """Yield a temporary path beside `path`; rename it onto `path` only on success.
+
+    Raises
+    ------
+    MeshIOError
+        If the target folder does not exist or is not writable.
+    """
+    target = Path(path)
+    folder = target.parent if str(target.parent) else Path(".")
+    if not folder.is_dir():
+        raise MeshIOError(f"cannot write {target}: folder {folder} does not exist")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=target.suffix, dir=folder)
+    except OSError as exc:
+        raise MeshIOError(f"cannot write {target}: {exc.strerror}") from None
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        yield tmp_path
+        os.replace(tmp_path, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp_path.unlink()
+        raise
+
+
+def _write_obj(path: Path, V: FloatArray, F: np.ndarray, uv: FloatArray | None) -> None:
+    with open(path, "w", encoding="ascii") as fh:
+        fh.write("# written by bemap\n")
+        np.savetxt(fh, V, fmt="v %.17g %.17g %.17g")
+        if uv is not None:
+            np.savetxt(fh, uv, fmt="vt %.17g %.17g")
+            idx = np.repeat(F + 1, 2, axis=1)
+            np.savetxt(fh, idx, fmt="f %d/%d %d/%d %d/%d")
+        else:
+            np.savetxt(fh, F + 1, fmt="f %d %d %d")
+
+
+def _write_meshio(path: Path, V: FloatArray, F: np.ndarray, uv: FloatArray | None,
+                  fmt: str) -> None:
+    import meshio
+
+    point_data = {} if uv is None else {"u": np.ascontiguousarray(uv[:, 0]),
+                                        "v": np.ascontiguousarray(uv[:, 1])}
+    mesh = meshio.Mesh(V, [("triangle", F.astype(np.int32))], point_data=point_data)
+    kwargs = {"binary": True} if fmt == "ply" else {}
+    with contextlib.redirect_stdout(None):
+        meshio.write(str(path), mesh, file_format=fmt, **kwargs)
+
+
+_WRITERS: dict[str, Callable[..., None]] = {
+    ".obj": _write_obj,
+    ".ply": lambda p, V, F, uv: _write_meshio(p, V, F, uv, "ply"),
+    ".off": lambda p, V, F, uv: _write_meshio(p, V, F, None, "off"),
+    ".stl": lambda p, V, F, uv: _write_meshio(p, V, F, None, "stl"),
+}
+
+
+def write_mesh(path: str | os.PathLike[str], mesh: TriMesh, *,
+               uv: FloatArray | None = None) -> None:
+    """Write `mesh` atomically; OBJ gets per-vertex ``vt`` and PLY gets ``u, v`` properties.
+
+    Raises
+    ------
+    MeshIOError
+        Unknown suffix or unwritable folder.
+    """
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix not in _WRITERS:
+        raise MeshIOError(f"cannot write {p.name}: unknown mesh suffix {p.suffix!r}; use one "
+                          f"of {', '.join(_WRITERS)}")
+    U = None if uv is None else np.asarray(uv, dtype=np.float64)
+    with atomic_path(p) as tmp:
+        _WRITERS[suffix](tmp, mesh.vertices, mesh.faces, U)
+
+
+def write_map(path: str | os.PathLike[str], mesh: TriMesh, uv: FloatArray, *,
+              flat: bool = False) -> None:
+    """Write a disk map: a mesh with UVs (``.obj``, ``.ply``) or the bare UVs (``.npy``, ``.csv``).
+
+    With ``flat=True`` the mesh file holds the flattened disk itself (z = 0).
+
+    Raises
+    ------
+    MeshIOError
+        Unknown suffix or unwritable folder.
+    """
+    p = Path(path)
+    suffix = p.suffix.lower()
+    U = np.asarray(uv, dtype=np.float64)
+    if suffix == ".npy":
+        with atomic_path(p) as tmp:
+            np.save(tmp, U, allow_pickle=False)
+    elif suffix == ".csv":
+        with atomic_path(p) as tmp:
+            np.savetxt(tmp, U, delimiter=",", fmt="%.17g", header="u,v", comments="")
+    elif flat:
+        write_mesh(p, TriMesh(np.column_stack([U, np.zeros(len(U))]), mesh.faces), uv=U)
+    else:
+        write_mesh(p, mesh, uv=U)
+
+
+def read_uv(path: str | os.PathLike[str], *, n_vertices: int | None = None) -> FloatArray:
+    """Read a map: ``.npy`` / ``.csv`` arrays, or the ``vt`` / ``u, v`` of an OBJ / PLY.
+
+    Raises
+    ------
+    MeshIOError
+        Missing file, unknown suffix, or no UVs inside, or wrong row count.
+    """
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if not p.is_file():
+        raise MeshIOError(f"cannot read {p}: no such file")
+    try:
+        if suffix == ".npy":
+            U = np.load(p, allow_pickle=False)
+        elif suffix == ".csv":
+            U = np.loadtxt(p, delimiter=",", comments="#", skiprows=_csv_header_rows(p), ndmin=2)
+        elif suffix in (".obj", ".ply"):
+            import meshio
+
+            with contextlib.redirect_stdout(None):
+                m = meshio.read(str(p))
+            if "obj:vt" in m.point_data:
+                U = np.asarray(m.point_data["obj:vt"])[:, :2]
+            elif "u" in m.point_data and "v" in m.point_data:
+                U = np.column_stack([m.point_data["u"], m.point_data["v"]])
+            else:
+                raise MeshIOError(f"cannot read a map from {p.name}: it has no vt / u,v data")
+        else:
+            raise MeshIOError(f"cannot read a map from {p.name}: use .npy, .csv, .obj or .ply")
+    except MeshIOError:
+        raise
+    except Exception as exc:
+        raise MeshIOError(f"cannot read a map from {p.name}: {str(exc).splitlines()[0]}"
+                          ) from None
+    U = np.asarray(U, dtype=np.float64)
+    if U.ndim != 2 or U.shape[1] < 2:
+        raise MeshIOError(f"expected an (n, 2) map in {p.name}, got shape {U.shape}")
+    U = U[:, :2]
+    if n_vertices is not None and len(U) != n_vertices:
+        raise MeshIOError(f"expected {n_vertices} map rows in {p.name} (one per vertex), "
+                          f"found {len(U)}")
+    return U
+
+
+def _csv_header_rows(p: Path) -> int:
+    with open(p, encoding="utf-8", errors="replace") as fh:
+        first = fh.readline()
+    try:
+        [float(x) for x in first.split(",")]
+    except ValueError:
+        return 1
+    return 0

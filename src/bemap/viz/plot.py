@@ -1,0 +1,102 @@
+"""Pictures of disk maps (matplotlib, off screen): the paper's Figs. 4.1, 4.3 and 4.4."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+
+import numpy as np
+
+from bemap.io import atomic_path
+from bemap.metrics.distortion import angle_distortion, area_ratios
+from bemap.parameterization._registry import DiskMap
+
+__all__ = ["plot_disk_maps"]
+
+
+def _face_log_area(result: DiskMap) -> np.ndarray:
+    ar = area_ratios(result.mesh, result.uv)
+    return np.abs(np.log(np.maximum(ar, 1e-12)))[result.mesh.faces].mean(axis=1)
+
+
+def plot_disk_maps(path: str | os.PathLike[str], maps: Sequence[DiskMap], *,
+                   title: str | None = None) -> None:
+    """Write a PNG comparing disk maps side by side.
+
+    Row 1: each map coloured by angle distortion (degrees, face mean of the
+    corner values, Fig. 4.3). Row 2: coloured by |log area ratio| (Fig. 4.4).
+    Row 3: E_beta per iteration of every map (Fig. 4.1) and, when a map has
+    g(beta) evaluations, the g(beta) curve with beta* marked.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Output ``.png``; written atomically.
+    maps : sequence of DiskMap
+        Typically conformal, balanced and equiareal maps of one mesh.
+    title : str, optional
+
+    Raises
+    ------
+    ImportError
+        If matplotlib is missing.
+    MeshIOError
+        If the folder is not writable.
+    """
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg", force=False)
+        import matplotlib.pyplot as plt
+        from matplotlib.tri import Triangulation
+    except ImportError as exc:  # pragma: no cover - matplotlib is a dependency
+        raise ImportError("bemap.viz needs matplotlib: pip install matplotlib") from exc
+    k = len(maps)
+    fig, axes = plt.subplots(3, max(k, 2), figsize=(4.2 * max(k, 2), 12.0), squeeze=False)
+    ang = [angle_distortion(m.mesh, m.uv).mean(axis=1) for m in maps]
+    lar = [_face_log_area(m) for m in maps]
+    amax = max(float(np.percentile(a, 99)) for a in ang) or 1.0
+    lmax = max(float(np.percentile(a, 99)) for a in lar) or 1.0
+    for j, m in enumerate(maps):
+        tri = Triangulation(m.uv[:, 0], m.uv[:, 1], m.mesh.faces)
+        for i, (vals, vmax, cmap, label) in enumerate(
+                [(ang[j], amax, "viridis", "angle distortion (deg)"),
+                 (lar[j], lmax, "magma", "|log area ratio|")]):
+            ax = axes[i, j]
+            pc = ax.tripcolor(tri, facecolors=vals, cmap=cmap, vmin=0.0, vmax=vmax,
+                              edgecolors="none", rasterized=True)
+            ax.set_aspect("equal")
+            ax.set_axis_off()
+            ax.set_title(f"{m.method}, beta = {m.beta:.4f}\n{label}: mean {vals.mean():.3f}",
+                         fontsize=10)
+            fig.colorbar(pc, ax=ax, fraction=0.046, pad=0.04)
+    ax = axes[2, 0]
+    for m in maps:
+        ax.plot(range(len(m.energies)), m.energies, "o-", label=f"{m.method} (beta={m.beta:.3f})")
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("E_beta")
+    ax.set_title("balanced energy per iteration (Fig. 4.1)", fontsize=10)
+    ax.legend(fontsize=8)
+    ax = axes[2, 1]
+    searched = [m for m in maps if m.evaluations]
+    if searched:
+        ev = sorted(searched[0].evaluations, key=lambda e: e.beta)
+        ax.plot([e.beta for e in ev], [e.energy for e in ev], "o-")
+        ax.axvline(searched[0].beta, color="r", ls="--", label=f"beta* = {searched[0].beta:.4f}")
+        ax.set_xlabel("beta")
+        ax.set_ylabel("g(beta)")
+        ax.set_title("g(beta) evaluations of the beta* search", fontsize=10)
+        ax.legend(fontsize=8)
+    else:
+        ax.set_axis_off()
+    for j in range(2, axes.shape[1]):
+        axes[2, j].set_axis_off()
+    for j in range(k, axes.shape[1]):
+        axes[0, j].set_axis_off()
+        axes[1, j].set_axis_off()
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
