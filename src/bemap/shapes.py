@@ -13,7 +13,7 @@ from scipy.spatial import Delaunay
 from bemap._typing import FloatArray
 from bemap.mesh.core import TriMesh
 
-__all__ = ["bumpy_cap", "hemisphere", "planar_disk", "polar_disk_points", "relief"]
+__all__ = ["bumpy_cap", "hemisphere", "planar_disk", "polar_disk_points", "relief", "rough_disk"]
 
 
 def polar_disk_points(rings: int, *, jitter: float = 0.0, rng: int | None = 0) -> FloatArray:
@@ -106,3 +106,20 @@ def relief(rings: int = 40, *, rng: int | None = 0) -> TriMesh:
          + 0.12 * g(0.0, -0.52, 0.22, 0.05)         # lips
          + 0.08 * g(0.0, -0.80, 0.25, 0.10))        # chin
     return TriMesh(np.column_stack([P, z]), F)
+
+
+def rough_disk(rings: int = 8, *, roughness: float = 0.2, rng: int | None = 0) -> TriMesh:
+    """A scan-like disk: strongly jittered points with Gaussian height noise.
+
+    Far from Delaunay in 3D (with ``roughness=0.2`` about 17 % of the edges have
+    negative cotangent weights, as on the real face scans), so cotangent-harmonic
+    maps of it fold. The test bed of the fold-free default.
+
+    Examples
+    --------
+    >>> rough_disk(6).n_faces
+    216
+    """
+    P = polar_disk_points(rings, jitter=0.45, rng=rng)
+    z = roughness * np.random.default_rng(rng).normal(size=len(P))
+    return TriMesh(np.column_stack([P, z]), _triangulate(P))

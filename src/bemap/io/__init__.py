@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import tempfile
+import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -54,12 +56,15 @@ def read_mesh(path: str | os.PathLike[str]) -> TriMesh:
                           f"{', '.join(MESH_SUFFIXES)}")
     if not p.is_file():
         raise MeshIOError(f"cannot read {p}: no such file")
-    import meshio
+    if suffix == ".obj":
+        return _read_obj(p)
+    import importlib
 
+    reader = importlib.import_module(f"meshio.{suffix[1:]}").read  # raises, never exits
     try:
-        with contextlib.redirect_stdout(None):
-            m = meshio.read(str(p), file_format={".obj": "obj", ".ply": "ply", ".off": "off",
-                                                 ".stl": "stl"}[suffix])
+        with contextlib.redirect_stdout(None), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            m = reader(str(p))
     except BemapError:
         raise
     except Exception as exc:  # meshio raises many types on malformed files
@@ -78,6 +83,40 @@ def read_mesh(path: str | os.PathLike[str]) -> TriMesh:
     if points.ndim != 2 or points.shape[1] not in (2, 3):
         raise MeshIOError(f"cannot read {p.name}: expected 3D points, got shape {points.shape}")
     return TriMesh(points, faces)
+
+
+_OBJ_V = re.compile(rb"^v[ \t]+(\S+)[ \t]+(\S+)[ \t]+(\S+)", re.M)
+_OBJ_F = re.compile(rb"^f[ \t]+(.*?)[ \t]*$", re.M)
+_OBJ_SLASH = re.compile(rb"/[^ \t]*")
+
+
+def _read_obj(p: Path) -> TriMesh:
+    """Positions and position indices of an OBJ (any ``v/vt/vn`` face syntax).
+
+    meshio's reader refuses OBJ files whose ``vt`` count differs from the ``v``
+    count, which is the norm for UV-mapped files, so bemap parses the two
+    record types it needs itself (vectorised over records).
+    """
+    data = p.read_bytes()
+    try:
+        V = np.array(_OBJ_V.findall(data), dtype=np.float64).reshape(-1, 3)
+        rows = [_OBJ_SLASH.sub(b"", f).split() for f in _OBJ_F.findall(data)]
+    except ValueError as exc:
+        raise MeshIOError(f"cannot read {p.name}: malformed OBJ vertex ({exc})") from None
+    if not rows:
+        raise MeshIOError(f"cannot read {p.name}: the file holds no faces")
+    sizes = np.fromiter((len(r) for r in rows), dtype=np.int64, count=len(rows))
+    if (sizes != 3).any():
+        bad = np.flatnonzero(sizes != 3)
+        raise MeshIOError(f"cannot read {p.name}: expected triangles only, found {bad.size} "
+                          f"faces with {sorted(set(sizes[bad].tolist()))[:4]} corners, first "
+                          f"face {int(bad[0])}; triangulate the mesh first")
+    try:
+        F = np.array(rows, dtype=np.int64)
+    except ValueError as exc:
+        raise MeshIOError(f"cannot read {p.name}: malformed OBJ face ({exc})") from None
+    F = np.where(F < 0, F + len(V), F - 1)  # 1-based; negative = relative to the end
+    return TriMesh(V, F)
 
 
 @contextlib.contextmanager

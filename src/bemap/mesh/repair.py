@@ -62,10 +62,14 @@ def remove_ears(mesh: TriMesh) -> Repaired:
 
     Examples
     --------
-    >>> V = [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 0.5, 0]]
-    >>> m = TriMesh(V, [[0, 1, 2], [0, 2, 3], [1, 4, 2]])
-    >>> remove_ears(m).kept_faces.tolist()
-    [0, 1]
+    >>> t = np.linspace(0, 2 * np.pi, 7)[:-1]
+    >>> hexagon = np.column_stack([np.cos(t), np.sin(t), 0 * t])
+    >>> V = np.vstack([[0, 0, 0], hexagon, [[1.2, 0.8, 0]]])
+    >>> fan = [[0, 1 + i, 1 + (i + 1) % 6] for i in range(6)]
+    >>> m = TriMesh(V, fan + [[2, 1, 7]])          # face 6 is an ear at vertex 7
+    >>> r = remove_ears(m)
+    >>> r.kept_faces.tolist(), r.mesh.n_vertices
+    ([0, 1, 2, 3, 4, 5], 7)
     """
     keep = np.ones(mesh.n_faces, dtype=bool)
     F = mesh.faces

@@ -51,7 +51,7 @@ def connected_components(mesh: TriMesh) -> tuple[int, IndexArray]:
     >>> connected_components(m)[0]
     2
     """
-    count, labels = _cc(vertex_adjacency(mesh), directed=False)
+    _, labels = _cc(vertex_adjacency(mesh), directed=False)
     face_labels = labels[mesh.faces[:, 0]]
     # relabel by first appearance among faces so labels do not depend on unreferenced vertices
     _, first = np.unique(face_labels, return_index=True)

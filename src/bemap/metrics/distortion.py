@@ -45,7 +45,7 @@ def angle_distortion(mesh: TriMesh, uv: FloatArray) -> FloatArray:
     Examples
     --------
     >>> m = TriMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])
-    >>> angle_distortion(m, m.vertices[:, :2]).max()
+    >>> float(angle_distortion(m, m.vertices[:, :2]).max())
     0.0
     """
     U = _check_uv(mesh, uv)

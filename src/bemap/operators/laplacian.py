@@ -89,7 +89,10 @@ def laplacian_frobenius_norm(mesh: TriMesh, w: FloatArray) -> float:
 
 def balanced_weights(w_d: FloatArray, norm_d: float, w_s: FloatArray, norm_s: float,
                      beta: float) -> FloatArray:
-    """(e,) weights of :math:`L_\\beta = (1-\\beta) L_D/\\|L_D\\|_F + \\beta L_S/\\|L_S\\|_F` (2.3)."""
+    r"""(e,) weights of the balanced Laplacian (2.3).
+
+    .. math:: L_\beta = (1-\beta) L_D/\|L_D\|_F + \beta L_S/\|L_S\|_F
+    """
     return (1.0 - beta) / norm_d * w_d + beta / norm_s * w_s
 
 

@@ -324,7 +324,7 @@ def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol:
         w, _ = engine.weights(beta_v, uv)
         uv, repair = _fold_free(system, uv, w)
         info["fold_repair"] = repair
-        w_new, E = engine.weights(beta_v, uv)
+        _, E = engine.weights(beta_v, uv)
         folds = repair["folds_after"]
     if folds:
         warnings.warn(f"the {method} map has {folds} folded faces", FoldoverWarning,

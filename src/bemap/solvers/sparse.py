@@ -46,6 +46,18 @@ def default_backend() -> str:
     return available_backends()[0]
 
 
+_PARDISO: list[Any] = []
+
+
+def _pardiso_function() -> Any:
+    """MKL's ``pardiso`` entry point, located once (pypardiso's lookup spawns processes)."""
+    if not _PARDISO:
+        import pypardiso  # imported lazily: loads MKL
+
+        _PARDISO.append(pypardiso.PyPardisoSolver(mtype=2))
+    return _PARDISO[0]._mkl_pardiso
+
+
 class SPDPattern:
     """A symmetric sparsity pattern whose values change between factorizations.
 
@@ -102,10 +114,7 @@ class SPDPattern:
 
     # -- PARDISO -------------------------------------------------------------
     def _pardiso_init(self) -> None:
-        import pypardiso  # imported lazily: loads MKL
-
-        wrapper = pypardiso.PyPardisoSolver(mtype=2)
-        self._lib = wrapper._mkl_pardiso
+        self._lib = _pardiso_function()
         self._pt = np.zeros(64, dtype=np.int64)
         iparm = np.zeros(64, dtype=np.int32)
         iparm[0] = 1    # non-default iparm
@@ -114,7 +123,6 @@ class SPDPattern:
         iparm[9] = 8    # pivot perturbation 1e-8
         iparm[34] = 1   # zero-based indices
         self._iparm = iparm
-        self._wrapper = wrapper  # keep the library loaded
         self._pardiso_call(11, np.zeros((self.size, 1)))
 
     def _pardiso_call(self, phase: int, b: np.ndarray) -> np.ndarray:

@@ -1,0 +1,116 @@
+"""The command line through main([...]): exit codes, one-line errors, JSON contract."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from bemap.cli import main
+from bemap.io import read_uv, write_mesh
+from bemap.shapes import bumpy_cap
+
+KEYS = {"beta", "energy", "angle_mean", "angle_sd", "area_mean", "area_sd", "folds",
+        "iterations", "seconds"}
+
+
+@pytest.fixture
+def cap_file(tmp_path):
+    path = tmp_path / "cap.ply"
+    write_mesh(path, bumpy_cap(8))
+    return path
+
+
+def test_param_json_and_outputs(tmp_path, cap_file, capsys):
+    out = tmp_path / "cap.obj"
+    assert main(["param", str(cap_file), "-o", str(out), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert KEYS <= set(report)
+    assert 0 < report["beta"] < 1 and report["folds"] == 0
+    assert read_uv(out).shape == (report["n_vertices"], 2)
+
+
+@pytest.mark.parametrize("suffix", [".ply", ".npy", ".csv"])
+def test_param_formats(tmp_path, cap_file, suffix):
+    out = tmp_path / f"uv{suffix}"
+    assert main(["param", str(cap_file), "-o", str(out), "--method", "conformal", "-q"]) == 0
+    assert np.allclose(np.linalg.norm(read_uv(out), axis=1).max(), 1.0)
+
+
+def test_param_paper_fixed_beta_and_plot(tmp_path, cap_file, capsys):
+    png = tmp_path / "maps.png"
+    assert main(["param", str(cap_file), "-o", str(tmp_path / "u.npy"), "--beta", "0.25",
+                 "--paper", "--json", "--plot", str(png)]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["beta"] == 0.25 and report["mode"] == "paper"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_metrics_scores_a_foreign_map(tmp_path, cap_file, capsys):
+    uv = tmp_path / "u.npy"
+    main(["param", str(cap_file), "-o", str(uv), "-q"])
+    capsys.readouterr()
+    assert main(["metrics", str(cap_file), "--uv", str(uv), "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["folds"] == 0 and s["boundary_radius_min"] == pytest.approx(1.0)
+
+
+def test_mesh_error_is_one_line_exit_1(tmp_path, annulus, capsys):
+    path = tmp_path / "ring.obj"
+    write_mesh(path, annulus)
+    out = tmp_path / "x.obj"
+    assert main(["param", str(path), "-o", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("bemap param: error: expected one boundary loop, found 2")
+    assert "Traceback" not in err and err.count("\n") == 1
+    assert not out.exists()
+
+
+def test_debug_shows_the_traceback(tmp_path, annulus):
+    path = tmp_path / "ring.obj"
+    write_mesh(path, annulus)
+    from bemap.errors import MultipleBoundariesError
+
+    with pytest.raises(MultipleBoundariesError):
+        main(["--debug", "param", str(path), "-o", str(tmp_path / "x.obj")])
+
+
+@pytest.mark.parametrize("argv", [
+    ["param"],
+    ["param", "a.ply", "-o", "b.obj", "--beta", "2"],
+    ["param", "a.ply", "-o", "b.obj", "--method", "tutte"],
+    ["nope"],
+])
+def test_usage_errors_exit_2(argv, capsys):
+    assert main(argv) == 2
+
+
+def test_unknown_output_suffix_and_missing_file(tmp_path, cap_file, capsys):
+    assert main(["param", str(cap_file), "-o", str(tmp_path / "x.txt")]) == 1
+    assert "suffix picks the format" in capsys.readouterr().err
+    assert main(["param", str(tmp_path / "none.ply"), "-o", str(tmp_path / "x.obj")]) == 1
+    assert "no such file" in capsys.readouterr().err
+
+
+def test_unreferenced_needs_the_explicit_flag(tmp_path, capsys):
+    mesh = bumpy_cap(5)
+    from bemap.mesh import TriMesh
+
+    V = np.vstack([mesh.vertices, [[9, 9, 9]]])
+    path = tmp_path / "u.obj"
+    write_mesh(path, TriMesh(V, mesh.faces))
+    assert main(["param", str(path), "-o", str(tmp_path / "x.npy")]) == 1
+    assert "--remove-unreferenced" in capsys.readouterr().err
+    assert main(["param", str(path), "-o", str(tmp_path / "x.npy"), "--remove-unreferenced",
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["removed_unreferenced"] == 1
+
+
+def test_demo(tmp_path, capsys):
+    assert main(["demo", "-o", str(tmp_path), "--rings", "12"]) == 0
+    names = {p.name for p in tmp_path.iterdir()}
+    assert {"relief.ply", "relief_balanced.obj", "relief_maps.png", "report.json"} <= names
+    rows = json.loads((tmp_path / "report.json").read_text())
+    assert rows["balanced"]["folds"] == 0
+    assert rows["equiareal"]["area_sd"] < rows["balanced"]["area_sd"] < rows["conformal"]["area_sd"]

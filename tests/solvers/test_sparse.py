@@ -1,0 +1,53 @@
+"""Every available backend solves like a dense solve, and refactors on new values."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bemap.errors import SolverError
+from bemap.solvers import SPDPattern, available_backends
+
+
+def _spd(k: int, rng: np.random.Generator):
+    off = np.full(k - 1, -1.0)
+    A = np.diag(np.full(k, 4.0)) + np.diag(off, 1) + np.diag(off, -1)
+    A[0, k - 1] = A[k - 1, 0] = -0.5
+    A += np.diag(rng.uniform(0, 1, k))
+    r, c = np.nonzero(np.triu(A))
+    return A, r, c
+
+
+@pytest.mark.parametrize("backend", available_backends())
+def test_solves_and_refactors(backend):
+    rng = np.random.default_rng(1)
+    A, r, c = _spd(40, rng)
+    pat = SPDPattern(40, r, c, backend=backend)
+    B = rng.normal(size=(40, 2))
+    pat.factor(A[r, c])
+    assert np.allclose(pat.solve(B), np.linalg.solve(A, B))
+    A2 = A + np.diag(rng.uniform(0, 3, 40))
+    pat.factor(A2[r, c])
+    assert np.allclose(pat.solve(B[:, 0]), np.linalg.solve(A2, B[:, 0]))
+    assert pat.factorizations == 2
+
+
+@pytest.mark.parametrize("backend", available_backends())
+def test_rejects_non_finite(backend):
+    A, r, c = _spd(5, np.random.default_rng(0))
+    pat = SPDPattern(5, r, c, backend=backend)
+    vals = A[r, c]
+    vals[0] = np.nan
+    with pytest.raises(SolverError, match="non-finite"):
+        pat.factor(vals)
+
+
+def test_unknown_backend():
+    with pytest.raises(ValueError, match="backend must be one of"):
+        SPDPattern(1, np.array([0]), np.array([0]), backend="magic")
+
+
+def test_solve_before_factor():
+    pat = SPDPattern(1, np.array([0]), np.array([0]), backend="scipy")
+    with pytest.raises(SolverError, match="before factor"):
+        pat.solve(np.ones(1))
