@@ -176,11 +176,10 @@ def test_monotone_boundary_fixes_back_steps():
     t = 2 * np.pi * np.arange(B.size) / B.size
     t[[5, 6]] = t[[6, 5]]  # a back-step
     t[20] = t[17]
-    fb = np.column_stack([np.cos(t), np.sin(t)])
-    out, moved = _monotone_boundary(mesh, B, fb)
-    theta = np.unwrap(np.arctan2(out[:, 1], out[:, 0]))
+    out, moved = _monotone_boundary(mesh, B, np.exp(1j * t))
+    theta = np.unwrap(np.angle(out))
     assert moved >= 2
     assert (np.diff(theta) > 0).all() and theta[-1] - theta[0] < 2 * np.pi
     t0 = 2 * np.pi * np.arange(B.size) / B.size
-    _, none_moved = _monotone_boundary(mesh, B, np.column_stack([np.cos(t0), np.sin(t0)]))
+    _, none_moved = _monotone_boundary(mesh, B, np.exp(1j * t0))
     assert none_moved == 0

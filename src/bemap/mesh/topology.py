@@ -89,8 +89,10 @@ def vertex_fan_counts(mesh: TriMesh) -> IndexArray:
     G = sp.coo_array((np.ones(rows.size, dtype=np.int8), (rows, cols)), shape=(3 * m, 3 * m))
     _, labels = _cc(sp.csr_array(G), directed=False)
     corner_vertex = F.ravel()
-    pairs = np.unique(np.column_stack([corner_vertex, labels]), axis=0)
-    return np.bincount(pairs[:, 0], minlength=mesh.n_vertices).astype(np.int64)
+    # distinct (vertex, fan label) pairs; each fan lies at one vertex, so the label decides
+    first_vertex = np.zeros(labels.max() + 1, dtype=np.int64)
+    first_vertex[labels] = corner_vertex
+    return np.bincount(first_vertex, minlength=mesh.n_vertices).astype(np.int64)
 
 
 def boundary_loops(mesh: TriMesh) -> list[IndexArray]:

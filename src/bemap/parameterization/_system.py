@@ -1,5 +1,9 @@
 """The interior/boundary block systems shared by every disk map (private kernel).
 
+Maps are complex vectors ``z = u + i v`` here, as in the paper. Index arrays are
+stored contiguous and gathers use `np.take` (several times faster than fancy
+indexing of ``(n, 2)`` rows); the hot loop makes no BLAS calls, so MKL's
+PARDISO threads and OpenBLAS's threads never compete for the two cores.
 Inputs are validated by the public entry points (`require_disk`); this module
 trusts them.
 """
@@ -8,46 +12,53 @@ from __future__ import annotations
 
 import numpy as np
 
-from bemap._typing import FloatArray, IndexArray
+from bemap._typing import IndexArray
 from bemap.mesh.core import TriMesh
-from bemap.operators.laplacian import cotangent_weights, laplacian_frobenius_norm
+from bemap.operators.laplacian import cotangent_weights
 from bemap.solvers.sparse import SPDPattern
+
+ComplexArray = np.ndarray
+
+
+def _c(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.int64)
 
 
 class _Block:
-    """One principal block L[S, S] of an edge-weighted Laplacian, plus L[S, T] products."""
+    """One principal block L[S, S] of an edge-weighted Laplacian, plus its coupling L[S, T]."""
 
     def __init__(self, mesh: TriMesh, S: IndexArray, pos: IndexArray, in_s: np.ndarray,
                  backend: str) -> None:
         E = mesh.edges
         k = S.size
-        self.S = S
+        self.S = _c(S)
         inner = in_s[E[:, 0]] & in_s[E[:, 1]]
         cross = in_s[E[:, 0]] != in_s[E[:, 1]]
-        self.inner = np.flatnonzero(inner)
+        self.inner = _c(np.flatnonzero(inner))
         a, b = pos[E[inner, 0]], pos[E[inner, 1]]
         rows = np.concatenate([np.arange(k), np.minimum(a, b)])
         cols = np.concatenate([np.arange(k), np.maximum(a, b)])
         self.pattern = SPDPattern(k, rows, cols, backend=backend)
-        # coupling edges: local index in S, global index of the other end
-        self.cross = np.flatnonzero(cross)
+        self.cross = _c(np.flatnonzero(cross))
         Ec = E[cross]
         s_first = in_s[Ec[:, 0]]
-        self.cross_local = pos[np.where(s_first, Ec[:, 0], Ec[:, 1])]
-        self.cross_other = np.where(s_first, Ec[:, 1], Ec[:, 0])
+        self.cross_local = _c(pos[np.where(s_first, Ec[:, 0], Ec[:, 1])])
+        self.cross_other = _c(np.where(s_first, Ec[:, 1], Ec[:, 0]))
         self.k = k
+        self._factored: np.ndarray | None = None
 
-    def factor(self, w: FloatArray, degree: FloatArray) -> None:
-        self.pattern.factor(np.concatenate([degree[self.S], -w[self.inner]]))
+    def factor(self, w: np.ndarray, degree: np.ndarray) -> None:
+        if w is self._factored:  # same weights object: the factorization is current
+            return
+        self.pattern.factor(np.concatenate([np.take(degree, self.S), -np.take(w, self.inner)]))
+        self._factored = w
 
-    def solve_from(self, w: FloatArray, values: FloatArray) -> FloatArray:
-        """Solve ``L[S,S] x = -L[S,T] values[T]`` where `values` is (n, 2) global."""
-        wc = w[self.cross]
-        rhs = np.empty((self.k, 2))
-        for d in range(2):
-            rhs[:, d] = np.bincount(self.cross_local, wc * values[self.cross_other, d],
-                                    minlength=self.k)
-        return self.pattern.solve(rhs)
+    def solve_from(self, w: np.ndarray, z: ComplexArray) -> ComplexArray:
+        """Solve ``L[S,S] x = -L[S,T] z[T]`` for complex `z` (n,); one real solve per part."""
+        b = np.take(w, self.cross) * np.take(z, self.cross_other)
+        re = np.bincount(self.cross_local, b.real, minlength=self.k)
+        im = np.bincount(self.cross_local, b.imag, minlength=self.k)
+        return self.pattern.solve(re) + 1j * self.pattern.solve(im)
 
 
 class DiskSystem:
@@ -66,60 +77,82 @@ class DiskSystem:
     def __init__(self, mesh: TriMesh, boundary: IndexArray, *, backend: str = "auto") -> None:
         self.mesh = mesh
         n = mesh.n_vertices
-        self.B = np.asarray(boundary, dtype=np.int64)
+        self.n = n
+        self.B = _c(boundary)
         is_b = np.zeros(n, dtype=bool)
         is_b[self.B] = True
         self.is_b = is_b
-        self.I = np.flatnonzero(~is_b)
+        self.I = _c(np.flatnonzero(~is_b))
         pos = np.empty(n, dtype=np.int64)
         pos[self.I] = np.arange(self.I.size)
         pos[self.B] = np.arange(self.B.size)
         self.interior = _Block(mesh, self.I, pos, ~is_b, backend)
         self.boundary = _Block(mesh, self.B, pos, is_b, backend)
-        self.edges = mesh.edges
-        P = mesh.vertices[mesh.faces]
+        self.e0 = _c(mesh.edges[:, 0])
+        self.e1 = _c(mesh.edges[:, 1])
+        F = mesh.faces
+        self.f = [_c(F[:, c]) for c in range(3)]
+        P = mesh.vertices[F]
         self.double_area = np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1)
-        self.corner_edge = np.roll(mesh.halfedge_edges.reshape(-1, 3), -1, axis=1).ravel()
+        self.inv4area = 1.0 / (2.0 * self.double_area)  # corner weight = dot / (4 |tau|)
+        # corner c is opposite the edge of halfedge (c + 1) % 3
+        he = mesh.halfedge_edges.reshape(-1, 3)
+        self.corner_edge = [_c(he[:, (c + 1) % 3]) for c in range(3)]
+        self.n_edges = len(mesh.edges)
         self.w_d = cotangent_weights(mesh)
-        self.norm_d = laplacian_frobenius_norm(mesh, self.w_d)
+        self.norm_d = self.norm(self.w_d)
+        self.w_d_normed = self.w_d / self.norm_d  # L_0: one array, so it is factored once
         self.backend = self.interior.pattern.backend
 
     @property
     def factorizations(self) -> int:
         return self.interior.pattern.factorizations + self.boundary.pattern.factorizations
 
-    def degree(self, w: FloatArray) -> FloatArray:
-        E = self.edges
-        n = self.mesh.n_vertices
-        return np.bincount(E[:, 0], w, n) + np.bincount(E[:, 1], w, n)
+    def degree(self, w: np.ndarray) -> np.ndarray:
+        return (np.bincount(self.e0, w, self.n) + np.bincount(self.e1, w, self.n))
 
-    def stretch_weights(self, uv: FloatArray) -> FloatArray:
-        F = self.mesh.faces
-        P = uv[F]
-        a = np.roll(P, -1, axis=1) - P
-        b = np.roll(P, -2, axis=1) - P
-        dots = np.einsum("fcd,fcd->fc", a, b) / (2.0 * self.double_area)[:, None]
-        return np.bincount(self.corner_edge, dots.ravel(), minlength=len(self.edges))
-
-    def norm(self, w: FloatArray) -> float:
-        d = self.degree(w)
-        return float(np.sqrt(2.0 * np.dot(w, w) + np.dot(d, d)))
-
-    def edge_energy(self, w: FloatArray, uv: FloatArray) -> float:
-        D = uv[self.edges[:, 0]] - uv[self.edges[:, 1]]
-        return 0.5 * float(np.dot(w, np.einsum("ed,ed->e", D, D)))
-
-    def solve_interior(self, w: FloatArray, uv: FloatArray, *, factor: bool = True) -> FloatArray:
-        """Return a copy of `uv` with the interior replaced by the harmonic extension."""
-        if factor:
-            self.interior.factor(w, self.degree(w))
-        out = uv.copy()
-        out[self.I] = self.interior.solve_from(w, uv)
+    def stretch_weights(self, z: ComplexArray) -> np.ndarray:
+        """(e,) weights of L_S(f) (2.2): a corner adds its image edge-vector dot / (4 |tau|)."""
+        p0, p1, p2 = (np.take(z, f) for f in self.f)
+        a, b, c = p1 - p0, p2 - p1, p0 - p2   # edge vectors opposite corners 2, 0, 1
+        s = self.inv4area
+        d0 = -(a.real * c.real + a.imag * c.imag) * s   # corner 0: (p1-p0).(p2-p0)
+        d1 = -(a.real * b.real + a.imag * b.imag) * s   # corner 1: (p2-p1).(p0-p1)
+        d2 = -(b.real * c.real + b.imag * c.imag) * s   # corner 2: (p0-p2).(p1-p2)
+        out = np.bincount(self.corner_edge[0], d0, self.n_edges)
+        out += np.bincount(self.corner_edge[1], d1, self.n_edges)
+        out += np.bincount(self.corner_edge[2], d2, self.n_edges)
         return out
 
-    def solve_boundary(self, w: FloatArray, values: FloatArray, *,
-                       factor: bool = True) -> FloatArray:
-        """(b, 2) solution of ``L_BB x = -L_BI values_I``."""
-        if factor:
+    def norm(self, w: np.ndarray) -> float:
+        d = self.degree(w)
+        return float(np.sqrt(2.0 * np.einsum("e,e->", w, w) + np.einsum("i,i->", d, d)))
+
+    def edge_sq(self, z: ComplexArray) -> np.ndarray:
+        """(e,) squared edge lengths |z_i - z_j|^2 in the image."""
+        d = np.take(z, self.e0) - np.take(z, self.e1)
+        return d.real * d.real + d.imag * d.imag
+
+    def solve_interior(self, w: np.ndarray, z: ComplexArray, *, factor: bool = True
+                       ) -> ComplexArray:
+        """Return a copy of `z` with the interior replaced by the harmonic extension."""
+        if factor and w is not self.interior._factored:
+            self.interior.factor(w, self.degree(w))
+        out = z.copy()
+        out[self.I] = self.interior.solve_from(w, z)
+        return out
+
+    def solve_boundary(self, w: np.ndarray, z: ComplexArray, *, factor: bool = True
+                       ) -> ComplexArray:
+        """(b,) solution of ``L_BB x = -L_BI z_I``."""
+        if factor and w is not self.boundary._factored:
             self.boundary.factor(w, self.degree(w))
-        return self.boundary.solve_from(w, values)
+        return self.boundary.solve_from(w, z)
+
+
+def to_complex(uv: np.ndarray) -> ComplexArray:
+    return np.ascontiguousarray(uv[:, 0]) + 1j * np.ascontiguousarray(uv[:, 1])
+
+
+def to_uv(z: ComplexArray) -> np.ndarray:
+    return np.column_stack([z.real, z.imag])

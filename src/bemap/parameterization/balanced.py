@@ -34,7 +34,7 @@ from bemap.mesh.checks import require_disk, require_well_conditioned
 from bemap.mesh.core import TriMesh
 from bemap.operators.geometry import signed_areas
 from bemap.parameterization._registry import DiskMap, GEvaluation, register_method
-from bemap.parameterization._system import DiskSystem
+from bemap.parameterization._system import DiskSystem, to_uv
 from bemap.solvers.sparse import SPDPattern
 
 __all__ = [
@@ -97,12 +97,13 @@ def _dipole_rhs(mesh: TriMesh, face: int) -> FloatArray:
     return rhs
 
 
-def _normalise_boundary(fb: FloatArray) -> FloatArray:
-    fb = fb - fb.mean(axis=0)
-    r = np.linalg.norm(fb, axis=1)
+def _normalise_boundary(zb: np.ndarray) -> np.ndarray:
+    """Centralise, then project each boundary point radially onto the unit circle."""
+    zb = zb - zb.mean()
+    r = np.abs(zb)
     if not np.all(r > 0):
         raise SolverError("a boundary vertex landed on the centre during normalisation")
-    return fb / r[:, None]
+    return zb / r
 
 
 def initial_disk_map(mesh: TriMesh, system: DiskSystem, *, mass_centre: str = "vertex",
@@ -113,8 +114,13 @@ def initial_disk_map(mesh: TriMesh, system: DiskSystem, *, mass_centre: str = "v
     The result is conjugated when its total signed area is negative ((2.5) maps the
     boundary like 1/z).
     """
+    return to_uv(_initial(mesh, system, mass_centre=mass_centre, boundary_init=boundary_init))
+
+
+def _initial(mesh: TriMesh, system: DiskSystem, *, mass_centre: str,
+             boundary_init: str) -> np.ndarray:
     B = system.B
-    uv = np.zeros((mesh.n_vertices, 2))
+    z = np.zeros(mesh.n_vertices, dtype=np.complex128)
     if boundary_init == "dipole":
         face = _mass_centre_face(mesh, mass_centre)
         rhs = _dipole_rhs(mesh, face)
@@ -128,45 +134,47 @@ def initial_disk_map(mesh: TriMesh, system: DiskSystem, *, mass_centre: str = "v
         cols = np.concatenate([np.arange(n - 1), E[inner, 1]])
         pat = SPDPattern(n - 1, rows, cols, backend=system.backend)
         pat.factor(np.concatenate([system.degree(system.w_d)[:-1], -system.w_d[inner]]))
-        full = np.zeros((n, 2))
-        full[:-1] = pat.solve(rhs[:-1])
-        uv[B] = _normalise_boundary(full[B])
+        full = np.zeros(n, dtype=np.complex128)
+        full[:-1] = pat.solve(rhs[:-1, 0]) + 1j * pat.solve(rhs[:-1, 1])
+        z[B] = _normalise_boundary(full[B])
     elif boundary_init == "arclength":
         V = mesh.vertices
         seg = np.linalg.norm(V[np.roll(B, -1)] - V[B], axis=1)
         t = 2.0 * np.pi * np.concatenate([[0.0], np.cumsum(seg)[:-1]]) / seg.sum()
-        uv[B] = np.column_stack([np.cos(t), np.sin(t)])
+        z[B] = np.exp(1j * t)
     else:
         raise ValueError(f"boundary_init must be 'dipole' or 'arclength', got {boundary_init!r}")
-    uv = system.solve_interior(system.w_d, uv)
-    if signed_areas(uv, mesh.faces).sum() < 0:
-        uv[:, 1] = -uv[:, 1]
-    return uv
+    z = system.solve_interior(system.w_d, z)
+    if signed_areas(to_uv(z), mesh.faces).sum() < 0:
+        z = np.conj(z)
+    return z
 
 
 class _Engine:
     """g(beta) evaluations on one mesh, sharing the factorization patterns."""
 
-    def __init__(self, system: DiskSystem, f0: FloatArray, *, max_iter: int,
+    def __init__(self, system: DiskSystem, f0: np.ndarray, *, max_iter: int,
                  callback: Callable[[GEvaluation], None] | None = None) -> None:
         self.sys = system
         self.callback = callback
         self.f0 = f0
         self.max_iter = max_iter
-        self.cache: dict[float, tuple[FloatArray, float, int, tuple[float, ...]]] = {}
+        self.cache: dict[float, tuple[np.ndarray, float, int, tuple[float, ...]]] = {}
         self.order: list[float] = []
 
-    def weights(self, beta: float, uv: FloatArray) -> tuple[FloatArray, float]:
+    def weights(self, beta: float, z: np.ndarray) -> tuple[np.ndarray, float]:
+        """Edge weights of L_beta(f) and E_beta(f), both at the map `z`."""
         s = self.sys
-        e_d = s.edge_energy(s.w_d, uv) / s.norm_d
+        sq = s.edge_sq(z)
+        e_d = 0.5 * float(np.einsum("e,e->", s.w_d, sq)) / s.norm_d
         if beta == 0.0:
-            return s.w_d / s.norm_d, e_d
-        ws = s.stretch_weights(uv)
+            return s.w_d_normed, e_d
+        ws = s.stretch_weights(z)
         ns = s.norm(ws)
-        w = (1.0 - beta) / s.norm_d * s.w_d + beta / ns * ws
-        return w, (1.0 - beta) * e_d + beta * s.edge_energy(ws, uv) / ns
+        w = ((1.0 - beta) / s.norm_d) * s.w_d + (beta / ns) * ws
+        return w, (1.0 - beta) * e_d + beta * 0.5 * float(np.einsum("e,e->", ws, sq)) / ns
 
-    def run(self, beta: float) -> tuple[FloatArray, float, int, tuple[float, ...]]:
+    def run(self, beta: float) -> tuple[np.ndarray, float, int, tuple[float, ...]]:
         if beta in self.cache:
             return self.cache[beta]
         s = self.sys
@@ -177,7 +185,7 @@ class _Engine:
         for _ in range(self.max_iter):
             g = np.zeros_like(f)
             fi = f[s.I]
-            g[s.I] = fi / np.maximum(np.einsum("id,id->i", fi, fi), 1e-300)[:, None]
+            g[s.I] = 1.0 / np.conj(fi)  # inversion in the unit circle, f / |f|^2
             new = f.copy()
             new[s.B] = _normalise_boundary(s.solve_boundary(w, g))
             new = s.solve_interior(w, new)
@@ -199,14 +207,14 @@ class _Engine:
                      for b in self.order)
 
 
-def _monotone_boundary(mesh: TriMesh, B: IndexArray, fb: FloatArray) -> tuple[FloatArray, int]:
+def _monotone_boundary(mesh: TriMesh, B: IndexArray, fb: np.ndarray) -> tuple[np.ndarray, int]:
     """Put the boundary points in cyclic order on the circle; return them and the count moved.
 
     Vertices whose angle is not between the running maximum before and the running
     minimum after them ("back-steps") are re-spaced by 3D arc length between their
     ordered neighbours. Falls back to arc length when the boundary does not wind once.
     """
-    theta = np.unwrap(np.arctan2(fb[:, 1], fb[:, 0]))
+    theta = np.unwrap(np.angle(fb))
     V = mesh.vertices
     seg = np.linalg.norm(V[np.roll(B, -1)] - V[B], axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg)])  # arc length, closing point at s[-1]
@@ -214,7 +222,7 @@ def _monotone_boundary(mesh: TriMesh, B: IndexArray, fb: FloatArray) -> tuple[Fl
     winding = (theta[-1] + np.angle(np.exp(1j * (theta[0] - theta[-1]))) - theta[0]) / (2 * np.pi)
     if abs(winding - 1.0) > 0.5:
         t = theta[0] + 2.0 * np.pi * s[:-1] / s[-1]
-        return np.column_stack([np.cos(t), np.sin(t)]), int(B.size)
+        return np.exp(1j * t), int(B.size)
     ext = np.concatenate([theta, [closing]])
     run_max = np.maximum.accumulate(ext)
     run_min = np.minimum.accumulate(ext[::-1])[::-1]
@@ -226,10 +234,10 @@ def _monotone_boundary(mesh: TriMesh, B: IndexArray, fb: FloatArray) -> tuple[Fl
         return fb, 0
     gi = np.flatnonzero(good)
     t = np.interp(s, s[gi], ext[gi])[:-1]
-    return np.column_stack([np.cos(t), np.sin(t)]), int((~good[:-1]).sum())
+    return np.exp(1j * t), int((~good[:-1]).sum())
 
 
-def _fold_free(system: DiskSystem, uv: FloatArray, w: FloatArray) -> tuple[FloatArray, dict]:
+def _fold_free(system: DiskSystem, z: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, dict]:
     """Fold-aware final step: clamp negative weights near folds until the map is fold-free.
 
     Each round clamps the weights of every edge within k rings of a folded face to
@@ -240,24 +248,24 @@ def _fold_free(system: DiskSystem, uv: FloatArray, w: FloatArray) -> tuple[Float
     """
     mesh = system.mesh
     F, E = mesh.faces, mesh.edges
-    info: dict[str, Any] = {"folds_before": count_folds(uv, F)}
-    fb, moved = _monotone_boundary(mesh, system.B, uv[system.B])
+    info: dict[str, Any] = {"folds_before": count_folds(to_uv(z), F)}
+    fb, moved = _monotone_boundary(mesh, system.B, z[system.B])
     info["boundary_reordered"] = moved
-    uv = uv.copy()
-    uv[system.B] = fb
+    z = z.copy()
+    z[system.B] = fb
     floor = 1e-3 * float(np.median(w[w > 0]))
-    folds = count_folds(uv, F) if moved else info["folds_before"]
+    folds = info["folds_before"]
     if moved:
-        uv = system.solve_interior(w, uv)
-        folds = count_folds(uv, F)
+        z = system.solve_interior(w, z)
+        folds = count_folds(to_uv(z), F)
     rounds, clamped = 0, 0
     rings = 1
     n = mesh.n_vertices
     while folds:
-        s = signed_areas(uv, F)
+        s = signed_areas(to_uv(z), F)
         bad_v = np.zeros(n, dtype=bool)
         bad_v[F[s * np.sign(s.sum()) <= 0].ravel()] = True
-        for _ in range(rings):  # grow by one ring of edges per pass (vectorised over edges)
+        for _ in range(rings):  # grow by one ring per pass (vectorised over edges)
             hit = bad_v[E[:, 0]] | bad_v[E[:, 1]]
             bad_v[E[hit].ravel()] = True
         hit = bad_v[E[:, 0]] | bad_v[E[:, 1]]
@@ -265,14 +273,14 @@ def _fold_free(system: DiskSystem, uv: FloatArray, w: FloatArray) -> tuple[Float
             hit[:] = True
         w = np.where(hit, np.maximum(w, floor), w)
         clamped = int(np.count_nonzero(w == floor))
-        uv = system.solve_interior(w, uv)
-        folds = count_folds(uv, F)
+        z = system.solve_interior(w, z)
+        folds = count_folds(to_uv(z), F)
         rounds += 1
         rings *= 2
         if rounds > 7:
             break
     info.update(rounds=rounds, clamped_edges=clamped, folds_after=folds)
-    return uv, info
+    return z, info
 
 
 def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol: float,
@@ -288,7 +296,7 @@ def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol:
             "them with --remove-ears (bemap.mesh.remove_ears) if they fold",
             NotWellConditionedWarning, stacklevel=3)
     system = DiskSystem(mesh, boundary, backend=backend)
-    f0 = initial_disk_map(mesh, system, mass_centre=mass_centre, boundary_init=boundary_init)
+    f0 = _initial(mesh, system, mass_centre=mass_centre, boundary_init=boundary_init)
     t1 = time.perf_counter()
     engine = _Engine(system, f0, max_iter=max_iter, callback=callback)
     info: dict[str, Any] = {"mode": "paper" if paper else "default",
@@ -304,7 +312,7 @@ def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol:
         if not 0.0 <= beta_v <= 1.0:
             raise ValueError(f"beta must be in [0, 1] or 'auto', got {beta!r}")
         engine.run(beta_v)
-    uv, E, iterations, energies = engine.run(beta_v)
+    z, E, iterations, energies = engine.run(beta_v)
     t2 = time.perf_counter()
     if beta == "auto" and (beta_v < _BOUND_TOL or beta_v > 1.0 - _BOUND_TOL):
         stops = [ev.iterations for ev in engine.evaluations()]
@@ -318,13 +326,13 @@ def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol:
         warnings.warn(msg, BetaAtBoundWarning, stacklevel=3)
     else:
         info["beta_at_bound"] = False
-    folds = count_folds(uv, mesh.faces)
+    folds = count_folds(to_uv(z), mesh.faces)
     info["folds_bem"] = folds
     if not paper and folds:
-        w, _ = engine.weights(beta_v, uv)
-        uv, repair = _fold_free(system, uv, w)
+        w, _ = engine.weights(beta_v, z)
+        z, repair = _fold_free(system, z, w)
         info["fold_repair"] = repair
-        _, E = engine.weights(beta_v, uv)
+        _, E = engine.weights(beta_v, z)
         folds = repair["folds_after"]
     if folds:
         warnings.warn(f"the {method} map has {folds} folded faces", FoldoverWarning,
@@ -332,7 +340,7 @@ def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol:
     t3 = time.perf_counter()
     info["factorizations"] = system.factorizations
     info["folds"] = folds
-    return DiskMap(mesh=mesh, uv=uv, boundary=boundary, method=method, beta=beta_v,
+    return DiskMap(mesh=mesh, uv=to_uv(z), boundary=boundary, method=method, beta=beta_v,
                    energy=float(E), iterations=iterations, energies=energies,
                    evaluations=engine.evaluations() if beta == "auto" else (),
                    seconds={"initial": t1 - t0, "search": t2 - t1, "fold_repair": t3 - t2,
