@@ -82,3 +82,18 @@ def test_non_disks_are_refused_with_one_line(folder, name, tmp_path, capsys):
     expected = "closed" if folder == "closed" else "expected one boundary loop"
     assert err.startswith("bemap param: error: ") and expected in err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("name", sorted(TABLE_4_1))
+def test_default_mode_agrees_with_paper_mode(name):
+    """The default's looser search tolerances keep beta* within 0.02, metrics within 2 %."""
+    mesh = read_mesh(shared_mesh(f"disk/{name}.ply"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        paper = balanced_disk_map(mesh, paper=True)
+        default = balanced_disk_map(mesh)
+    p, d = distortion_summary(mesh, paper.uv), distortion_summary(mesh, default.uv)
+    assert abs(default.beta - paper.beta) <= 0.02
+    assert d["angle_mean"] == pytest.approx(p["angle_mean"], rel=0.02)
+    assert d["area_sd"] == pytest.approx(p["area_sd"], rel=0.02)
+    assert d["folds"] == 0

@@ -155,8 +155,8 @@ def test_paper_mode_folds_on_a_scan_like_mesh_and_the_default_does_not():
     assert count_folds(paper.uv, mesh.faces) > 0
     default = _quiet(balanced_disk_map, mesh)
     assert count_folds(default.uv, mesh.faces) == 0
-    assert default.beta == paper.beta  # the search is the published one
-    assert default.info["fold_repair"]["folds_before"] == count_folds(paper.uv, mesh.faces)
+    assert abs(default.beta - paper.beta) < 0.02  # the published search, looser tolerances
+    assert default.info["fold_repair"]["folds_before"] > 0
 
 
 @settings(max_examples=8, deadline=None)

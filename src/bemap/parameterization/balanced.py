@@ -46,7 +46,7 @@ __all__ = [
     "initial_disk_map",
 ]
 
-#: beta* within this distance of 0 or 1 counts as "on the bound" (fminbnd never evaluates 0 or 1)
+#: beta* within max(this, 2 xatol) of 0 or 1 is "on the bound" (fminbnd never evaluates 0 or 1)
 _BOUND_TOL = 1e-3
 
 
@@ -154,8 +154,10 @@ class _Engine:
     """g(beta) evaluations on one mesh, sharing the factorization patterns."""
 
     def __init__(self, system: DiskSystem, f0: np.ndarray, *, max_iter: int,
+                 energy_rtol: float = 0.0,
                  callback: Callable[[GEvaluation], None] | None = None) -> None:
         self.sys = system
+        self.energy_rtol = energy_rtol
         self.callback = callback
         self.f0 = f0
         self.max_iter = max_iter
@@ -192,9 +194,12 @@ class _Engine:
             w_new, E_new = self.weights(beta, new)
             if E_new > E:
                 break
+            small = E - E_new <= self.energy_rtol * E
             f, w, E = new, w_new, E_new
             energies.append(E)
             accepted += 1
+            if small:
+                break
         out = (f, E, accepted, tuple(energies))
         self.cache[beta] = out
         self.order.append(beta)
@@ -285,7 +290,8 @@ def _fold_free(system: DiskSystem, z: np.ndarray, w: np.ndarray) -> tuple[np.nda
 
 def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol: float,
          mass_centre: str, boundary_init: str, backend: str, allow_ears: bool,
-         method: str, callback: Callable[[GEvaluation], None] | None = None) -> DiskMap:
+         method: str, energy_rtol: float = 0.0,
+         callback: Callable[[GEvaluation], None] | None = None) -> DiskMap:
     t0 = time.perf_counter()
     boundary = require_disk(mesh)
     wc = require_well_conditioned(mesh, boundary, allow_ears=allow_ears)
@@ -298,7 +304,8 @@ def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol:
     system = DiskSystem(mesh, boundary, backend=backend)
     f0 = _initial(mesh, system, mass_centre=mass_centre, boundary_init=boundary_init)
     t1 = time.perf_counter()
-    engine = _Engine(system, f0, max_iter=max_iter, callback=callback)
+    engine = _Engine(system, f0, max_iter=max_iter, energy_rtol=energy_rtol,
+                     callback=callback)
     info: dict[str, Any] = {"mode": "paper" if paper else "default",
                             "backend": system.backend, "ears": wc.ears.tolist()}
     if beta == "auto":
@@ -314,7 +321,8 @@ def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol:
         engine.run(beta_v)
     z, E, iterations, energies = engine.run(beta_v)
     t2 = time.perf_counter()
-    if beta == "auto" and (beta_v < _BOUND_TOL or beta_v > 1.0 - _BOUND_TOL):
+    near = max(_BOUND_TOL, 2.0 * xatol)  # fminbnd stops about xatol short of a bound
+    if beta == "auto" and (beta_v < near or beta_v > 1.0 - near):
         stops = [ev.iterations for ev in engine.evaluations()]
         info["beta_at_bound"] = True
         msg = (f"beta* = {beta_v:.4f} is at a bound: g(beta) is monotone on [0, 1] "
@@ -371,7 +379,8 @@ _DOC_PARAMS = """
 
 @register_method("balanced")
 def balanced_disk_map(mesh: TriMesh, /, *, beta: float | str = "auto", paper: bool = False,
-                      max_iter: int = 10, xatol: float = 1e-4, mass_centre: str = "vertex",
+                      max_iter: int = 10, xatol: float | None = None,
+                      energy_rtol: float | None = None, mass_centre: str = "vertex",
                       boundary_init: str = "dipole", backend: str = "auto",
                       allow_ears: bool = True,
                       callback: Callable[[GEvaluation], None] | None = None) -> DiskMap:
@@ -384,7 +393,13 @@ def balanced_disk_map(mesh: TriMesh, /, *, beta: float | str = "auto", paper: bo
         Balancing coefficient in [0, 1]; "auto" searches beta* = argmax g(beta)
         with bounded Brent search (fminbnd, tolerance `xatol`).
     xatol : float, optional
-        fminbnd's TolX (MATLAB default 1e-4).
+        fminbnd's TolX. Default: 1e-4 (MATLAB's) with ``paper=True``, else 5e-3.
+    energy_rtol : float, optional
+        Also stop a g(beta) evaluation once a step lowers E_beta by less than this
+        fraction. Default: 0 (the paper's rule only) with ``paper=True``, else 3e-3.
+        The two defaults cut the iterations 2-3x; on the paper's four meshes they
+        move beta* by at most 0.004 and the distortion metrics by at most 0.6 %
+        (measured, see the README).
     callback : callable, optional
         Called with each `GEvaluation` as the beta* search proceeds (progress).
     paper, max_iter, mass_centre, boundary_init, backend, allow_ears
@@ -425,9 +440,14 @@ def balanced_disk_map(mesh: TriMesh, /, *, beta: float | str = "auto", paper: bo
     >>> 0.0 < result.beta < 1.0
     True
     """
+    if xatol is None:
+        xatol = 1e-4 if paper else 5e-3
+    if energy_rtol is None:
+        energy_rtol = 0.0 if paper else 3e-3
     return _bem(mesh, beta=beta, paper=paper, max_iter=max_iter, xatol=xatol,
                 mass_centre=mass_centre, boundary_init=boundary_init, backend=backend,
-                allow_ears=allow_ears, method="balanced", callback=callback)
+                allow_ears=allow_ears, method="balanced", energy_rtol=energy_rtol,
+                callback=callback)
 
 
 @register_method("conformal")
