@@ -49,11 +49,13 @@ t0 = time.perf_counter()
 bnd = igl.boundary_loop(F)
 uv = igl.harmonic(V, F, bnd, igl.map_vertices_to_circle(V, bnd), 1)
 t1 = time.perf_counter()
+# ARAP's rest state is the surface metric: start from the harmonic map scaled to its area
+uv0 = uv * np.sqrt(0.5 * igl.doublearea(V, F).sum() / np.pi)
 data = igl.ARAPData()
 data.with_dynamics = True  # libigl's ARAP parameterization: free boundary, no constraints
 data.max_iter = 10
 igl.arap_precomputation(V, F, 2, np.zeros(0, dtype=np.int64), data)
-uva = igl.arap_solve(np.zeros((0, 0)), data, uv)
+uva = igl.arap_solve(np.zeros((0, 0)), data, uv0)
 t2 = time.perf_counter()
 with warnings.catch_warnings():
     warnings.simplefilter("ignore")

@@ -15,7 +15,11 @@ Backends, in order of preference for ``backend="auto"``:
 from __future__ import annotations
 
 import ctypes
+import glob
 import importlib.util
+import os
+import site
+import sys
 from typing import Any
 
 import numpy as np
@@ -50,12 +54,31 @@ _PARDISO: list[Any] = []
 
 
 def _pardiso_function() -> Any:
-    """MKL's ``pardiso`` entry point, located once (pypardiso's lookup spawns processes)."""
-    if not _PARDISO:
-        import pypardiso  # imported lazily: loads MKL
+    """MKL's ``pardiso`` entry point, located once.
 
-        _PARDISO.append(pypardiso.PyPardisoSolver(mtype=2))
-    return _PARDISO[0]._mkl_pardiso
+    The MKL runtime that the ``mkl`` wheel (a dependency of ``pypardiso``) puts in
+    ``<prefix>/lib`` is loaded directly; pypardiso's own lookup runs
+    ``ctypes.util.find_library``, which spawns processes and costs 0.6 s per start.
+    """
+    if not _PARDISO:
+        lib = None
+        for prefix in dict.fromkeys([sys.prefix, sys.base_prefix, site.USER_BASE]):
+            for path in sorted(glob.glob(os.path.join(prefix, "lib", "libmkl_rt.so*")), key=len):
+                try:
+                    lib = ctypes.CDLL(path)
+                    break
+                except OSError:
+                    continue
+            if lib is not None:
+                break
+        if lib is None:
+            import pypardiso  # its own search (Windows, macOS, unusual layouts)
+
+            lib = pypardiso.PyPardisoSolver(mtype=2).libmkl
+        func = lib.pardiso
+        func.restype = None
+        _PARDISO.append(func)
+    return _PARDISO[0]
 
 
 class SPDPattern:
