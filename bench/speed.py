@@ -30,17 +30,31 @@ PAPER_SECONDS = {"chinese_lion": 3.17, "stanford_bunny_65k": 9.37, "human_brain"
 
 BEMAP = r"""
 import io, json, resource, sys, contextlib
+def peak_mib():
+    # VmHWM of this process image (ru_maxrss would carry the forking parent's high-water mark)
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
 from bemap.cli import main
 buf = io.StringIO()
 with contextlib.redirect_stdout(buf):
     rc = main(["param", sys.argv[1], "-o", sys.argv[2], "--json", "-q"] + sys.argv[3:])
 rep = json.loads(buf.getvalue())
-rep["peak_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+rep["peak_mib"] = peak_mib()
 print(json.dumps(rep))
 """
 
 IGL = r"""
 import json, resource, sys, time, warnings
+def peak_mib():
+    # VmHWM of this process image (ru_maxrss would carry the forking parent's high-water mark)
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
 import numpy as np, igl
 from bemap import read_mesh, distortion_summary
 mesh = read_mesh(sys.argv[1])
@@ -63,7 +77,7 @@ with warnings.catch_warnings():
     sa = distortion_summary(mesh, uva)
 print(json.dumps({"harmonic_s": t1 - t0, "arap_s": t2 - t1, "harmonic": sh, "arap": sa,
                   "arap_iterations": 10,
-                  "peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+                  "peak_mib": peak_mib()}))
 """
 
 

@@ -39,10 +39,14 @@ with warnings.catch_warnings():
         r = balanced_disk_map(mesh, paper=paper)
         secs.append(r.seconds["total"])
 s = distortion_summary(mesh, r.uv)
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+for line in open("/proc/self/status"):  # VmHWM: this image only, not the forking parent's
+    if line.startswith("VmHWM:"):
+        peak = int(line.split()[1]) / 1024
 print(json.dumps({"beta": r.beta, "energy": r.energy, "seconds": statistics.median(secs),
                   "all_seconds": secs, "evaluations": len(r.evaluations),
                   "factorizations": r.info["factorizations"] // repeats,
-                  "peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, **s}))
+                  "peak_mib": peak, **s}))
 """
 
 

@@ -141,7 +141,7 @@ class SPDPattern:
         self._pt = np.zeros(64, dtype=np.int64)
         iparm = np.zeros(64, dtype=np.int32)
         iparm[0] = 1    # non-default iparm
-        iparm[1] = 2    # METIS nested dissection
+        iparm[1] = 3    # parallel METIS nested dissection (analysis 0.45 s vs 0.70 s at 420k)
         iparm[7] = 0    # no iterative refinement requested
         iparm[9] = 8    # pivot perturbation 1e-8
         iparm[23] = 1   # two-level parallel factorization (measured 12 % faster on 2 cores)
