@@ -104,11 +104,12 @@ def require_manifold(mesh: TriMesh, *, area_tol: float = 1e-12) -> None:
             f"{many.size} edges with more, first: {E[:3].tolist()}; split the mesh there",
             edges=E)
     H = mesh.halfedges
-    code = H[:, 0] * np.int64(mesh.n_vertices) + H[:, 1]
-    uniq, counts = np.unique(code, return_counts=True)
-    if (counts > 1).any():
-        c = uniq[counts > 1]
-        E = np.column_stack([c // mesh.n_vertices, c % mesh.n_vertices])
+    # on a manifold edge with two faces, exactly one halfedge runs from the smaller index
+    forward = np.bincount(mesh.halfedge_edges, weights=H[:, 0] < H[:, 1],
+                          minlength=len(mesh.edges))
+    bad = (mesh.edge_face_counts == 2) & (forward != 1)
+    if bad.any():
+        E = mesh.edges[bad]
         raise OrientationError(
             f"expected consistently oriented faces, found {len(E)} edges traversed twice in "
             f"the same direction, first: {E[:3].tolist()}; reorient the faces (the surface "
@@ -165,10 +166,10 @@ def require_disk(mesh: TriMesh, *, area_tol: float = 1e-12) -> IndexArray:
             "expected an open surface, found a closed one (no boundary loop); cut it open "
             "before disk parameterization")
     if len(loops) > 1:
-        sizes = [len(loop) for loop in loops]
+        loop_sizes = [len(loop) for loop in loops]
         raise MultipleBoundariesError(
-            f"expected one boundary loop, found {len(loops)} with {sizes[:8]} vertices; fill "
-            "the holes (--fill-holes, bemap.mesh.fill_holes) or cut the mesh to a disk",
+            f"expected one boundary loop, found {len(loops)} with {loop_sizes[:8]} vertices; "
+            "fill the holes or cut the mesh to a disk first",
             loops=loops)
     chi = mesh.euler_characteristic
     if chi != 1:

@@ -123,14 +123,25 @@ class TriMesh:
         return _frozen(np.stack([F, np.roll(F, -1, axis=1)], axis=-1).reshape(-1, 2))
 
     @cached_property
-    def _edge_data(self) -> tuple[IndexArray, IndexArray, IndexArray]:
+    def _edge_data(self) -> tuple[IndexArray, IndexArray, IndexArray, IndexArray]:
         H = self.halfedges
-        key = np.sort(H, axis=1)
         n = np.int64(self.n_vertices)
-        code = key[:, 0] * n + key[:, 1]
-        uniq, inverse, counts = np.unique(code, return_inverse=True, return_counts=True)
+        code = np.minimum(H[:, 0], H[:, 1]) * n + np.maximum(H[:, 0], H[:, 1])
+        order = np.argsort(code, kind="stable")  # one sort serves edges, twins and counts
+        sc = code[order]
+        start = np.concatenate([[True], sc[1:] != sc[:-1]])
+        uniq = sc[start]
+        inverse = np.empty(len(code), dtype=np.int64)
+        inverse[order] = np.cumsum(start) - 1
+        counts = np.diff(np.append(np.flatnonzero(start), len(code)))
         edges = np.column_stack([uniq // n, uniq % n]).astype(np.int64)
-        return _frozen(edges), _frozen(inverse.astype(np.int64)), _frozen(counts.astype(np.int64))
+        return (_frozen(edges), _frozen(inverse), _frozen(counts.astype(np.int64)),
+                _frozen(order.astype(np.int64)))
+
+    @cached_property
+    def halfedge_order(self) -> IndexArray:
+        """(3m,) halfedges sorted by edge (stable): the halfedges of one edge are adjacent."""
+        return self._edge_data[3]
 
     @cached_property
     def edges(self) -> IndexArray:

@@ -73,8 +73,8 @@ def vertex_fan_counts(mesh: TriMesh) -> IndexArray:
     he_edge = mesh.halfedge_edges  # (3m,), halfedge 3f+c goes F[f,c] -> F[f,c+1]
     he_face = np.repeat(np.arange(m), 3)
     he_corner = np.tile(np.arange(3), m)
-    # sort halfedges by edge, link consecutive halfedges of the same edge
-    order = np.argsort(he_edge, kind="stable")
+    # halfedges sorted by edge: link consecutive halfedges of the same edge
+    order = mesh.halfedge_order
     same = he_edge[order[1:]] == he_edge[order[:-1]]
     a, b = order[:-1][same], order[1:][same]
     # corner nodes: 3f + c at vertex F[f, c]. halfedge h = (f, c) joins corners c and c+1 of f.

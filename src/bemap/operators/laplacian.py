@@ -37,8 +37,8 @@ def _corner_edge(mesh: TriMesh) -> IndexArray:
 
 
 def _scatter(mesh: TriMesh, corner_values: FloatArray) -> FloatArray:
-    return np.bincount(_corner_edge(mesh).ravel(), weights=corner_values.ravel(),
-                       minlength=len(mesh.edges))
+    return np.asarray(np.bincount(_corner_edge(mesh).ravel(), weights=corner_values.ravel(),
+                                  minlength=len(mesh.edges)), dtype=np.float64)
 
 
 def _double_areas(mesh: TriMesh) -> FloatArray:

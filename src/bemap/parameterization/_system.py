@@ -56,8 +56,8 @@ class _Block:
     def solve_from(self, w: np.ndarray, z: ComplexArray) -> ComplexArray:
         """Solve ``L[S,S] x = -L[S,T] z[T]`` for complex `z` (n,); one real solve per part."""
         b = np.take(w, self.cross) * np.take(z, self.cross_other)
-        re = np.bincount(self.cross_local, b.real, minlength=self.k)
-        im = np.bincount(self.cross_local, b.imag, minlength=self.k)
+        re = np.asarray(np.bincount(self.cross_local, b.real, minlength=self.k), np.float64)
+        im = np.asarray(np.bincount(self.cross_local, b.imag, minlength=self.k), np.float64)
         return self.pattern.solve(re) + 1j * self.pattern.solve(im)
 
 

@@ -510,4 +510,4 @@ def equiareal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int =
 
 
 for _f in (conformal_disk_map, equiareal_disk_map):
-    _f.__doc__ = _f.__doc__.replace("{params}", _DOC_PARAMS.strip("\n").lstrip())
+    _f.__doc__ = (_f.__doc__ or "").replace("{params}", _DOC_PARAMS.strip("\n").lstrip())

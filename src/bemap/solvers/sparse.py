@@ -62,7 +62,7 @@ def _pardiso_function() -> Any:
     """
     if not _PARDISO:
         lib = None
-        for prefix in dict.fromkeys([sys.prefix, sys.base_prefix, site.USER_BASE]):
+        for prefix in dict.fromkeys([sys.prefix, sys.base_prefix, site.USER_BASE or sys.prefix]):
             for path in sorted(glob.glob(os.path.join(prefix, "lib", "libmkl_rt.so*")), key=len):
                 try:
                     lib = ctypes.CDLL(path)
