@@ -97,3 +97,17 @@ def test_default_mode_agrees_with_paper_mode(name):
     assert d["angle_mean"] == pytest.approx(p["angle_mean"], rel=0.02)
     assert d["area_sd"] == pytest.approx(p["area_sd"], rel=0.02)
     assert d["folds"] == 0
+
+
+@pytest.mark.parametrize("folder, name", [(f, n) for f in ("holes", "faces_sfm", "faces_ict")
+                                          for n in _names(f)])
+def test_fill_holes_makes_every_holed_mesh_a_fold_free_disk(folder, name, tmp_path, capsys):
+    import json
+
+    path = shared_mesh(f"{folder}/{name}")
+    out = tmp_path / "uv.npy"
+    assert main(["param", str(path), "-o", str(out), "--fill-holes", "--json", "-q"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    mesh = read_mesh(path)
+    assert report["folds"] == 0 and report["n_vertices"] == mesh.n_vertices
+    assert report["added_vertices"] > 0 and len(report["filled_loops"]) >= 1

@@ -34,8 +34,10 @@ from bemap.errors import (
 )
 from bemap.io import read_mesh, read_uv, write_map, write_mesh
 from bemap.mesh import (
+    FilledMesh,
     TriMesh,
     boundary_loops,
+    fill_holes,
     is_disk,
     remove_ears,
     remove_unreferenced,
@@ -69,6 +71,7 @@ __all__ = [
     "ConvergenceError",
     "DegenerateMeshError",
     "DiskMap",
+    "FilledMesh",
     "FoldoverWarning",
     "InvalidMeshArrayError",
     "MeshError",
@@ -92,6 +95,7 @@ __all__ = [
     "cotangent_laplacian",
     "distortion_summary",
     "equiareal_disk_map",
+    "fill_holes",
     "folded_faces",
     "is_disk",
     "parameterize_disk",

@@ -114,3 +114,22 @@ def test_demo(tmp_path, capsys):
     rows = json.loads((tmp_path / "report.json").read_text())
     assert rows["balanced"]["folds"] == 0
     assert rows["equiareal"]["area_sd"] < rows["balanced"]["area_sd"] < rows["conformal"]["area_sd"]
+
+
+def test_fill_holes_writes_the_input_vertices_by_default(tmp_path, capsys):
+    from bemap.mesh import TriMesh, remove_unreferenced
+
+    disk = bumpy_cap(8)
+    holed = remove_unreferenced(TriMesh(disk.vertices, disk.faces[~(disk.faces == 0).any(1)]))
+    path = tmp_path / "holed.ply"
+    write_mesh(path, holed.mesh)
+    assert main(["param", str(path), "-o", str(tmp_path / "x.npy")]) == 1
+    assert "--fill-holes" in capsys.readouterr().err
+    assert main(["param", str(path), "-o", str(tmp_path / "x.npy"), "--fill-holes", "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["n_vertices"] == holed.mesh.n_vertices and rep["added_vertices"] > 0
+    assert np.load(tmp_path / "x.npy").shape == (holed.mesh.n_vertices, 2)
+    assert main(["param", str(path), "-o", str(tmp_path / "y.npy"), "--fill-holes",
+                 "--keep-filled", "-q"]) == 0
+    assert len(np.load(tmp_path / "y.npy")) == holed.mesh.n_vertices + rep["added_vertices"]
+    assert main(["param", str(path), "-o", str(tmp_path / "z.npy"), "--keep-filled"]) == 2

@@ -11,6 +11,7 @@ import sys
 import warnings
 
 from bemap.cli import _demo, _metrics, _param
+from bemap.cli._common import UsageError
 from bemap.errors import BemapError
 
 __all__ = ["main"]
@@ -52,6 +53,9 @@ def main(argv: list[str] | None = None) -> int:
                 raise
             print(f"bemap {args.command}: error: {exc}", file=sys.stderr)
             return 1
+        except UsageError as exc:
+            print(f"bemap {args.command}: usage error: {exc}", file=sys.stderr)
+            return 2
         except KeyboardInterrupt:
             print(f"bemap {args.command}: interrupted", file=sys.stderr)
             return 130

@@ -12,6 +12,7 @@ import numpy as np
 
 from bemap.errors import MeshIOError
 from bemap.mesh.core import TriMesh
+from bemap.mesh.fill import fill_holes
 from bemap.mesh.repair import remove_ears, remove_unreferenced
 
 
@@ -30,6 +31,13 @@ def beta_arg(text: str) -> float | str:
 
 
 def add_repair_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--fill-holes", action="store_true",
+                   help="close every boundary loop but the outer one with faired patches")
+    p.add_argument("--outer-vertex", type=int, metavar="V",
+                   help="with --fill-holes: keep the loop through vertex V (default: longest)")
+    p.add_argument("--keep-filled", action="store_true",
+                   help="with --fill-holes: write the patches too (default: the input's "
+                        "vertices and faces only)")
     p.add_argument("--remove-unreferenced", action="store_true",
                    help="drop vertices that belong to no face (else they are an error)")
     p.add_argument("--remove-ears", action="store_true",
@@ -48,7 +56,21 @@ def apply_repairs(mesh: TriMesh, args: argparse.Namespace, log: Progress) -> tup
         info["removed_ear_faces"] = mesh.n_faces - r.mesh.n_faces
         log(f"removed {info['removed_ear_faces']} ear faces")
         mesh = r.mesh
+    if args.fill_holes:
+        filled = fill_holes(mesh, outer_vertex=args.outer_vertex)
+        info["filled_loops"] = [len(lp) for lp in filled.filled_loops]
+        info["added_vertices"] = int(filled.added_vertices.size)
+        info["added_faces"] = int(filled.added_faces.size)
+        log(f"filled {len(filled.filled_loops)} holes with {info['added_vertices']} vertices")
+        info["_filled"] = filled
+        mesh = filled.mesh
+    elif args.outer_vertex is not None or args.keep_filled:
+        raise UsageError("--outer-vertex and --keep-filled need --fill-holes")
     return mesh, info
+
+
+class UsageError(Exception):
+    """A wrong combination of command-line options (exit code 2)."""
 
 
 class Progress:

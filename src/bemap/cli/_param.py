@@ -15,6 +15,7 @@ from bemap.cli._common import (
     emit_json,
 )
 from bemap.io import read_mesh, write_map
+from bemap.mesh.core import TriMesh
 from bemap.metrics.distortion import distortion_summary
 from bemap.parameterization import METHODS
 from bemap.parameterization._registry import DiskMap, GEvaluation
@@ -100,8 +101,14 @@ def run(args: argparse.Namespace) -> int:
         result = METHODS[args.method](mesh, **common)
     log(f"{result.method} map: beta = {result.beta:.4f}, E = {result.energy:.6g}, "
         f"{result.seconds['total']:.2f} s")
-    summary = distortion_summary(mesh, result.uv, boundary=result.boundary)
-    write_map(args.output, mesh, result.uv, flat=args.flat)
+    filled = repairs.pop("_filled", None)
+    out_mesh, out_uv = mesh, result.uv
+    if filled is not None and not args.keep_filled:  # the input's own vertices and faces
+        n0, m0 = filled.n_original_vertices, filled.n_original_faces
+        out_mesh = TriMesh(mesh.vertices[:n0], mesh.faces[:m0])
+        out_uv = result.uv[:n0]
+    summary = distortion_summary(out_mesh, out_uv, boundary=result.boundary)
+    write_map(args.output, out_mesh, out_uv, flat=args.flat)
     log(f"wrote {args.output}")
     if args.plot:
         from bemap.viz import plot_disk_maps
@@ -112,6 +119,7 @@ def run(args: argparse.Namespace) -> int:
         plot_disk_maps(args.plot, maps, title=f"{args.input}: {mesh.n_faces} faces")
         log(f"wrote {args.plot}")
     out = report(result, summary)
+    out["n_vertices"], out["n_faces"] = out_mesh.n_vertices, out_mesh.n_faces
     out.update(repairs)
     out["input"] = args.input
     out["output"] = args.output

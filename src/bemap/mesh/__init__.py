@@ -10,6 +10,7 @@ from bemap.mesh.checks import (
     well_conditioning,
 )
 from bemap.mesh.core import TriMesh
+from bemap.mesh.fill import FilledMesh, fill_holes, loop_lengths
 from bemap.mesh.repair import Repaired, remove_ears, remove_unreferenced
 from bemap.mesh.topology import (
     boundary_loops,
@@ -19,13 +20,16 @@ from bemap.mesh.topology import (
 )
 
 __all__ = [
+    "FilledMesh",
     "Repaired",
     "TriMesh",
     "WellConditioning",
     "boundary_loops",
     "connected_components",
+    "fill_holes",
     "find_degenerate_faces",
     "is_disk",
+    "loop_lengths",
     "remove_ears",
     "remove_unreferenced",
     "require_disk",

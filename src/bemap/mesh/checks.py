@@ -169,7 +169,7 @@ def require_disk(mesh: TriMesh, *, area_tol: float = 1e-12) -> IndexArray:
         loop_sizes = [len(loop) for loop in loops]
         raise MultipleBoundariesError(
             f"expected one boundary loop, found {len(loops)} with {loop_sizes[:8]} vertices; "
-            "fill the holes or cut the mesh to a disk first",
+            "fill the holes (--fill-holes, bemap.mesh.fill_holes) or cut the mesh to a disk",
             loops=loops)
     chi = mesh.euler_characteristic
     if chi != 1:
