@@ -69,8 +69,8 @@ def _strip(A: IndexArray, B: IndexArray) -> np.ndarray:
     """
     a, b = len(A), len(B)
     if b == 1:
-        i = np.arange(a)
-        return np.column_stack([A[(i + 1) % a], A[i], np.full(a, B[0])])
+        ia = np.arange(a)
+        return np.column_stack([A[(ia + 1) % a], A[ia], np.full(a, B[0])])
     keys = np.concatenate([(np.arange(a) + 1.0) / a, (np.arange(b) + 0.5) / b])
     order = np.argsort(keys, kind="stable")
     is_a = order < a
