@@ -1,4 +1,4 @@
-"""The ``bemap`` command line: ``bemap param | metrics | demo``.
+"""The ``bemap`` command line: ``bemap param | metrics | remesh | demo``.
 
 Exit codes: 0 success, 1 a mesh, solver or file error (one line, no traceback
 unless ``--debug``), 2 a usage error.
@@ -10,13 +10,13 @@ import argparse
 import sys
 import warnings
 
-from bemap.cli import _demo, _metrics, _param
+from bemap.cli import _demo, _metrics, _param, _remesh
 from bemap.cli._common import UsageError
 from bemap.errors import BemapError
 
 __all__ = ["main"]
 
-SUBCOMMANDS = {"param": _param, "metrics": _metrics, "demo": _demo}
+SUBCOMMANDS = {"param": _param, "metrics": _metrics, "remesh": _remesh, "demo": _demo}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -8,10 +8,11 @@ from collections.abc import Sequence
 import numpy as np
 
 from bemap.io import atomic_path
+from bemap.mesh.core import TriMesh
 from bemap.metrics.distortion import angle_distortion, area_ratios
 from bemap.parameterization._registry import DiskMap
 
-__all__ = ["plot_disk_maps"]
+__all__ = ["plot_disk_maps", "plot_remesh_histograms"]
 
 
 def _face_log_area(result: DiskMap) -> np.ndarray:
@@ -99,4 +100,55 @@ def plot_disk_maps(path: str | os.PathLike[str], maps: Sequence[DiskMap], *,
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+
+
+def plot_remesh_histograms(path: str | os.PathLike[str], meshes: dict[str, TriMesh], *,
+                           title: str | None = None) -> None:
+    """Write a PNG of corner-angle and face-area histograms (the paper's Fig. 5.1).
+
+    Parameters
+    ----------
+    path : str or path-like
+        Output ``.png``; written atomically.
+    meshes : dict of str to TriMesh
+        Label to mesh, e.g. the raw mesh and its remeshes for beta*, 0 and 1.
+    title : str, optional
+
+    Raises
+    ------
+    MeshIOError
+        If the folder is not writable.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    from bemap.metrics.distortion import triangle_quality
+    from bemap.operators.geometry import corner_angles, face_areas
+
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.2))
+    for label, m in meshes.items():
+        ang = np.degrees(corner_angles(m.vertices, m.faces)).ravel()
+        a = face_areas(m.vertices, m.faces)
+        _, qr = triangle_quality(m.vertices, m.faces)
+        ax[0].hist(ang, bins=90, range=(0, 180), histtype="step", density=True,
+                   label=f"{label} (SD {ang.std():.1f})")
+        ax[1].hist(a / a.mean(), bins=100, range=(0, 4), histtype="step", density=True,
+                   label=f"{label} (CV {a.std() / a.mean():.2f})")
+        ax[2].hist(qr, bins=100, range=(0, 1.2), histtype="step", density=True,
+                   label=f"{label} (mean {qr.mean():.3f})")
+    ax[0].axvline(60, color="k", lw=0.6)
+    ax[0].set_xlabel("corner angle (degrees)")
+    ax[1].set_xlabel("face area / mean face area")
+    ax[2].set_xlabel("triangle quality Q / mean edge length (0 = equilateral)")
+    for a_ in ax:
+        a_.legend(fontsize=8)
+        a_.set_ylabel("density")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100, format="png")
     plt.close(fig)
