@@ -15,6 +15,7 @@ __all__ = [
     "DegenerateMeshError",
     "FoldoverWarning",
     "InvalidMeshArrayError",
+    "LandmarkError",
     "MeshError",
     "MeshIOError",
     "MultipleBoundariesError",
@@ -111,6 +112,14 @@ class NotWellConditionedError(TopologyError):
     def __init__(self, message: str, *, vertices: object = None):
         super().__init__(message)
         self.vertices = _as_index_array(vertices)
+
+
+class LandmarkError(BemapError, ValueError):
+    """Landmarks that are malformed, out of range, duplicated or would force a fold."""
+
+    def __init__(self, message: str, *, indices: object = None):
+        super().__init__(message)
+        self.indices = _as_index_array(indices)
 
 
 class SolverError(BemapError, RuntimeError):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -12,7 +13,7 @@ from bemap.mesh.core import TriMesh
 from bemap.metrics.distortion import angle_distortion, area_ratios
 from bemap.parameterization._registry import DiskMap
 
-__all__ = ["plot_disk_maps", "plot_remesh_histograms"]
+__all__ = ["plot_disk_maps", "plot_registration", "plot_remesh_histograms"]
 
 
 def _face_log_area(result: DiskMap) -> np.ndarray:
@@ -148,6 +149,45 @@ def plot_remesh_histograms(path: str | os.PathLike[str], meshes: dict[str, TriMe
         a_.set_ylabel("density")
     if title:
         fig.suptitle(title)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100, format="png")
+    plt.close(fig)
+
+
+def plot_registration(path: str | os.PathLike[str], registration: Any, landmarks: Any) -> None:
+    """Write a PNG of a disk registration (the paper's Fig. 5.3).
+
+    Left: f(M) with the source landmarks (dots) and the target landmarks g(Q)
+    (circles). Right: h(f(M)), where each dot has moved into its circle.
+
+    Raises
+    ------
+    MeshIOError
+        If the folder is not writable.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    from matplotlib.tri import Triangulation
+
+    reg = registration
+    F = reg.f.mesh.faces
+    fig, ax = plt.subplots(1, 2, figsize=(11, 5.5))
+    P, Q = landmarks.interior_source, landmarks.interior_target
+    R, S = landmarks.boundary_source, landmarks.boundary_target
+    for a, uv, title in ((ax[0], reg.f.uv, "f(M): source landmarks (dots), targets g(Q) (circles)"),
+                         (ax[1], reg.h, "h(f(M)) after registration")):
+        tri = Triangulation(uv[:, 0], uv[:, 1], F)
+        a.triplot(tri, lw=0.1, color="0.75")
+        a.plot(reg.g.uv[Q, 0], reg.g.uv[Q, 1], "o", mfc="none", mec="g", ms=7)
+        a.plot(uv[P, 0], uv[P, 1], ".", color="r", ms=5)
+        a.plot(reg.g.uv[S, 0], reg.g.uv[S, 1], "s", mfc="none", mec="b", ms=7)
+        a.plot(uv[R, 0], uv[R, 1], ".", color="b", ms=5)
+        a.set_aspect("equal")
+        a.set_axis_off()
+        a.set_title(title, fontsize=10)
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=100, format="png")

@@ -1,0 +1,484 @@
+r"""Landmark registration of two surfaces through their disk maps (Section 5.2).
+
+With disk maps f: M -> D and g: N -> D, the registration is
+:math:`\varphi = g^{-1} \circ h \circ f` where h: D -> D takes the source landmarks
+onto the target landmarks: the boundary landmarks exactly (h_B piecewise linear in
+arc length between them), the interior ones through the penalized biharmonic
+energy (5.2), minimized by the iteration (5.3)
+
+.. math:: h^{(k+1)} = \arg\min_{h_B\ \mathrm{fixed}} \|L_H(h^{(k)}) h\|^2
+          + \lambda_k^2 \sum_\ell |h_{P(\ell)} - g(q_\ell)|^2,
+
+with L_H(h) the cotangent Laplacian of the planar map h. A step that folds h is
+undone and lambda halved for the rest of the schedule.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+
+from bemap._typing import FloatArray, IndexArray
+from bemap.applications.remesh import locate_points
+from bemap.errors import LandmarkError, MeshIOError, SolverError
+from bemap.mesh.checks import require_disk
+from bemap.mesh.core import TriMesh
+from bemap.metrics.distortion import folded_faces
+from bemap.operators.geometry import corner_angles, face_areas
+from bemap.operators.laplacian import assemble_laplacian, cotangent_weights
+from bemap.parameterization._registry import DiskMap
+from bemap.parameterization._system import DiskSystem, to_complex, to_uv
+from bemap.parameterization.balanced import balanced_disk_map
+from bemap.solvers.sparse import SPDPattern
+
+__all__ = ["DEFAULT_SCHEDULE", "Landmarks", "Registration", "boundary_landmark_map",
+           "read_landmarks", "register_landmarks", "surface_points"]
+
+#: the paper's lambda schedule: 0.2 for 10 steps, 0.4 for 10, ... up to 1.0
+DEFAULT_SCHEDULE = tuple(np.repeat([0.2, 0.4, 0.6, 0.8, 1.0], 10).tolist())
+
+
+@dataclass(frozen=True)
+class Landmarks:
+    """Corresponding vertices: interior P -> Q and boundary R -> S (0-based indices)."""
+
+    interior_source: IndexArray
+    interior_target: IndexArray
+    boundary_source: IndexArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    boundary_target: IndexArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+
+@dataclass(frozen=True)
+class Registration:
+    """A source surface placed on a target surface.
+
+    Attributes
+    ----------
+    mesh : TriMesh
+        The source's connectivity with vertices phi(v) on the target surface.
+    h : (n, 2) float array
+        The disk registration h o f of every source vertex.
+    target_faces : (n,) int array
+    barycentric : (n, 3) float array
+        Where each phi(v) lies on the target.
+    f, g : DiskMap
+        The disk maps of source and target.
+    info : dict
+        ``lambdas`` (per accepted step), ``disk_residual`` per step, ``folds``,
+        ``rejected_steps``, landmark residuals in 3D.
+    """
+
+    mesh: TriMesh
+    h: FloatArray
+    target_faces: IndexArray
+    barycentric: FloatArray
+    f: DiskMap
+    g: DiskMap
+    info: dict[str, Any]
+
+
+def _indices(values: Any, mesh: TriMesh, what: str, *, boundary: IndexArray | None) -> IndexArray:
+    """Vertex indices from a list of ints, or of 3D points snapped to the nearest vertex."""
+    arr = np.asarray(values)
+    if arr.size == 0:
+        return np.zeros(0, dtype=np.int64)
+    if arr.ndim == 2 and arr.shape[1] == 3:
+        pool = np.arange(mesh.n_vertices) if boundary is None else boundary
+        d = ((mesh.vertices[pool][None, :, :] - arr[:, None, :].astype(float)) ** 2).sum(-1)
+        return pool[np.argmin(d, axis=1)].astype(np.int64)
+    if arr.ndim != 1 or arr.dtype.kind not in "iu":
+        raise LandmarkError(f"expected {what} as a list of vertex indices or of [x, y, z] points, "
+                            f"got an array of shape {arr.shape}")
+    bad = np.flatnonzero((arr < 0) | (arr >= mesh.n_vertices))
+    if bad.size:
+        raise LandmarkError(f"expected {what} in [0, {mesh.n_vertices}), found {bad.size} out of "
+                            f"range, first: {arr[bad[:5]].tolist()}", indices=arr[bad])
+    return arr.astype(np.int64)
+
+
+def _pairs(entry: Any, source: TriMesh, target: TriMesh, kind: str,
+           sb: IndexArray | None, tb: IndexArray | None) -> tuple[IndexArray, IndexArray]:
+    if isinstance(entry, dict):
+        s = _indices(entry.get("source", []), source, f"{kind} source landmarks", boundary=sb)
+        t = _indices(entry.get("target", []), target, f"{kind} target landmarks", boundary=tb)
+    else:
+        arr = np.asarray(entry, dtype=np.int64).reshape(-1, 2) if len(entry) else \
+            np.zeros((0, 2), dtype=np.int64)
+        s = _indices(arr[:, 0], source, f"{kind} source landmarks", boundary=sb)
+        t = _indices(arr[:, 1], target, f"{kind} target landmarks", boundary=tb)
+    if s.size != t.size:
+        raise LandmarkError(f"expected as many {kind} target landmarks as source ones, found "
+                            f"{s.size} source and {t.size} target; pair them one to one")
+    return s, t
+
+
+def read_landmarks(path: str | os.PathLike[str], source: TriMesh, target: TriMesh, *,
+                   source_name: str | None = None, target_name: str | None = None) -> Landmarks:
+    """Read corresponding landmarks from JSON (format documented in the README).
+
+    Two layouts are accepted:
+
+    * pairs: ``{"interior": [[s, t], ...], "boundary": [[s, t], ...]}``, or with
+      ``{"source": [...], "target": [...]}`` per kind, whose entries are vertex
+      indices or ``[x, y, z]`` points snapped to the nearest (boundary) vertex;
+    * per-mesh sets: ``{"<source stem>": {"name": [i, ...], ...}, "<target stem>": {...}}``,
+      pairing the lists of the same name; names starting with ``boundary`` are
+      boundary landmarks (the layout of ``shared/meshes/faces_scans``).
+
+    Raises
+    ------
+    MeshIOError
+        Missing or malformed file.
+    LandmarkError
+        Out-of-range indices, unequal counts, missing mesh names.
+    """
+    p = Path(path)
+    try:
+        data = json.loads(p.read_text())
+    except FileNotFoundError:
+        raise MeshIOError(f"cannot read landmarks {p}: no such file") from None
+    except (OSError, ValueError) as exc:
+        raise MeshIOError(f"cannot read landmarks {p.name}: not valid JSON ({exc})") from None
+    if not isinstance(data, dict):
+        raise LandmarkError(f"expected a JSON object in {p.name}, got {type(data).__name__}")
+    sb, tb = require_disk(source), require_disk(target)
+    if "interior" in data or "boundary" in data:
+        si, ti = _pairs(data.get("interior", []), source, target, "interior", None, None)
+        sbd, tbd = _pairs(data.get("boundary", []), source, target, "boundary", sb, tb)
+        return Landmarks(si, ti, sbd, tbd)
+    if source_name not in data or target_name not in data:
+        names = sorted(k for k in data if not k.startswith("_"))
+        raise LandmarkError(f"expected landmark sets for {source_name!r} and {target_name!r} in "
+                            f"{p.name}, found sets for {names[:10]}")
+    S, T = data[source_name], data[target_name]
+    shared = [k for k in S if k in T and not k.startswith("_")]
+    if not shared:
+        raise LandmarkError(f"{source_name!r} and {target_name!r} share no landmark list name")
+    src_parts: dict[str, list[np.ndarray]] = {"interior": [], "boundary": []}
+    tgt_parts: dict[str, list[np.ndarray]] = {"interior": [], "boundary": []}
+    for name in shared:
+        kind = "boundary" if name.startswith("boundary") else "interior"
+        s = _indices(S[name], source, f"{name} source landmarks",
+                     boundary=sb if kind == "boundary" else None)
+        t = _indices(T[name], target, f"{name} target landmarks",
+                     boundary=tb if kind == "boundary" else None)
+        if s.size != t.size:
+            raise LandmarkError(f"expected equal counts in list {name!r}, found {s.size} for "
+                                f"{source_name!r} and {t.size} for {target_name!r}")
+        src_parts[kind].append(s)
+        tgt_parts[kind].append(t)
+
+    def cat(xs: list[np.ndarray]) -> IndexArray:
+        return np.concatenate(xs).astype(np.int64) if xs else np.zeros(0, dtype=np.int64)
+
+    return Landmarks(cat(src_parts["interior"]), cat(tgt_parts["interior"]),
+                     cat(src_parts["boundary"]), cat(tgt_parts["boundary"]))
+
+
+def _check_landmarks(lm: Landmarks, source: TriMesh, target: TriMesh, sb: IndexArray,
+                     tb: IndexArray) -> None:
+    for name, idx in (("interior source", lm.interior_source),
+                      ("interior target", lm.interior_target),
+                      ("boundary source", lm.boundary_source),
+                      ("boundary target", lm.boundary_target)):
+        u, c = np.unique(idx, return_counts=True)
+        if (c > 1).any():
+            raise LandmarkError(f"expected distinct {name} landmarks, found repeated vertices "
+                                f"{u[c > 1][:5].tolist()}; each vertex may be a landmark once",
+                                indices=u[c > 1])
+    for name, idx, loop in (("source", lm.boundary_source, sb), ("target", lm.boundary_target, tb)):
+        off = ~np.isin(idx, loop)
+        if off.any():
+            raise LandmarkError(f"expected boundary {name} landmarks on the boundary loop, found "
+                                f"{int(off.sum())} off it, first: {idx[off][:5].tolist()}",
+                                indices=idx[off])
+    if lm.interior_source.size != lm.interior_target.size or \
+            lm.boundary_source.size != lm.boundary_target.size:
+        raise LandmarkError("expected as many target landmarks as source landmarks")
+
+
+def _move_boundary_landmarks(lm: Landmarks, sb: IndexArray, tb: IndexArray) -> Landmarks:
+    """Interior-listed landmarks that lie on the source boundary cannot be moved by h_I.
+
+    Where the target is on the target boundary too, the pair joins the boundary
+    landmarks; otherwise it is dropped from the penalty. Both with a warning.
+    """
+    import warnings
+
+    on_b = np.isin(lm.interior_source, sb)
+    if not on_b.any():
+        return lm
+    to_b = on_b & np.isin(lm.interior_target, tb)
+    drop = on_b & ~to_b
+    if to_b.any():
+        warnings.warn(f"{int(to_b.sum())} interior landmarks lie on both boundaries (source "
+                      f"vertices {lm.interior_source[to_b][:5].tolist()}); they are matched as "
+                      "boundary landmarks", UserWarning, stacklevel=3)
+    if drop.any():
+        warnings.warn(f"{int(drop.sum())} interior landmarks lie on the source boundary but not "
+                      f"on the target's (source vertices {lm.interior_source[drop][:5].tolist()});"
+                      " the disk registration keeps the boundary on the boundary, so they are "
+                      "left out of the matching", UserWarning, stacklevel=3)
+    keep = ~on_b
+    return Landmarks(lm.interior_source[keep], lm.interior_target[keep],
+                     np.concatenate([lm.boundary_source, lm.interior_source[to_b]]),
+                     np.concatenate([lm.boundary_target, lm.interior_target[to_b]]))
+
+
+def boundary_landmark_map(theta: FloatArray, src: FloatArray, tgt: FloatArray) -> FloatArray:
+    """Angles of h_B: piecewise linear in arc length, taking angles `src` onto `tgt`.
+
+    Parameters
+    ----------
+    theta : (b,) float array
+        Angles of the source boundary vertices in the disk.
+    src, tgt : (r,) float arrays
+        Source and target landmark angles (r = 0 gives the identity, r = 1 a rotation).
+
+    Raises
+    ------
+    LandmarkError
+        If the landmarks are not in the same cyclic order on both boundaries
+        (h would fold).
+    """
+    if src.size == 0:
+        return theta.copy()
+    if src.size == 1:
+        return theta + (tgt[0] - src[0])
+    order = np.argsort(np.mod(src - src[0], 2 * np.pi))
+    a = src[order]
+    b = tgt[order]
+    a_un = a[0] + np.mod(a - a[0], 2 * np.pi)
+    b_un = b[0] + np.mod(b - b[0], 2 * np.pi)
+    if (np.diff(b_un) <= 0).any():
+        bad = order[np.flatnonzero(np.diff(b_un) <= 0) + 1]
+        raise LandmarkError(
+            "expected the boundary landmarks in the same cyclic order on both boundaries, found "
+            f"landmarks {bad[:5].tolist()} out of order; they would force a fold", indices=bad)
+    xa = np.concatenate([a_un, [a_un[0] + 2 * np.pi]])
+    xb = np.concatenate([b_un, [b_un[0] + 2 * np.pi]])
+    t = a_un[0] + np.mod(theta - a_un[0], 2 * np.pi)
+    return np.interp(t, xa, xb)
+
+
+def _planar_mesh(mesh: TriMesh, uv: FloatArray) -> TriMesh:
+    return TriMesh(np.column_stack([uv, np.zeros(len(uv))]), mesh.faces)
+
+
+def surface_points(g: DiskMap, points: FloatArray) -> tuple[FloatArray, IndexArray, FloatArray]:
+    """Map disk points back to the surface of `g`: positions, faces and barycentrics.
+
+    Points outside g's image (beyond the chords of its boundary polygon) are moved
+    radially onto the polygon first.
+    """
+    mesh = g.mesh
+    P = np.asarray(points, dtype=np.float64).copy()
+    tri, bary = locate_points(g.uv, mesh.faces, P)
+    miss = np.flatnonzero(tri < 0)
+    if miss.size:
+        B = g.boundary
+        ang = np.arctan2(g.uv[B, 1], g.uv[B, 0])
+        order = np.argsort(ang)
+        Bs, As = B[order], ang[order]
+        pa = np.arctan2(P[miss, 1], P[miss, 0])
+        k = np.searchsorted(As, pa) % len(Bs)
+        p0, p1 = g.uv[Bs[k - 1]], g.uv[Bs[k]]
+        d = P[miss] / np.linalg.norm(P[miss], axis=1, keepdims=True)
+        # ray t d meets the chord p0 + s (p1 - p0)
+        e = p1 - p0
+        den = d[:, 0] * e[:, 1] - d[:, 1] * e[:, 0]
+        t = (p0[:, 0] * e[:, 1] - p0[:, 1] * e[:, 0]) / den
+        P[miss] = d * (t * (1 - 1e-9))[:, None]
+        tri2, bary2 = locate_points(g.uv, mesh.faces, P[miss])
+        tri[miss], bary[miss] = tri2, bary2
+    if (tri < 0).any():
+        lost = np.flatnonzero(tri < 0)
+        raise LandmarkError(f"{lost.size} registered points fell outside the target's disk map, "
+                            f"first: {lost[:5].tolist()}", indices=lost)
+    X = np.einsum("kc,kcd->kd", bary, mesh.vertices[mesh.faces[tri]])
+    return X, tri, bary
+
+
+class _LeastSquares:
+    """(A^T A + lam^2 S^T S) h_I = -A^T L_IB h_B + lam^2 S^T q on a fixed pattern.
+
+    A = L_II: the interior rows of L_H(h) only (the biharmonic energy of h with its
+    boundary fixed). With all rows, as (5.2) is written, the boundary rows pull the
+    map away from the landmarks (measured: the landmark residual grew); interior
+    rows vanish at h^(k) itself (a planar cotangent Laplacian annihilates its own
+    coordinates), so each step moves h only as far as the landmarks ask.
+    """
+
+    def __init__(self, mesh: TriMesh, interior: IndexArray, backend: str) -> None:
+        n = mesh.n_vertices
+        L = assemble_laplacian(mesh, np.ones(len(mesh.edges)))
+        A = sp.csr_array(L[interior][:, interior])
+        M = sp.coo_array(A.T @ A)
+        M.sum_duplicates()
+        up = M.row <= M.col
+        self.rows, self.cols = M.row[up].astype(np.int64), M.col[up].astype(np.int64)
+        self.key = self.rows * len(interior) + self.cols
+        self.pattern = SPDPattern(len(interior), self.rows, self.cols, backend=backend)
+        self.I = interior
+        self.n = n
+        self.mesh = mesh
+
+    def solve(self, w: FloatArray, hB: np.ndarray, B: IndexArray, sel: IndexArray,
+              q: np.ndarray, lam: float) -> np.ndarray:
+        L = assemble_laplacian(self.mesh, w)[self.I]
+        A = sp.csr_array(L[:, self.I])
+        M = sp.coo_array(A.T @ A)
+        M.sum_duplicates()
+        up = M.row <= M.col
+        key = M.row[up].astype(np.int64) * len(self.I) + M.col[up]
+        vals = np.zeros(len(self.key))
+        pos = np.minimum(np.searchsorted(self.key, key), len(self.key) - 1)
+        if not np.array_equal(self.key[pos], key):
+            raise SolverError("registration normal equations left their sparsity pattern")
+        vals[pos] = M.data[up]
+        diag = np.flatnonzero(self.rows == self.cols)
+        extra = np.zeros(len(self.I))
+        np.add.at(extra, sel, lam * lam)
+        vals[diag] += extra[self.rows[diag]]
+        self.pattern.factor(vals)
+        c = L[:, B] @ hB
+        out = np.empty(len(self.I), dtype=np.complex128)
+        for part in ("real", "imag"):
+            rhs = -(A.T @ getattr(c, part))
+            np.add.at(rhs, sel, lam * lam * getattr(q, part))
+            x = self.pattern.solve(rhs)
+            if part == "real":
+                out.real = x
+            else:
+                out.imag = x
+        return out
+
+
+def register_landmarks(source: TriMesh, target: TriMesh, landmarks: Landmarks, *,
+                       f: DiskMap | None = None, g: DiskMap | None = None,
+                       schedule: tuple[float, ...] = DEFAULT_SCHEDULE, tol: float = 1e-7,
+                       backend: str = "auto") -> Registration:
+    """Register `source` onto `target` so that landmarks meet (Section 5.2).
+
+    Parameters
+    ----------
+    source, target : TriMesh
+        Topological disks.
+    landmarks : Landmarks
+        Interior pairs P -> Q and boundary pairs R -> S (vertex indices).
+    f, g : DiskMap, optional
+        Disk maps of source and target (default: their balanced maps).
+    schedule : tuple of float, optional
+        lambda_k per iteration of (5.3) (default: the paper's 0.2 x 10, 0.4 x 10, ... 1.0 x 10).
+    tol : float, optional
+        Stop once the largest landmark move in the disk is below this.
+    backend : str, optional
+        Sparse backend.
+
+    Returns
+    -------
+    Registration
+
+    Raises
+    ------
+    MeshError
+        If a surface is not a disk.
+    LandmarkError
+        Bad landmarks, or boundary landmarks in a different cyclic order.
+
+    Examples
+    --------
+    >>> from bemap.shapes import bumpy_cap
+    >>> a, b = bumpy_cap(8, rng=1), bumpy_cap(9, rng=2)
+    >>> lm = Landmarks(np.array([0]), np.array([0]))   # the two centres
+    >>> reg = register_landmarks(a, b, lm)
+    >>> reg.info["folds"], reg.mesh.n_vertices == a.n_vertices
+    (0, True)
+    """
+    import warnings
+
+    sb, tb = require_disk(source), require_disk(target)
+    given = landmarks
+    landmarks = _move_boundary_landmarks(landmarks, sb, tb)
+    _check_landmarks(landmarks, source, target, sb, tb)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        f = balanced_disk_map(source, backend=backend) if f is None else f
+        g = balanced_disk_map(target, backend=backend) if g is None else g
+    fz, gz = to_complex(f.uv), to_complex(g.uv)
+    if landmarks.boundary_source.size == 0 and landmarks.interior_source.size:
+        # no boundary landmarks: first the best rotation of f onto g (a disk automorphism)
+        c = np.vdot(fz[landmarks.interior_source], gz[landmarks.interior_target])
+        fz = fz * (c / abs(c) if abs(c) > 0 else 1.0)
+    theta = np.angle(fz[sb])
+    hb_theta = boundary_landmark_map(theta, np.angle(fz[landmarks.boundary_source]) if
+                                     landmarks.boundary_source.size else np.zeros(0),
+                                     np.angle(gz[landmarks.boundary_target]) if
+                                     landmarks.boundary_target.size else np.zeros(0))
+    hB = np.exp(1j * hb_theta)
+    system = DiskSystem(source, sb, backend=backend)
+    h = fz.copy()
+    h[sb] = hB
+    h = system.solve_interior(cotangent_weights(_planar_mesh(source, to_uv(fz))), h)
+    if folded_faces(source, to_uv(h)).size:
+        raise LandmarkError("the boundary landmarks force a fold of the initial harmonic map; "
+                            "check that they correspond")
+    pos = np.full(source.n_vertices, -1, dtype=np.int64)
+    pos[system.I] = np.arange(system.I.size)
+    sel = pos[landmarks.interior_source]
+    q = gz[landmarks.interior_target]
+    solver = _LeastSquares(source, system.I, system.backend) if sel.size else None
+    lambdas: list[float] = []
+    residual = [float(np.abs(h[landmarks.interior_source] - q).max()) if sel.size else 0.0]
+    rejected, scale = 0, 1.0
+    for lam0 in schedule if solver is not None else ():
+        lam = lam0 * scale
+        w = cotangent_weights(_planar_mesh(source, to_uv(h)))
+        new = h.copy()
+        new[system.I] = solver.solve(w, hB, sb, sel, q, lam)  # type: ignore[union-attr]
+        if folded_faces(source, to_uv(new)).size:
+            rejected += 1
+            scale *= 0.5
+            if scale < 1e-3:
+                break
+            continue
+        move = float(np.abs(new - h).max())
+        h = new
+        lambdas.append(lam)
+        residual.append(float(np.abs(h[landmarks.interior_source] - q).max()))
+        if move < tol:
+            break
+    X, tri, bary = surface_points(g, to_uv(h))
+    reg_mesh = TriMesh(X, source.faces)
+    diag = float(np.linalg.norm(target.vertices.max(0) - target.vertices.min(0)))
+    T = target.vertices
+    lm = landmarks
+    res_i = np.linalg.norm(X[lm.interior_source] - T[lm.interior_target], axis=1) / diag
+    res_b = np.linalg.norm(X[lm.boundary_source] - T[lm.boundary_target], axis=1) / diag
+    res_all = np.linalg.norm(X[given.interior_source] - target.vertices[given.interior_target],
+                             axis=1) / diag
+    unmatched = given.interior_source[np.isin(given.interior_source, sb)
+                                      & ~np.isin(given.interior_target, tb)]
+    ang = np.degrees(np.abs(corner_angles(source.vertices, source.faces)
+                            - corner_angles(X, source.faces)))
+    a0, a1 = face_areas(source.vertices, source.faces), face_areas(X, source.faces)
+    logar = np.abs(np.log(np.maximum(a1 / a1.sum(), 1e-300) / (a0 / a0.sum())))
+    info: dict[str, Any] = {
+        "lambdas": lambdas, "disk_residual": residual, "rejected_steps": rejected,
+        "iterations": len(lambdas), "folds": int(folded_faces(source, to_uv(h)).size),
+        "interior_residual_mean": float(res_i.mean()) if res_i.size else 0.0,
+        "interior_residual_max": float(res_i.max()) if res_i.size else 0.0,
+        "boundary_residual_max": float(res_b.max()) if res_b.size else 0.0,
+        "given_interior_residual_max": float(res_all.max()) if res_all.size else 0.0,
+        "unmatched_landmarks": unmatched.tolist(),
+        "angle_distortion_mean": float(ang.mean()), "log_area_ratio_mean": float(logar.mean()),
+        "target_diagonal": diag,
+    }
+    return Registration(reg_mesh, to_uv(h), tri, bary, f, g, info)

@@ -1,0 +1,53 @@
+"""``bemap register SOURCE TARGET --landmarks LM.json -o OUT``: landmark registration (5.2)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from bemap.applications.register import read_landmarks, register_landmarks
+from bemap.cli._common import Progress, check_output_suffix, emit_json
+from bemap.io import MESH_SUFFIXES, read_mesh, write_mesh
+from bemap.solvers.sparse import BACKENDS
+
+HELP = "register a source surface onto a target through their disk maps and landmarks"
+
+
+def add_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("source", help="the surface to move (its connectivity is kept)")
+    p.add_argument("target", help="the surface to land on")
+    p.add_argument("--landmarks", required=True, metavar="LM.json",
+                   help="corresponding landmarks (format in the README)")
+    p.add_argument("-o", "--output", required=True,
+                   help="the source's connectivity placed on the target (.obj .ply .off .stl)")
+    p.add_argument("--plot", metavar="PNG", help="the disk registration as in the paper's Fig. 5.3")
+    p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
+    p.add_argument("--solver", "--backend", dest="backend", default="auto",
+                   choices=("auto", *BACKENDS))
+
+
+def run(args: argparse.Namespace) -> int:
+    log = Progress(args)
+    check_output_suffix(args.output, MESH_SUFFIXES)
+    if args.plot:
+        check_output_suffix(args.plot, (".png",))
+    source, target = read_mesh(args.source), read_mesh(args.target)
+    lm = read_landmarks(args.landmarks, source, target, source_name=Path(args.source).stem,
+                        target_name=Path(args.target).stem)
+    log(f"{lm.interior_source.size} interior and {lm.boundary_source.size} boundary landmarks")
+    reg = register_landmarks(source, target, lm, backend=args.backend)
+    log(f"registered in {reg.info['iterations']} steps, {reg.info['folds']} folds")
+    write_mesh(args.output, reg.mesh)
+    if args.plot:
+        from bemap.viz import plot_registration
+
+        plot_registration(args.plot, reg, lm)
+    report = {"source": args.source, "target": args.target, "output": args.output,
+              **{k: v for k, v in reg.info.items() if k not in ("disk_residual",)}}
+    if args.json:
+        emit_json(report)
+    elif not args.quiet:
+        print(f"registered {args.source} onto {args.target}: landmark residual max "
+              f"{100 * reg.info['interior_residual_max']:.3f} % of the target diagonal, "
+              f"{reg.info['folds']} folds -> {args.output}")
+    return 0
