@@ -1,5 +1,13 @@
-"""Applications on the disk map (Section 5): remeshing (5.1), landmark registration (5.2)."""
+"""Applications on the disk map (Section 5): remeshing, registration and morphing."""
 
+from bemap.applications.morph import (
+    Morph,
+    build_morph,
+    interpolate_frames,
+    render_mp4,
+    write_frames,
+    write_glb,
+)
 from bemap.applications.register import (
     DEFAULT_SCHEDULE,
     Landmarks,
@@ -14,14 +22,20 @@ from bemap.applications.remesh import Remesh, disk_lattice, locate_points, remes
 __all__ = [
     "DEFAULT_SCHEDULE",
     "Landmarks",
+    "Morph",
     "Registration",
     "Remesh",
     "boundary_landmark_map",
+    "build_morph",
     "disk_lattice",
+    "interpolate_frames",
     "locate_points",
     "read_landmarks",
     "register_landmarks",
     "remesh",
     "remesh_quality",
+    "render_mp4",
     "surface_points",
+    "write_frames",
+    "write_glb",
 ]

@@ -1,0 +1,300 @@
+r"""Morphing through registered surfaces (Section 5.3).
+
+Every surface is registered onto one connectivity (the balanced-map remesh of
+the first surface), then each vertex is interpolated in time: the linear
+homotopy :math:`H(t) = (1-t) M_0 + t M_1` for two surfaces, a piecewise cubic
+Hermite interpolant (SciPy's PCHIP, shape-preserving, no overshoot) through three
+or more.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import struct
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bemap._typing import FloatArray, IndexArray
+from bemap.applications.register import Landmarks, register_landmarks
+from bemap.applications.remesh import remesh
+from bemap.errors import LandmarkError
+from bemap.io import atomic_path, write_mesh
+from bemap.mesh.checks import require_disk
+from bemap.mesh.core import TriMesh
+from bemap.parameterization._registry import DiskMap
+from bemap.parameterization.balanced import balanced_disk_map
+
+__all__ = ["Morph", "build_morph", "interpolate_frames", "render_mp4", "write_frames",
+           "write_glb"]
+
+
+@dataclass(frozen=True)
+class Morph:
+    """Keyframe surfaces sharing one connectivity.
+
+    Attributes
+    ----------
+    faces : (m, 3) int array
+    keyframes : (K, n, 3) float array
+        Vertex positions of each registered surface, the first one first.
+    times : (K,) float array
+        Keyframe times, increasing (default 0, 1, ..., K - 1).
+    info : list of dict
+        The registration report of each keyframe after the first.
+    """
+
+    faces: IndexArray
+    keyframes: FloatArray
+    times: FloatArray
+    info: list[dict[str, Any]]
+
+
+def _snap(mesh: TriMesh, points: FloatArray, pool: IndexArray | None = None) -> IndexArray:
+    """Distinct nearest vertices for landmark points (greedy, nearest pairs first)."""
+    from scipy.spatial import cKDTree
+
+    idx = np.arange(mesh.n_vertices) if pool is None else np.asarray(pool)
+    if len(points) == 0:
+        return np.zeros(0, dtype=np.int64)
+    k = min(len(idx), 16)
+    dist, near = cKDTree(mesh.vertices[idx]).query(points, k=k)
+    dist, near = dist.reshape(len(points), k), near.reshape(len(points), k)
+    out = np.full(len(points), -1, dtype=np.int64)
+    taken: set[int] = set()
+    for p in np.argsort(dist[:, 0]):  # loop over landmarks (tens), not mesh elements
+        free = [int(v) for v in near[p] if int(v) not in taken]
+        if not free:
+            raise LandmarkError("landmarks crowd one spot of the remesh; raise n_vertices")
+        out[p] = free[0]
+        taken.add(free[0])
+    return np.asarray(idx[out], dtype=np.int64)
+
+
+def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
+                n_vertices: int | None = None, times: Sequence[float] | None = None,
+                progress: Callable[[str], None] | None = None) -> Morph:
+    """Register every surface onto the remesh of the first one.
+
+    Parameters
+    ----------
+    meshes : sequence of TriMesh
+        Two or more disks; the first is the reference.
+    landmarks : sequence of Landmarks
+        ``landmarks[i]`` pairs vertices of ``meshes[0]`` with vertices of ``meshes[i + 1]``.
+    n_vertices : int, optional
+        Vertices of the common remesh (default: those of the first mesh).
+    times : sequence of float, optional
+        Keyframe times (default 0, 1, ...).
+    progress : callable, optional
+        Called with a line per registered surface.
+
+    Returns
+    -------
+    Morph
+
+    Raises
+    ------
+    ValueError
+        Fewer than two meshes, or a landmark list per other mesh missing.
+    MeshError, LandmarkError
+        From the disk maps and registrations.
+    """
+    if len(meshes) < 2:
+        raise ValueError(f"a morph needs at least two surfaces, got {len(meshes)}")
+    if len(landmarks) != len(meshes) - 1:
+        raise ValueError(f"expected {len(meshes) - 1} landmark sets (one per surface after the "
+                         f"first), got {len(landmarks)}")
+    T = np.arange(len(meshes), dtype=np.float64) if times is None else np.asarray(times, float)
+    if T.shape != (len(meshes),) or (np.diff(T) <= 0).any():
+        raise ValueError("times must be increasing, one per surface")
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        f0: DiskMap = balanced_disk_map(meshes[0])
+    base = remesh(f0, n_vertices=n_vertices).mesh
+    base_b = require_disk(base)
+    frames = [np.asarray(base.vertices)]
+    infos = []
+    for k, (mesh, lm) in enumerate(zip(meshes[1:], landmarks, strict=True), start=1):
+        # landmarks of the first surface move onto the nearest vertices of its remesh
+        src_i = _snap(base, meshes[0].vertices[lm.interior_source])
+        src_b = _snap(base, meshes[0].vertices[lm.boundary_source], base_b)
+        reg = register_landmarks(base, mesh, Landmarks(src_i, lm.interior_target, src_b,
+                                                        lm.boundary_target))
+        frames.append(np.asarray(reg.mesh.vertices))
+        infos.append(reg.info)
+        if progress is not None:
+            progress(f"registered surface {k} of {len(meshes) - 1}: landmark residual "
+                     f"{100 * reg.info['interior_residual_max']:.3f} % of its diagonal, "
+                     f"{reg.info['folds']} folds")
+    return Morph(np.asarray(base.faces), np.stack(frames), T, infos)
+
+
+def interpolate_frames(morph: Morph, t: FloatArray, *, method: str = "auto") -> FloatArray:
+    """(len(t), n, 3) in-between surfaces at times `t`.
+
+    ``method``: "linear" (the linear homotopy between consecutive keyframes), "pchip"
+    (piecewise cubic Hermite through all keyframes), or "auto" (linear for two
+    keyframes, pchip for more).
+
+    Examples
+    --------
+    >>> m = Morph(np.array([[0, 1, 2]]), np.stack([np.zeros((3, 3)), np.ones((3, 3))]),
+    ...           np.array([0.0, 1.0]), [])
+    >>> interpolate_frames(m, np.array([0.25]))[0, 0].tolist()
+    [0.25, 0.25, 0.25]
+    """
+    K = len(morph.times)
+    if method == "auto":
+        method = "linear" if K == 2 else "pchip"
+    t = np.clip(np.asarray(t, dtype=np.float64), morph.times[0], morph.times[-1])
+    if method == "linear":
+        j = np.clip(np.searchsorted(morph.times, t, side="right") - 1, 0, K - 2)
+        s = ((t - morph.times[j]) / (morph.times[j + 1] - morph.times[j]))[:, None, None]
+        return (1 - s) * morph.keyframes[j] + s * morph.keyframes[j + 1]
+    if method == "pchip":
+        from scipy.interpolate import PchipInterpolator
+
+        return np.asarray(PchipInterpolator(morph.times, morph.keyframes, axis=0)(t))
+    raise ValueError(f"method must be 'auto', 'linear' or 'pchip', got {method!r}")
+
+
+def write_frames(folder: str | os.PathLike[str], faces: IndexArray, frames: FloatArray, *,
+                 stem: str = "frame", suffix: str = ".ply") -> list[Path]:
+    """Write one mesh file per frame (``stem_0000.ply`` ...), each atomically."""
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for i, X in enumerate(frames):  # loop over frames, not elements
+        p = out / f"{stem}_{i:04d}{suffix}"
+        write_mesh(p, TriMesh(X, faces))
+        paths.append(p)
+    return paths
+
+
+def write_glb(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArray,
+              times: FloatArray) -> None:
+    """A glTF 2.0 binary with one morph target per frame and an animation through them.
+
+    The base mesh is frame 0; target i holds frame i minus frame 0; the animation
+    drives the weights with one-hot keys at each frame time, interpolated linearly,
+    so it plays the sequence in a browser viewer or Blender.
+    """
+    F = np.ascontiguousarray(faces, dtype=np.uint32)
+    base = np.ascontiguousarray(frames[0], dtype=np.float32)
+    deltas = [np.ascontiguousarray(X - frames[0], dtype=np.float32) for X in frames[1:]]
+    T = np.asarray(times, dtype=np.float32)
+    W = np.zeros((len(frames), max(len(deltas), 1)), dtype=np.float32)
+    for i in range(1, len(frames)):
+        W[i, i - 1] = 1.0
+    blobs: list[bytes] = []
+    views, accessors = [], []
+
+    def add(arr: np.ndarray, target: int | None, acc: dict[str, Any]) -> int:
+        offset = sum(len(b) for b in blobs)
+        data = arr.tobytes()
+        blobs.append(data + b"\x00" * (-len(data) % 4))
+        view: dict[str, Any] = {"buffer": 0, "byteOffset": offset, "byteLength": len(data)}
+        if target is not None:
+            view["target"] = target
+        views.append(view)
+        acc["bufferView"] = len(views) - 1
+        accessors.append(acc)
+        return len(accessors) - 1
+
+    i_idx = add(F.ravel(), 34963, {"componentType": 5125, "count": int(F.size),
+                                   "type": "SCALAR"})
+    i_pos = add(base, 34962, {"componentType": 5126, "count": len(base), "type": "VEC3",
+                              "min": base.min(0).tolist(), "max": base.max(0).tolist()})
+    targets = []
+    for d in deltas:
+        a = add(d, 34962, {"componentType": 5126, "count": len(d), "type": "VEC3",
+                           "min": d.min(0).tolist(), "max": d.max(0).tolist()})
+        targets.append({"POSITION": a})
+    i_t = add(T, None, {"componentType": 5126, "count": len(T), "type": "SCALAR",
+                        "min": [float(T.min())], "max": [float(T.max())]})
+    i_w = add(W.ravel(), None, {"componentType": 5126, "count": int(W.size), "type": "SCALAR"})
+    prim: dict[str, Any] = {"attributes": {"POSITION": i_pos}, "indices": i_idx, "mode": 4}
+    mesh: dict[str, Any] = {"primitives": [prim], "name": "bemap morph"}
+    if targets:
+        prim["targets"] = targets
+        mesh["weights"] = [0.0] * len(targets)
+    gltf: dict[str, Any] = {
+        "asset": {"version": "2.0", "generator": "bemap"},
+        "scene": 0, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}], "meshes": [mesh],
+        "buffers": [{"byteLength": sum(len(b) for b in blobs)}],
+        "bufferViews": views, "accessors": accessors,
+    }
+    if targets:
+        gltf["animations"] = [{"name": "morph", "samplers": [
+            {"input": i_t, "output": i_w, "interpolation": "LINEAR"}],
+            "channels": [{"sampler": 0, "target": {"node": 0, "path": "weights"}}]}]
+    js = json.dumps(gltf, separators=(",", ":")).encode()
+    js += b" " * (-len(js) % 4)
+    binary = b"".join(blobs)
+    total = 12 + 8 + len(js) + 8 + len(binary)
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        fh.write(struct.pack("<4sII", b"glTF", 2, total))
+        fh.write(struct.pack("<I4s", len(js), b"JSON") + js)
+        fh.write(struct.pack("<I4s", len(binary), b"BIN\x00") + binary)
+
+
+def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArray, *,
+               fps: int = 25, size: tuple[int, int] = (640, 480),
+               progress: Callable[[int, int], None] | None = None) -> None:
+    """Render frames off screen (lit, shaded, fixed camera) into an H.264 MP4.
+
+    Raises
+    ------
+    ImportError
+        If pyvista or imageio-ffmpeg is missing (``pip install 'bemap[morph]'``).
+    """
+    try:
+        import imageio_ffmpeg
+        import pyvista as pv
+    except ImportError as exc:
+        raise ImportError("rendering needs pyvista and imageio-ffmpeg: "
+                          "pip install 'bemap[morph]'") from exc
+    pv.OFF_SCREEN = True
+    with contextlib.suppress(Exception):  # VTK's "bad X server connection" chatter on stderr
+        import vtk
+
+        vtk.vtkObject.GlobalWarningDisplayOff()
+    cells = np.hstack([np.full((len(faces), 1), 3), faces]).astype(np.int64).ravel()
+    surf = pv.PolyData(np.asarray(frames[0], dtype=np.float64), cells)
+    plotter = pv.Plotter(off_screen=True, window_size=list(size))
+    plotter.background_color = "white"
+    plotter.add_mesh(surf, color="#d9b38c", smooth_shading=True, specular=0.3)
+    lo, hi = frames.min(axis=(0, 1)), frames.max(axis=(0, 1))
+    centre = (lo + hi) / 2
+    # fixed camera on the mean normal direction of the first frame, framing all frames
+    P = frames[0][faces]
+    normal = np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]).sum(axis=0)
+    normal /= np.linalg.norm(normal)
+    dist = 1.7 * float(np.linalg.norm(hi - lo))
+    plotter.camera_position = [tuple(centre + dist * normal), tuple(centre), (0, 1, 0)]
+    w, h = size
+    with atomic_path(path) as tmp:
+        writer = imageio_ffmpeg.write_frames(os.fspath(tmp), (w, h), fps=fps, codec="libx264",
+                                             pix_fmt_out="yuv420p", macro_block_size=8,
+                                             quality=7, output_params=["-y"])
+        writer.send(None)
+        try:
+            for i, X in enumerate(frames):  # loop over frames
+                surf.points = np.asarray(X, dtype=np.float64)
+                surf.compute_normals(inplace=True)
+                plotter.render()
+                img = np.asarray(plotter.screenshot(return_img=True))
+                writer.send(np.ascontiguousarray(img[:h, :w, :3]))
+                if progress is not None:
+                    progress(i + 1, len(frames))
+        finally:
+            writer.close()
+            plotter.close()

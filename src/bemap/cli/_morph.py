@@ -1,0 +1,82 @@
+"""``bemap morph M0 M1 [M2 ...] --landmarks LM.json -o DIR``: morph through registered surfaces."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from bemap.applications.morph import (
+    build_morph,
+    interpolate_frames,
+    render_mp4,
+    write_frames,
+    write_glb,
+)
+from bemap.applications.register import read_landmarks
+from bemap.cli._common import Progress, UsageError, emit_json
+from bemap.io import read_mesh
+
+HELP = "morph through surfaces registered by landmarks (linear for 2, pchip for 3 or more)"
+
+
+def add_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("meshes", nargs="+", help="two or more surfaces; the first is the reference")
+    p.add_argument("--landmarks", required=True, metavar="LM.json",
+                   help="landmark sets keyed by file stem (format in the README)")
+    p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--frames", type=int, default=50, help="frames in the sequence (default 50)")
+    p.add_argument("--interpolation", choices=("auto", "linear", "pchip"), default="auto")
+    p.add_argument("--vertices", type=int, default=None,
+                   help="vertices of the common remesh (default: the first surface's)")
+    p.add_argument("--format", choices=("ply", "obj"), default="ply", help="frame files")
+    p.add_argument("--no-frames", action="store_true", help="skip the per-frame mesh files")
+    p.add_argument("--glb", action="store_true", help="also write morph.glb (morph targets)")
+    p.add_argument("--mp4", action="store_true", help="also render morph.mp4 off screen")
+    p.add_argument("--fps", type=int, default=25)
+    p.add_argument("--size", default="640x480", help="video size WxH (default 640x480)")
+    p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
+
+
+def run(args: argparse.Namespace) -> int:
+    log = Progress(args)
+    if len(args.meshes) < 2:
+        raise UsageError("give at least two surfaces")
+    if args.frames < 2:
+        raise UsageError("--frames must be at least 2")
+    try:
+        w, h = (int(x) for x in args.size.lower().split("x"))
+    except ValueError:
+        raise UsageError(f"--size must look like 640x480, got {args.size!r}") from None
+    meshes = [read_mesh(p) for p in args.meshes]
+    stems = [Path(p).stem for p in args.meshes]
+    lms = [read_landmarks(args.landmarks, meshes[0], m, source_name=stems[0], target_name=s)
+           for m, s in zip(meshes[1:], stems[1:], strict=True)]
+    morph = build_morph(meshes, lms, n_vertices=args.vertices, progress=log)
+    t = np.linspace(morph.times[0], morph.times[-1], args.frames)
+    frames = interpolate_frames(morph, t, method=args.interpolation)
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    if not args.no_frames:
+        written += [str(p) for p in write_frames(out, morph.faces, frames,
+                                                 suffix=f".{args.format}")]
+    if args.glb:
+        write_glb(out / "morph.glb", morph.faces, frames, np.arange(len(t)) / args.fps)
+        written.append(str(out / "morph.glb"))
+    if args.mp4:
+        render_mp4(out / "morph.mp4", morph.faces, frames, fps=args.fps, size=(w, h),
+                   progress=lambda i, n: log(f"rendered frame {i}/{n}") if i % 10 == 0 or i == n
+                   else None)
+        written.append(str(out / "morph.mp4"))
+    report = {"surfaces": args.meshes, "frames": args.frames, "vertices": int(frames.shape[1]),
+              "faces": len(morph.faces), "registrations": [
+                  {k: v for k, v in info.items() if k not in ("disk_residual", "lambdas")}
+                  for info in morph.info], "written": len(written), "output": str(out)}
+    if args.json:
+        emit_json(report)
+    elif not args.quiet:
+        print(f"morph of {len(meshes)} surfaces: {args.frames} frames of "
+              f"{frames.shape[1]} vertices -> {out}")
+    return 0

@@ -1,0 +1,118 @@
+"""Morphing through registered surfaces (Section 5.3): homotopies, frames, glTF and MP4."""
+
+from __future__ import annotations
+
+import json
+import struct
+
+import numpy as np
+import pytest
+
+from bemap.applications import (
+    Landmarks,
+    Morph,
+    build_morph,
+    interpolate_frames,
+    write_frames,
+    write_glb,
+)
+from bemap.cli import main
+from bemap.io import read_mesh, write_mesh
+from bemap.shapes import bumpy_cap
+
+
+def _family(heights, rings=(10, 11, 12)):
+    """Caps of one shape family, each triangulated differently; the centre is vertex 0."""
+    return [bumpy_cap(r, height=h, rng=r) for h, r in zip(heights, rings, strict=False)]
+
+
+def _centre_landmarks(meshes):
+    return [Landmarks(np.array([0]), np.array([0])) for _ in meshes[1:]]
+
+
+def test_two_surfaces_give_the_linear_homotopy():
+    ms = _family([0.3, 0.7])
+    mo = build_morph(ms, _centre_landmarks(ms), n_vertices=400)
+    assert mo.keyframes.shape[0] == 2
+    mid = interpolate_frames(mo, np.array([0.5]))[0]
+    assert np.allclose(mid, 0.5 * (mo.keyframes[0] + mo.keyframes[1]))
+    ends = interpolate_frames(mo, np.array([0.0, 1.0]))
+    assert np.allclose(ends, mo.keyframes)
+
+
+def test_pchip_passes_through_keyframes_without_overshoot():
+    faces = np.array([[0, 1, 2]])
+    K = np.zeros((3, 3, 3))
+    K[1, :, 2] = 1.0
+    K[2, :, 2] = 1.0  # flat after t = 1: pchip must stay at 1, a cubic spline would overshoot
+    mo = Morph(faces, K, np.array([0.0, 1.0, 2.0]), [])
+    t = np.linspace(0, 2, 41)
+    z = interpolate_frames(mo, t, method="pchip")[:, 0, 2]
+    assert np.allclose(interpolate_frames(mo, mo.times)[:, 0, 2], [0, 1, 1])
+    assert z.max() <= 1.0 + 1e-12 and np.all(np.diff(z) >= -1e-12)
+
+
+def test_registered_keyframes_lie_on_their_surfaces():
+    ms = _family([0.3, 0.6, 0.9])
+    mo = build_morph(ms, _centre_landmarks(ms), n_vertices=400)
+    for k in (1, 2):
+        X = mo.keyframes[k]
+        x, y = X[:, 0], X[:, 1]
+        h = [0.3, 0.6, 0.9][k]
+        z = h * np.exp(-((x - 0.25) ** 2 + (y + 0.1) ** 2) / 0.08) + 0.2 * (1 - x * x - y * y)
+        assert np.abs(X[:, 2] - z).max() < 0.05  # on the (piecewise linear) height field
+
+
+def _read_glb(path):
+    data = path.read_bytes()
+    magic, version, total = struct.unpack("<4sII", data[:12])
+    n = struct.unpack("<I", data[12:16])[0]
+    doc = json.loads(data[20:20 + n])
+    return magic, version, total, len(data), doc
+
+
+def test_glb_has_morph_targets_and_an_animation(tmp_path):
+    mesh = bumpy_cap(5)
+    frames = np.stack([mesh.vertices * s for s in (1.0, 1.1, 1.2, 1.3)])
+    write_glb(tmp_path / "m.glb", mesh.faces, frames, np.arange(4) / 10)
+    magic, version, total, size, doc = _read_glb(tmp_path / "m.glb")
+    assert (magic, version, total) == (b"glTF", 2, size)
+    prim = doc["meshes"][0]["primitives"][0]
+    assert len(prim["targets"]) == 3
+    assert doc["animations"][0]["channels"][0]["target"]["path"] == "weights"
+    assert doc["accessors"][prim["attributes"]["POSITION"]]["count"] == mesh.n_vertices
+    paths = write_frames(tmp_path / "f", mesh.faces, frames)
+    assert len(paths) == 4 and np.allclose(read_mesh(paths[2]).vertices, frames[2])
+
+
+def test_mp4_is_rendered(tmp_path):
+    pytest.importorskip("pyvista")
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
+    from bemap.applications import render_mp4
+
+    mesh = bumpy_cap(6)
+    frames = np.stack([mesh.vertices * [1, 1, s] for s in np.linspace(1, 2, 6)])
+    render_mp4(tmp_path / "m.mp4", mesh.faces, frames, fps=6, size=(160, 120))
+    reader = imageio_ffmpeg.read_frames(str(tmp_path / "m.mp4"))
+    meta = next(reader)
+    images = [np.frombuffer(f, np.uint8) for f in reader]
+    assert meta["size"] == (160, 120) and len(images) == 6
+    assert np.ptp(images[0]) > 50  # something was drawn, not a blank frame
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.mp4"]
+
+
+def test_morph_cli(tmp_path, capsys):
+    ms = _family([0.3, 0.7])
+    names = []
+    for i, m in enumerate(ms):
+        write_mesh(tmp_path / f"s{i}.ply", m)
+        names.append(str(tmp_path / f"s{i}.ply"))
+    (tmp_path / "lm.json").write_text(json.dumps({"s0": {"centre": [0]}, "s1": {"centre": [0]}}))
+    out = tmp_path / "out"
+    assert main(["morph", *names, "--landmarks", str(tmp_path / "lm.json"), "-o", str(out),
+                 "--frames", "5", "--vertices", "300", "--glb", "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["frames"] == 5 and rep["registrations"][0]["folds"] == 0
+    assert len(list(out.glob("frame_*.ply"))) == 5 and (out / "morph.glb").is_file()
+    assert main(["morph", names[0], "--landmarks", "x.json", "-o", str(out)]) == 2
+
