@@ -270,7 +270,7 @@ def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArr
     cells = np.hstack([np.full((len(faces), 1), 3), faces]).astype(np.int64).ravel()
     surf = pv.PolyData(np.asarray(frames[0], dtype=np.float64), cells)
     plotter = pv.Plotter(off_screen=True, window_size=list(size))
-    plotter.background_color = "white"
+    plotter.set_background("white")  # type: ignore[arg-type]
     plotter.add_mesh(surf, color="#d9b38c", smooth_shading=True, specular=0.3)
     lo, hi = frames.min(axis=(0, 1)), frames.max(axis=(0, 1))
     centre = (lo + hi) / 2
