@@ -21,11 +21,9 @@ from typing import Any
 import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
-from bemap.applications.register import Landmarks, register_landmarks
+from bemap.applications.register import Landmarks, pull_back, register_landmarks
 from bemap.applications.remesh import remesh
-from bemap.errors import LandmarkError
 from bemap.io import atomic_path, write_mesh
-from bemap.mesh.checks import require_disk
 from bemap.mesh.core import TriMesh
 from bemap.parameterization._registry import DiskMap
 from bemap.parameterization.balanced import balanced_disk_map
@@ -55,40 +53,25 @@ class Morph:
     info: list[dict[str, Any]]
 
 
-def _snap(mesh: TriMesh, points: FloatArray, pool: IndexArray | None = None) -> IndexArray:
-    """Distinct nearest vertices for landmark points (greedy, nearest pairs first)."""
-    from scipy.spatial import cKDTree
-
-    idx = np.arange(mesh.n_vertices) if pool is None else np.asarray(pool)
-    if len(points) == 0:
-        return np.zeros(0, dtype=np.int64)
-    k = min(len(idx), 16)
-    dist, near = cKDTree(mesh.vertices[idx]).query(points, k=k)
-    dist, near = dist.reshape(len(points), k), near.reshape(len(points), k)
-    out = np.full(len(points), -1, dtype=np.int64)
-    taken: set[int] = set()
-    for p in np.argsort(dist[:, 0]):  # loop over landmarks (tens), not mesh elements
-        free = [int(v) for v in near[p] if int(v) not in taken]
-        if not free:
-            raise LandmarkError("landmarks crowd one spot of the remesh; raise n_vertices")
-        out[p] = free[0]
-        taken.add(free[0])
-    return np.asarray(idx[out], dtype=np.int64)
-
-
 def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
                 n_vertices: int | None = None, times: Sequence[float] | None = None,
                 progress: Callable[[str], None] | None = None) -> Morph:
-    """Register every surface onto the remesh of the first one.
+    """Carry one connectivity, the remesh of the first surface, onto every surface.
+
+    Every other surface M_k is registered onto M_0 (`register_landmarks`, sharing
+    M_0's balanced disk map g), which gives the disk map h_k of M_k aligned with
+    g; each vertex of the remesh sits at a known point of g's disk, and its place
+    on M_k is found by point location in h_k's image and barycentric coordinates.
 
     Parameters
     ----------
     meshes : sequence of TriMesh
         Two or more disks; the first is the reference.
     landmarks : sequence of Landmarks
-        ``landmarks[i]`` pairs vertices of ``meshes[0]`` with vertices of ``meshes[i + 1]``.
+        ``landmarks[i]`` pairs vertices of ``meshes[i + 1]`` (source) with vertices of
+        ``meshes[0]`` (target).
     n_vertices : int, optional
-        Vertices of the common remesh (default: those of the first mesh).
+        Vertices of the common remesh over the whole disk (default: the first mesh's).
     times : sequence of float, optional
         Keyframe times (default 0, 1, ...).
     progress : callable, optional
@@ -101,7 +84,7 @@ def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
     Raises
     ------
     ValueError
-        Fewer than two meshes, or a landmark list per other mesh missing.
+        Fewer than two meshes, or not one landmark set per other mesh.
     MeshError, LandmarkError
         From the disk maps and registrations.
     """
@@ -117,24 +100,20 @@ def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        f0: DiskMap = balanced_disk_map(meshes[0])
-    base = remesh(f0, n_vertices=n_vertices).mesh
-    base_b = require_disk(base)
-    frames = [np.asarray(base.vertices)]
+        g: DiskMap = balanced_disk_map(meshes[0])
+    base = remesh(g, n_vertices=n_vertices)
+    frames = [np.asarray(base.mesh.vertices)]
     infos = []
     for k, (mesh, lm) in enumerate(zip(meshes[1:], landmarks, strict=True), start=1):
-        # landmarks of the first surface move onto the nearest vertices of its remesh
-        src_i = _snap(base, meshes[0].vertices[lm.interior_source])
-        src_b = _snap(base, meshes[0].vertices[lm.boundary_source], base_b)
-        reg = register_landmarks(base, mesh, Landmarks(src_i, lm.interior_target, src_b,
-                                                        lm.boundary_target))
-        frames.append(np.asarray(reg.mesh.vertices))
+        reg = register_landmarks(mesh, meshes[0], lm, g=g)
+        X, _, _ = pull_back(reg.h, mesh.faces, reg.f.boundary, mesh.vertices, base.uv)
+        frames.append(X)
         infos.append(reg.info)
         if progress is not None:
             progress(f"registered surface {k} of {len(meshes) - 1}: landmark residual "
-                     f"{100 * reg.info['interior_residual_max']:.3f} % of its diagonal, "
+                     f"{100 * reg.info['interior_residual_max']:.3f} % of the diagonal, "
                      f"{reg.info['folds']} folds")
-    return Morph(np.asarray(base.faces), np.stack(frames), T, infos)
+    return Morph(np.asarray(base.mesh.faces), np.stack(frames), T, infos)
 
 
 def interpolate_frames(morph: Morph, t: FloatArray, *, method: str = "auto") -> FloatArray:

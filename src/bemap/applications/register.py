@@ -38,7 +38,7 @@ from bemap.parameterization.balanced import balanced_disk_map
 from bemap.solvers.sparse import SPDPattern
 
 __all__ = ["DEFAULT_SCHEDULE", "Landmarks", "Registration", "boundary_landmark_map",
-           "read_landmarks", "register_landmarks", "surface_points"]
+           "pull_back", "read_landmarks", "register_landmarks", "surface_points"]
 
 #: the paper's lambda schedule: 0.2 for 10 steps, 0.4 for 10, ... up to 1.0
 DEFAULT_SCHEDULE = tuple(np.repeat([0.2, 0.4, 0.6, 0.8, 1.0], 10).tolist())
@@ -277,31 +277,41 @@ def surface_points(g: DiskMap, points: FloatArray) -> tuple[FloatArray, IndexArr
     Points outside g's image (beyond the chords of its boundary polygon) are moved
     radially onto the polygon first.
     """
-    mesh = g.mesh
+    return pull_back(g.uv, g.mesh.faces, g.boundary, g.mesh.vertices, points)
+
+
+def pull_back(uv: FloatArray, faces: IndexArray, boundary: IndexArray, vertices: FloatArray,
+              points: FloatArray) -> tuple[FloatArray, IndexArray, FloatArray]:
+    """Points of a fold-free disk map `uv` carried to `vertices` by barycentric coordinates.
+
+    Returns the positions (k, 3), the faces (k,) and the barycentric coordinates (k, 3).
+    Points beyond the boundary polygon are first moved radially onto it.
+    """
     P = np.asarray(points, dtype=np.float64).copy()
-    tri, bary = locate_points(g.uv, mesh.faces, P)
+    tri, bary = locate_points(uv, faces, P)
     miss = np.flatnonzero(tri < 0)
     if miss.size:
-        B = g.boundary
-        ang = np.arctan2(g.uv[B, 1], g.uv[B, 0])
+        B = boundary
+        ang = np.arctan2(uv[B, 1], uv[B, 0])
         order = np.argsort(ang)
         Bs, As = B[order], ang[order]
         pa = np.arctan2(P[miss, 1], P[miss, 0])
         k = np.searchsorted(As, pa) % len(Bs)
-        p0, p1 = g.uv[Bs[k - 1]], g.uv[Bs[k]]
+        p0, p1 = uv[Bs[k - 1]], uv[Bs[k]]
         d = P[miss] / np.linalg.norm(P[miss], axis=1, keepdims=True)
         # ray t d meets the chord p0 + s (p1 - p0)
         e = p1 - p0
         den = d[:, 0] * e[:, 1] - d[:, 1] * e[:, 0]
         t = (p0[:, 0] * e[:, 1] - p0[:, 1] * e[:, 0]) / den
         P[miss] = d * (t * (1 - 1e-9))[:, None]
-        tri2, bary2 = locate_points(g.uv, mesh.faces, P[miss])
+        tri2, bary2 = locate_points(uv, faces, P[miss])
         tri[miss], bary[miss] = tri2, bary2
     if (tri < 0).any():
         lost = np.flatnonzero(tri < 0)
-        raise LandmarkError(f"{lost.size} registered points fell outside the target's disk map, "
+        raise LandmarkError(f"{lost.size} registered points fell outside the disk map, "
                             f"first: {lost[:5].tolist()}", indices=lost)
-    X = np.einsum("kc,kcd->kd", bary, mesh.vertices[mesh.faces[tri]])
+    F = np.asarray(faces)
+    X = np.einsum("kc,kcd->kd", bary, np.asarray(vertices)[F[tri]])
     return X, tri, bary
 
 
@@ -346,7 +356,13 @@ class _LeastSquares:
         extra = np.zeros(len(self.I))
         np.add.at(extra, sel, lam * lam)
         vals[diag] += extra[self.rows[diag]]
-        self.pattern.factor(vals)
+        try:
+            self.pattern.factor(vals)
+        except SolverError:
+            # slivers of h can make L_II nearly singular, and its condition number is squared
+            # here: retry with a shift of 1e-10 times the median diagonal
+            vals[diag] += 1e-10 * float(np.median(np.abs(vals[diag])))
+            self.pattern.factor(vals)
         c = L[:, B] @ hB
         out = np.empty(len(self.I), dtype=np.complex128)
         for part in ("real", "imag"):

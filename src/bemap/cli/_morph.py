@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--size must look like 640x480, got {args.size!r}") from None
     meshes = [read_mesh(p) for p in args.meshes]
     stems = [Path(p).stem for p in args.meshes]
-    lms = [read_landmarks(args.landmarks, meshes[0], m, source_name=stems[0], target_name=s)
+    lms = [read_landmarks(args.landmarks, m, meshes[0], source_name=s, target_name=stems[0])
            for m, s in zip(meshes[1:], stems[1:], strict=True)]
     morph = build_morph(meshes, lms, n_vertices=args.vertices, progress=log)
     t = np.linspace(morph.times[0], morph.times[-1], args.frames)
