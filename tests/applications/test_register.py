@@ -145,3 +145,24 @@ def test_face_scans_register_onto_chy_1(k):
     assert reg.info["folds"] == 0
     assert reg.info["interior_residual_max"] < 0.01
     assert reg.info["boundary_residual_max"] < 0.01
+
+
+def test_register_cli_fills_holes_and_writes_the_source_vertices(tmp_path, pair, capsys):
+    from bemap.mesh import TriMesh, remove_unreferenced
+
+    a, b = pair
+    centre = np.array([0.3, 0.2, 0.0])
+    c = a.vertices[a.faces].mean(axis=1)
+    c[:, 2] = 0.0
+    holed = remove_unreferenced(TriMesh(a.vertices, a.faces[np.linalg.norm(c - centre, axis=1)
+                                                             > 0.15])).mesh
+    write_mesh(tmp_path / "a.ply", holed)
+    write_mesh(tmp_path / "b.ply", b)
+    (tmp_path / "lm.json").write_text(json.dumps({"interior": [[0, 0]]}))
+    argv = ["register", str(tmp_path / "a.ply"), str(tmp_path / "b.ply"), "--landmarks",
+            str(tmp_path / "lm.json"), "-o", str(tmp_path / "r.ply")]
+    assert main(argv) == 1
+    assert "--fill-holes" in capsys.readouterr().err
+    assert main([*argv, "--fill-holes", "-q"]) == 0
+    out = read_mesh(tmp_path / "r.ply")
+    assert out.n_vertices == holed.n_vertices and np.array_equal(out.faces, holed.faces)

@@ -8,6 +8,8 @@ from pathlib import Path
 from bemap.applications.register import read_landmarks, register_landmarks
 from bemap.cli._common import Progress, check_output_suffix, emit_json
 from bemap.io import MESH_SUFFIXES, read_mesh, write_mesh
+from bemap.mesh.core import TriMesh
+from bemap.mesh.fill import fill_holes
 from bemap.solvers.sparse import BACKENDS
 
 HELP = "register a source surface onto a target through their disk maps and landmarks"
@@ -24,6 +26,9 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
     p.add_argument("--solver", "--backend", dest="backend", default="auto",
                    choices=("auto", *BACKENDS))
+    p.add_argument("--fill-holes", action="store_true",
+                   help="fill the holes of both surfaces first (the output keeps the source's "
+                        "own vertices and faces)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -32,12 +37,18 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         check_output_suffix(args.plot, (".png",))
     source, target = read_mesh(args.source), read_mesh(args.target)
+    n0, m0 = source.n_vertices, source.n_faces
+    if args.fill_holes:
+        source, target = fill_holes(source).mesh, fill_holes(target).mesh
     lm = read_landmarks(args.landmarks, source, target, source_name=Path(args.source).stem,
                         target_name=Path(args.target).stem)
     log(f"{lm.interior_source.size} interior and {lm.boundary_source.size} boundary landmarks")
     reg = register_landmarks(source, target, lm, backend=args.backend)
     log(f"registered in {reg.info['iterations']} steps, {reg.info['folds']} folds")
-    write_mesh(args.output, reg.mesh)
+    out_mesh = reg.mesh
+    if args.fill_holes:  # the source's own vertices and faces, placed on the target
+        out_mesh = TriMesh(reg.mesh.vertices[:n0], reg.mesh.faces[:m0])
+    write_mesh(args.output, out_mesh)
     if args.plot:
         from bemap.viz import plot_registration
 
