@@ -1,0 +1,240 @@
+"""Chinese text -> syllables -> Mandarin phonetic symbols (Zhuyin) -> a mouth-shape timeline.
+
+The first stage of the virtual broadcast (Section 5.3): pypinyin gives the
+phrase-aware reading of each character in Zhuyin (Bopomofo), so polyphonic
+characters are read in context (银行行长: ㄧㄣˊ ㄏㄤˊ ㄏㄤˊ ㄓㄤˇ); punctuation and spaces
+become pauses with a closed, neutral mouth; digits are read as Chinese numerals
+digit by digit; Latin letters are refused (or skipped on request).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+from bemap.errors import BemapError
+from bemap.io import atomic_path
+
+__all__ = [
+    "SYMBOLS",
+    "TONE_MARKS",
+    "VISEMES",
+    "Keyframe",
+    "Pause",
+    "Syllable",
+    "TextError",
+    "Timeline",
+    "make_timeline",
+    "text_to_units",
+    "write_srt",
+]
+
+#: the 37 Mandarin phonetic symbols: 21 initials, 3 medials, 13 finals
+SYMBOLS = tuple("ㄅㄆㄇㄈㄉㄊㄋㄌㄍㄎㄏㄐㄑㄒㄓㄔㄕㄖㄗㄘㄙ" "ㄧㄨㄩ" "ㄚㄛㄜㄝㄞㄟㄠㄡㄢㄣㄤㄥㄦ")
+TONE_MARKS = {"ˊ": 2, "ˇ": 3, "ˋ": 4, "˙": 5}
+
+#: mouth-shape class (viseme) of each symbol, from articulatory phonetics: lip closure
+#: (bilabials), lower lip to teeth (labiodental), lip rounding (u, ü, o and the o/u
+#: off-glides), lip spreading (i and the alveolo-palatal and dental sibilants), jaw
+#: opening (a and its diphthongs), a mid opening (e, ei, en, eng, er), and two
+#: tongue-shaped near-neutral mouths (alveolar and velar stops, retroflexes).
+VISEMES: dict[str, str] = {
+    **dict.fromkeys("ㄅㄆㄇ", "closed"),
+    "ㄈ": "labiodental",
+    **dict.fromkeys("ㄨㄩㄛㄡ", "rounded"),
+    **dict.fromkeys("ㄧㄐㄑㄒㄗㄘㄙ", "spread"),
+    **dict.fromkeys("ㄚㄞㄢㄤㄠ", "open"),
+    **dict.fromkeys("ㄜㄝㄟㄣㄥㄦ", "mid"),
+    **dict.fromkeys("ㄉㄊㄋㄌ", "alveolar"),
+    **dict.fromkeys("ㄍㄎㄏㄓㄔㄕㄖ", "velar"),
+}
+NEUTRAL = "neutral"
+
+_DIGITS = dict(zip("0123456789", "零一二三四五六七八九", strict=True))
+_LONG_PAUSE = set("。！？!?；;…\n")
+_PUNCT = set("，、,：:；;。！？!?…「」『』（）()《》〈〉“”‘’\"'—-·.\n\t ")
+
+
+class TextError(BemapError, ValueError):
+    """Text that cannot be broadcast (empty, no Chinese, unreadable characters)."""
+
+
+@dataclass(frozen=True)
+class Syllable:
+    """One Chinese character read as one syllable."""
+
+    char: str
+    zhuyin: str            # with its tone mark, e.g. "ㄔㄨㄤˊ"
+    symbols: tuple[str, ...]
+    tone: int              # 1-4, 5 for the neutral tone
+
+
+@dataclass(frozen=True)
+class Pause:
+    """Punctuation or space: a closed, neutral mouth."""
+
+    char: str
+    long: bool
+
+
+Unit = Syllable | Pause
+
+
+def _syllable(char: str, zhuyin: str) -> Syllable:
+    tone = 1
+    marks = [c for c in zhuyin if c in TONE_MARKS]
+    if marks:
+        tone = TONE_MARKS[marks[-1]]
+    symbols = tuple(c for c in zhuyin if c not in TONE_MARKS)
+    unknown = [s for s in symbols if s not in VISEMES]
+    if not symbols or unknown:
+        raise TextError(f"cannot read {char!r}: its Zhuyin {zhuyin!r} has symbols outside the 37")
+    return Syllable(char, zhuyin, symbols, tone)
+
+
+def text_to_units(text: str, *, latin: str = "refuse") -> list[Syllable | Pause]:
+    """Split Chinese text into syllables (with Zhuyin) and pauses.
+
+    Parameters
+    ----------
+    text : str
+    latin : {"refuse", "skip"}, optional
+        What to do with Latin letters and other non-Chinese characters.
+
+    Returns
+    -------
+    list of Syllable and Pause
+
+    Raises
+    ------
+    TextError
+        Empty text, text with no Chinese character, or Latin letters with
+        ``latin="refuse"``.
+
+    Examples
+    --------
+    >>> [u.zhuyin for u in text_to_units("银行行长") if isinstance(u, Syllable)]
+    ['ㄧㄣˊ', 'ㄏㄤˊ', 'ㄏㄤˊ', 'ㄓㄤˇ']
+    """
+    if latin not in ("refuse", "skip"):
+        raise ValueError(f"latin must be 'refuse' or 'skip', got {latin!r}")
+    if not text or not text.strip():
+        raise TextError("the text is empty; give some Chinese text to broadcast")
+    from pypinyin import Style, pinyin
+
+    spoken = "".join(_DIGITS.get(c, c) for c in text)
+    readings = pinyin(spoken, style=Style.BOPOMOFO, heteronym=False, errors=lambda s: s)
+    units: list[Syllable | Pause] = []
+    pos = 0
+    for item in readings:
+        reading = item[0]
+        char = spoken[pos]
+        if "\u4e00" <= char <= "\u9fff" or "\u3400" <= char <= "\u4dbf":
+            units.append(_syllable(char, reading))
+            pos += 1
+            continue
+        for c in reading:  # a run of non-Chinese characters, one per character
+            pos += 1
+            if c in _PUNCT or c.isspace():
+                units.append(Pause(c, c in _LONG_PAUSE))
+            elif latin == "skip":
+                continue
+            else:
+                raise TextError(f"cannot read {c!r} (position {pos}): only Chinese characters, "
+                                "digits and punctuation are read; pass latin='skip' "
+                                "(--latin skip) to leave other characters out")
+    if not any(isinstance(u, Syllable) for u in units):
+        raise TextError(f"the text {text[:20]!r} has no Chinese character to read")
+    return units
+
+
+@dataclass(frozen=True)
+class Keyframe:
+    """A mouth shape reached at a time."""
+
+    time: float
+    viseme: str
+    symbol: str
+
+
+@dataclass(frozen=True)
+class Timeline:
+    """Keyframes of mouth shapes and the subtitle cues of a text.
+
+    Attributes
+    ----------
+    keyframes : list of Keyframe
+        Increasing times; a neutral keyframe opens and closes the timeline and
+        holds through every pause.
+    cues : list of (start, end, text)
+        One per syllable: the character and its Zhuyin.
+    duration : float
+        Seconds.
+    """
+
+    keyframes: list[Keyframe]
+    cues: list[tuple[float, float, str]]
+    duration: float
+
+
+def make_timeline(units: list[Syllable | Pause], *, syllable_seconds: float = 0.3,
+                  pause_seconds: float = 0.25, long_pause_seconds: float = 0.5,
+                  lengthen_before_pause: float = 1.4) -> Timeline:
+    """Give each syllable a duration and its symbols keyframes inside it.
+
+    A syllable of k symbols holds keyframes at (i + 0.5) / k of its span; a
+    syllable right before a pause lasts `lengthen_before_pause` times longer;
+    pauses hold the neutral mouth (a keyframe at each end of the pause).
+
+    Raises
+    ------
+    ValueError
+        Non-positive durations.
+
+    Examples
+    --------
+    >>> tl = make_timeline(text_to_units("好，"))
+    >>> [k.viseme for k in tl.keyframes]
+    ['neutral', 'velar', 'open', 'neutral', 'neutral']
+    """
+    if min(syllable_seconds, pause_seconds, long_pause_seconds) <= 0:
+        raise ValueError("durations must be positive")
+    t = 0.1
+    keys = [Keyframe(0.0, NEUTRAL, "")]
+    cues = []
+    for i, u in enumerate(units):
+        if isinstance(u, Pause):
+            d = long_pause_seconds if u.long else pause_seconds
+            keys.append(Keyframe(t + 0.15 * d, NEUTRAL, ""))
+            keys.append(Keyframe(t + d, NEUTRAL, ""))
+            t += d
+            continue
+        nxt = units[i + 1] if i + 1 < len(units) else None
+        d = syllable_seconds * (lengthen_before_pause if nxt is None or isinstance(nxt, Pause)
+                                else 1.0)
+        k = len(u.symbols)
+        for j, s in enumerate(u.symbols):
+            keys.append(Keyframe(t + d * (j + 0.5) / k, VISEMES[s], s))
+        cues.append((t, t + d, f"{u.char} {u.zhuyin}"))
+        t += d
+    if keys[-1].viseme != NEUTRAL:
+        keys.append(Keyframe(t + 0.2, NEUTRAL, ""))
+        t += 0.2
+    return Timeline(keys, cues, t + 0.1)
+
+
+def _srt_time(s: float) -> str:
+    ms = round(s * 1000)
+    h, ms = divmod(ms, 3_600_000)
+    m, ms = divmod(ms, 60_000)
+    sec, ms = divmod(ms, 1000)
+    return f"{h:02d}:{m:02d}:{sec:02d},{ms:03d}"
+
+
+def write_srt(path: str | os.PathLike[str], timeline: Timeline) -> None:
+    """Write the subtitle cues (character and Zhuyin per syllable) as an .srt file."""
+    lines = []
+    for i, (a, b, text) in enumerate(timeline.cues, start=1):
+        lines += [str(i), f"{_srt_time(a)} --> {_srt_time(b)}", text, ""]
+    with atomic_path(path) as tmp:
+        tmp.write_text("\n".join(lines), encoding="utf-8")
