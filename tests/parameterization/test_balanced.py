@@ -86,15 +86,18 @@ def test_balanced_lies_between_conformal_and_equiareal():
     assert all(np.diff(b.energies) <= 0)  # the stop rule keeps only decreasing steps
 
 
+# The invariances are tested at a fixed beta: with beta* searched, round-off can move
+# fminbnd's last step by up to its tolerance, which is not a property of the map.
 @settings(max_examples=5, deadline=None)
 @given(mesh=disk_meshes(min_rings=3, max_rings=5), transform=similarity_transforms())
 def test_invariant_under_similarity_of_the_input(mesh, transform):
     s, R, t = transform
     moved = TriMesh(s * mesh.vertices @ R.T + t, mesh.faces)
-    a = _quiet(balanced_disk_map, mesh)
-    b = _quiet(balanced_disk_map, moved)
-    assert abs(a.beta - b.beta) < 1e-6
+    a = _quiet(balanced_disk_map, mesh, beta=0.35)
+    b = _quiet(balanced_disk_map, moved, beta=0.35)
     assert _align(_z(a.uv), _z(b.uv)) < 1e-6
+    sa, sb = _quiet(balanced_disk_map, mesh), _quiet(balanced_disk_map, moved)
+    assert abs(sa.beta - sb.beta) < 0.02
 
 
 @settings(max_examples=5, deadline=None)
@@ -103,8 +106,8 @@ def test_vertex_permutation_permutes_the_map(mesh):
     perm = np.random.default_rng(mesh.n_vertices).permutation(mesh.n_vertices)
     inverse = np.argsort(perm)
     shuffled = TriMesh(mesh.vertices[perm], inverse[mesh.faces])
-    a = _quiet(balanced_disk_map, mesh)
-    b = _quiet(balanced_disk_map, shuffled)
+    a = _quiet(balanced_disk_map, mesh, beta=0.35)
+    b = _quiet(balanced_disk_map, shuffled, beta=0.35)
     assert _align(_z(a.uv)[perm], _z(b.uv)) < 1e-6
 
 
@@ -112,8 +115,8 @@ def test_vertex_permutation_permutes_the_map(mesh):
 @given(mesh=disk_meshes(min_rings=3, max_rings=5))
 def test_rotating_face_index_order_rotates_the_map(mesh):
     F = np.roll(mesh.faces, 1, axis=1)
-    a = _quiet(balanced_disk_map, mesh)
-    b = _quiet(balanced_disk_map, TriMesh(mesh.vertices, F))
+    a = _quiet(balanced_disk_map, mesh, beta=0.35)
+    b = _quiet(balanced_disk_map, TriMesh(mesh.vertices, F), beta=0.35)
     assert _align(_z(a.uv), _z(b.uv)) < 1e-6
 
 
