@@ -133,3 +133,10 @@ def test_fill_holes_writes_the_input_vertices_by_default(tmp_path, capsys):
                  "--keep-filled", "-q"]) == 0
     assert len(np.load(tmp_path / "y.npy")) == holed.mesh.n_vertices + rep["added_vertices"]
     assert main(["param", str(path), "-o", str(tmp_path / "z.npy"), "--keep-filled"]) == 2
+
+
+def test_missing_output_folder_fails_before_any_work(tmp_path, cap_file, capsys):
+    assert main(["param", str(cap_file), "-o", str(tmp_path / "no" / "x.obj")]) == 1
+    assert "does not exist" in capsys.readouterr().err
+    assert main(["param", str(tmp_path), "-o", str(tmp_path / "x.obj")]) == 1
+    assert "is a folder" in capsys.readouterr().err

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 import sys
 import time
 from typing import Any
@@ -101,7 +102,11 @@ def emit_json(obj: dict[str, Any]) -> None:
 
 
 def check_output_suffix(path: str, allowed: tuple[str, ...]) -> None:
+    """Fail before any work when an output cannot be written: its suffix or its folder."""
     low = path.lower()
     if not low.endswith(allowed):
         raise MeshIOError(f"cannot write {path}: the suffix picks the format, use one of "
                           f"{', '.join(allowed)}")
+    folder = Path(path).parent
+    if not folder.is_dir():
+        raise MeshIOError(f"cannot write {path}: folder {folder} does not exist; create it first")

@@ -51,6 +51,8 @@ def read_mesh(path: str | os.PathLike[str]) -> TriMesh:
     """
     p = Path(path)
     suffix = p.suffix.lower()
+    if p.is_dir():
+        raise MeshIOError(f"cannot read {p}: it is a folder, not a mesh file")
     if suffix not in MESH_SUFFIXES:
         raise MeshIOError(f"cannot read {p.name}: unknown mesh suffix {p.suffix!r}; use one of "
                           f"{', '.join(MESH_SUFFIXES)}")
