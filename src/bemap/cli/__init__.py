@@ -10,14 +10,14 @@ import argparse
 import sys
 import warnings
 
-from bemap.cli import _demo, _metrics, _morph, _param, _register, _remesh
+from bemap.cli import _broadcast, _demo, _metrics, _morph, _param, _register, _remesh
 from bemap.cli._common import UsageError
 from bemap.errors import BemapError
 
 __all__ = ["main"]
 
 SUBCOMMANDS = {"param": _param, "metrics": _metrics, "remesh": _remesh,
-               "register": _register, "morph": _morph, "demo": _demo}
+               "register": _register, "morph": _morph, "broadcast": _broadcast, "demo": _demo}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,93 @@
+"""The broadcast pipeline: text -> timeline -> registered viseme surfaces -> frames -> video."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from bemap._typing import FloatArray, IndexArray
+from bemap.applications.broadcast.faces import FaceShape, builtin_face_set
+from bemap.applications.broadcast.text import (
+    NEUTRAL,
+    Timeline,
+    make_timeline,
+    text_to_units,
+    write_srt,
+)
+from bemap.applications.morph import Morph, build_morph, interpolate_frames, render_mp4, write_glb
+from bemap.applications.register import Landmarks
+
+__all__ = ["Broadcast", "broadcast", "broadcast_frames", "viseme_surfaces"]
+
+
+@dataclass(frozen=True)
+class Broadcast:
+    """A rendered broadcast: its timeline, the common faces and the frames."""
+
+    timeline: Timeline
+    faces: IndexArray
+    frames: FloatArray
+    fps: int
+    registration: list[dict]
+
+
+def viseme_surfaces(face_set: dict[str, FaceShape], *, n_vertices: int | None = None,
+                    progress: Callable[[str], None] | None = None
+                    ) -> tuple[IndexArray, dict[str, FloatArray], list[dict]]:
+    """Register every viseme surface onto the neutral face's remesh (one connectivity)."""
+    names = [NEUTRAL] + [k for k in face_set if k != NEUTRAL]
+    neutral = face_set[NEUTRAL]
+    morph = build_morph([face_set[k].mesh for k in names],
+                        [Landmarks(face_set[k].landmarks, neutral.landmarks) for k in names[1:]],
+                        n_vertices=n_vertices, progress=progress)
+    return morph.faces, dict(zip(names, morph.keyframes, strict=True)), morph.info
+
+
+def broadcast_frames(timeline: Timeline, faces: IndexArray, surfaces: dict[str, FloatArray],
+                     fps: int) -> FloatArray:
+    """(k, n, 3) frames: a piecewise cubic Hermite homotopy through the timeline's keyframes."""
+    times = np.array([k.time for k in timeline.keyframes])
+    keep = np.concatenate([[True], np.diff(times) > 1e-9])
+    keys = [k for k, ok in zip(timeline.keyframes, keep, strict=True) if ok]
+    K = np.stack([surfaces[k.viseme] for k in keys])
+    morph = Morph(faces, K, times[keep], [])
+    t = np.arange(int(np.ceil(timeline.duration * fps))) / fps
+    return interpolate_frames(morph, t, method="pchip")
+
+
+def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
+              size: tuple[int, int] = (640, 640), syllable_seconds: float = 0.3,
+              latin: str = "refuse", face_set: dict[str, FaceShape] | None = None,
+              n_vertices: int | None = None, srt: bool = True,
+              glb: str | os.PathLike[str] | None = None,
+              progress: Callable[[str], None] | None = None) -> Broadcast:
+    """Turn Chinese text into a talking-face MP4 (and .srt subtitles, optionally a .glb).
+
+    Raises
+    ------
+    TextError
+        Empty text, no Chinese, unreadable characters.
+    MeshError, LandmarkError
+        From the face set's maps and registrations.
+    ImportError
+        Without pypinyin, pyvista or imageio-ffmpeg (``pip install 'bemap[broadcast]'``).
+    """
+    units = text_to_units(text, latin=latin)
+    timeline = make_timeline(units, syllable_seconds=syllable_seconds)
+    faces_set = builtin_face_set() if face_set is None else face_set
+    F, surfaces, infos = viseme_surfaces(faces_set, n_vertices=n_vertices, progress=progress)
+    frames = broadcast_frames(timeline, F, surfaces, fps)
+    if progress is not None:
+        progress(f"{len(frames)} frames of {frames.shape[1]} vertices, {timeline.duration:.1f} s")
+    render_mp4(output, F, frames, fps=fps, size=size,
+               progress=(lambda i, n: progress(f"rendered {i}/{n}") if i % 25 == 0 or i == n
+                         else None) if progress is not None else None)
+    if srt:
+        write_srt(Path(output).with_suffix(".srt"), timeline)
+    if glb is not None:
+        write_glb(glb, F, frames, np.arange(len(frames)) / fps)
+    return Broadcast(timeline, F, frames, fps, infos)

@@ -1,0 +1,67 @@
+"""``bemap broadcast TEXT -o OUT.mp4``: Chinese text to a talking-face video (Section 5.3)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from bemap.cli._common import Progress, UsageError, check_output_suffix, emit_json
+from bemap.errors import MeshIOError
+
+HELP = "Chinese text to a talking-face video (Zhuyin, registered mouth shapes, pchip morph)"
+
+
+def add_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("text", nargs="?", help="the Chinese text ('-' or nothing: standard input)")
+    p.add_argument("--text-file", metavar="FILE", help="read the text from a UTF-8 file")
+    p.add_argument("-o", "--output", required=True, help="the video (.mp4); subtitles go beside")
+    p.add_argument("--fps", type=int, default=25)
+    p.add_argument("--size", default="640x640", help="video size WxH (default 640x640)")
+    p.add_argument("--syllable-seconds", type=float, default=0.3)
+    p.add_argument("--latin", choices=("refuse", "skip"), default="refuse",
+                   help="what to do with Latin letters (default: refuse)")
+    p.add_argument("--vertices", type=int, default=None, help="vertices of the face mesh")
+    p.add_argument("--glb", metavar="OUT.glb", help="also write the animation as glTF")
+    p.add_argument("--no-srt", action="store_true", help="no subtitle file")
+    p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
+
+
+def _text(args: argparse.Namespace) -> str:
+    if args.text_file:
+        try:
+            return Path(args.text_file).read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise MeshIOError(f"cannot read the text file {args.text_file}: {exc}") from None
+    if args.text is None or args.text == "-":
+        return sys.stdin.read() if not sys.stdin.isatty() else ""
+    return str(args.text)
+
+
+def run(args: argparse.Namespace) -> int:
+    from bemap.applications.broadcast import broadcast
+
+    log = Progress(args)
+    check_output_suffix(args.output, (".mp4",))
+    if args.glb:
+        check_output_suffix(args.glb, (".glb",))
+    try:
+        w, h = (int(x) for x in args.size.lower().split("x"))
+    except ValueError:
+        raise UsageError(f"--size must look like 640x640, got {args.size!r}") from None
+    if args.fps < 1 or w < 16 or h < 16 or args.syllable_seconds <= 0:
+        raise UsageError("--fps, --size and --syllable-seconds must be positive")
+    text = _text(args)
+    b = broadcast(text, args.output, fps=args.fps, size=(w, h),
+                  syllable_seconds=args.syllable_seconds, latin=args.latin,
+                  n_vertices=args.vertices, srt=not args.no_srt, glb=args.glb, progress=log)
+    report = {"output": args.output, "frames": len(b.frames), "fps": b.fps,
+              "seconds_of_video": len(b.frames) / b.fps, "syllables": len(b.timeline.cues),
+              "vertices": int(b.frames.shape[1]),
+              "subtitles": None if args.no_srt else str(Path(args.output).with_suffix(".srt"))}
+    if args.json:
+        emit_json(report)
+    elif not args.quiet:
+        print(f"broadcast of {len(b.timeline.cues)} syllables: {len(b.frames)} frames "
+              f"({report['seconds_of_video']:.1f} s) -> {args.output}")
+    return 0

@@ -1,0 +1,92 @@
+"""The broadcast pipeline end to end on bemap's own face set, checked frame by frame."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pypinyin")
+pytest.importorskip("pyvista")
+imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
+
+from bemap.applications.broadcast import (  # noqa: E402
+    ARTICULATION,
+    broadcast,
+    builtin_face_set,
+    face_surface,
+)
+from bemap.cli import main  # noqa: E402
+from bemap.mesh import require_disk  # noqa: E402
+
+
+def test_face_set_meshes_are_independent_disks_with_landmarks():
+    fs = builtin_face_set(rings=14)
+    assert set(fs) == set(ARTICULATION)
+    counts = {f.mesh.n_vertices for f in fs.values()}
+    assert len(counts) == len(fs)  # every viseme meshed on its own
+    for f in fs.values():
+        require_disk(f.mesh)
+        assert np.unique(f.landmarks).size == f.landmarks.size
+    open_, neutral = face_surface("open", rings=14), face_surface("neutral", rings=14)
+    chin = open_.landmarks[16]
+    assert open_.mesh.vertices[chin, 1] < neutral.mesh.vertices[neutral.landmarks[16], 1] - 0.01
+    with pytest.raises(ValueError, match="unknown viseme"):
+        face_surface("whistle")
+
+
+@pytest.fixture(scope="module")
+def small_broadcast(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bc") / "ba_yi.mp4"
+    b = broadcast("八，衣", out, fps=10, size=(160, 160), face_set=builtin_face_set(rings=16),
+                  n_vertices=1200)
+    return out, b
+
+
+def test_video_has_the_timeline_length_and_size(small_broadcast):
+    out, b = small_broadcast
+    reader = imageio_ffmpeg.read_frames(str(out))
+    meta = next(reader)
+    frames = [np.frombuffer(f, np.uint8).reshape(160, 160, 3) for f in reader]
+    assert meta["size"] == (160, 160)
+    assert len(frames) == len(b.frames) == int(np.ceil(b.timeline.duration * 10))
+    srt = out.with_suffix(".srt").read_text(encoding="utf-8")
+    assert "八 ㄅㄚ" in srt and "衣 ㄧ" in srt
+    a = frames[int(b.timeline.cues[0][0] * 10) + 2].astype(int)
+    c = frames[int(b.timeline.cues[1][0] * 10) + 2].astype(int)
+    assert np.abs(a - c).max() > 30  # the picture changes between 八 (open) and 衣 (spread)
+
+
+def test_mouth_moves_between_visemes_and_stays_still_in_the_pause(small_broadcast):
+    _, b = small_broadcast
+    X = b.frames
+    mouth = np.linalg.norm(X[0][:, :2] - [0.0, -0.52], axis=1) < 0.2
+    t = np.arange(len(X)) / b.fps
+    motion = np.abs(np.diff(X[:, mouth], axis=0)).max(axis=(1, 2))
+    (s0, e0, _), (s1, _, _) = b.timeline.cues
+    in_syllable = (t[1:] > s0) & (t[1:] < e0)
+    pause_keys = [k.time for k in b.timeline.keyframes if e0 <= k.time <= s1]
+    in_pause = (t[:-1] >= min(pause_keys)) & (t[1:] <= max(pause_keys))
+    assert motion[in_syllable].max() > 0.01
+    assert in_pause.any() and motion[in_pause].max() < 1e-6
+
+
+def test_broadcast_cli_errors_leave_no_video(tmp_path, capsys):
+    out = tmp_path / "x.mp4"
+    assert main(["broadcast", "hello", "-o", str(out)]) == 1
+    assert "cannot read 'h'" in capsys.readouterr().err
+    assert main(["broadcast", "。。", "-o", str(out)]) == 1
+    assert "no Chinese" in capsys.readouterr().err
+    assert main(["broadcast", "好", "-o", str(tmp_path / "x.avi")]) == 1
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+    assert main(["broadcast", "好", "-o", str(out), "--size", "big"]) == 2
+
+
+def test_broadcast_cli_writes_video_and_subtitles(tmp_path, capsys):
+    out = tmp_path / "hao.mp4"
+    assert main(["broadcast", "好", "-o", str(out), "--fps", "8", "--size", "96x96",
+                 "--vertices", "800", "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["syllables"] == 1 and out.stat().st_size > 1000
+    assert out.with_suffix(".srt").is_file()
