@@ -108,7 +108,7 @@ def test_unreferenced_needs_the_explicit_flag(tmp_path, capsys):
 
 
 def test_demo(tmp_path, capsys):
-    assert main(["demo", "-o", str(tmp_path), "--rings", "12"]) == 0
+    assert main(["demo", "-o", str(tmp_path), "--rings", "12", "--no-video"]) == 0
     names = {p.name for p in tmp_path.iterdir()}
     assert {"relief.ply", "relief_balanced.obj", "relief_maps.png", "report.json"} <= names
     rows = json.loads((tmp_path / "report.json").read_text())

@@ -20,6 +20,8 @@ def add_args(p: argparse.ArgumentParser) -> None:
                    help="folder for the outputs (default: ./bemap-demo)")
     p.add_argument("--rings", type=int, default=60,
                    help="resolution of the generated surface (default 60: 21,961 vertices)")
+    p.add_argument("--no-video", action="store_true",
+                   help="skip the closing broadcast video of a classical line")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -52,4 +54,19 @@ def run(args: argparse.Namespace) -> int:
         tmp.write_text(json.dumps(rows, indent=2))
     print(f"wrote {out}/relief.ply, relief_balanced.obj (UVs), relief_balanced_disk.obj, "
           "relief_maps.png, report.json")
+    if args.no_video:
+        return 0
+    try:
+        import imageio_ffmpeg  # noqa: F401
+        import pypinyin  # noqa: F401
+        import pyvista  # noqa: F401
+    except ImportError:
+        print("the broadcast video needs the extra: pip install 'bemap[broadcast]'")
+        return 0
+    from bemap.applications.broadcast import broadcast
+
+    line = "床前明月光，疑是地上霜。"
+    b = broadcast(line, out / "broadcast.mp4", progress=log)
+    print(f"broadcast of {line}: {len(b.frames)} frames ({len(b.frames) / b.fps:.1f} s) -> "
+          f"{out}/broadcast.mp4 and broadcast.srt")
     return 0
