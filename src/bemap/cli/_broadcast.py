@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from bemap.cli._common import Progress, UsageError, check_output_suffix, emit_json
+from bemap.cli._common import Progress, UsageError, check_output_suffix, emit_json, size_arg
 from bemap.errors import MeshIOError
 
 HELP = "Chinese text to a talking-face video (Zhuyin, registered mouth shapes, pchip morph)"
@@ -17,7 +17,8 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--text-file", metavar="FILE", help="read the text from a UTF-8 file")
     p.add_argument("-o", "--output", required=True, help="the video (.mp4); subtitles go beside")
     p.add_argument("--fps", type=int, default=25)
-    p.add_argument("--size", default="640x640", help="video size WxH (default 640x640)")
+    p.add_argument("--size", type=size_arg, default=(640, 640),
+                   help="video size WxH (default 640x640)")
     p.add_argument("--syllable-seconds", type=float, default=0.3)
     p.add_argument("--latin", choices=("refuse", "skip"), default="refuse",
                    help="what to do with Latin letters (default: refuse)")
@@ -45,12 +46,9 @@ def run(args: argparse.Namespace) -> int:
     check_output_suffix(args.output, (".mp4",))
     if args.glb:
         check_output_suffix(args.glb, (".glb",))
-    try:
-        w, h = (int(x) for x in args.size.lower().split("x"))
-    except ValueError:
-        raise UsageError(f"--size must look like 640x640, got {args.size!r}") from None
-    if args.fps < 1 or w < 16 or h < 16 or args.syllable_seconds <= 0:
-        raise UsageError("--fps, --size and --syllable-seconds must be positive")
+    w, h = args.size
+    if args.fps < 1 or args.syllable_seconds <= 0:
+        raise UsageError("--fps and --syllable-seconds must be positive")
     text = _text(args)
     b = broadcast(text, args.output, fps=args.fps, size=(w, h),
                   syllable_seconds=args.syllable_seconds, latin=args.latin,

@@ -31,6 +31,17 @@ def beta_arg(text: str) -> float | str:
     return value
 
 
+def size_arg(text: str) -> tuple[int, int]:
+    """argparse type for ``--size WxH`` (video frames)."""
+    try:
+        w, h = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WxH such as 640x480, got {text!r}") from None
+    if w < 16 or h < 16:
+        raise argparse.ArgumentTypeError(f"frames must be at least 16x16, got {text!r}")
+    return w, h
+
+
 def add_repair_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fill-holes", action="store_true",
                    help="close every boundary loop but the outer one with faired patches")

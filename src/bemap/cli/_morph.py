@@ -15,7 +15,7 @@ from bemap.applications.morph import (
     write_glb,
 )
 from bemap.applications.register import read_landmarks
-from bemap.cli._common import Progress, UsageError, emit_json
+from bemap.cli._common import Progress, UsageError, emit_json, size_arg
 from bemap.io import read_mesh
 
 HELP = "morph through surfaces registered by landmarks (linear for 2, pchip for 3 or more)"
@@ -35,7 +35,8 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--glb", action="store_true", help="also write morph.glb (morph targets)")
     p.add_argument("--mp4", action="store_true", help="also render morph.mp4 off screen")
     p.add_argument("--fps", type=int, default=25)
-    p.add_argument("--size", default="640x480", help="video size WxH (default 640x480)")
+    p.add_argument("--size", type=size_arg, default=(640, 480),
+                   help="video size WxH (default 640x480)")
     p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
 
 
@@ -45,10 +46,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("give at least two surfaces")
     if args.frames < 2:
         raise UsageError("--frames must be at least 2")
-    try:
-        w, h = (int(x) for x in args.size.lower().split("x"))
-    except ValueError:
-        raise UsageError(f"--size must look like 640x480, got {args.size!r}") from None
+    w, h = args.size
     meshes = [read_mesh(p) for p in args.meshes]
     stems = [Path(p).stem for p in args.meshes]
     lms = [read_landmarks(args.landmarks, m, meshes[0], source_name=s, target_name=stems[0])
