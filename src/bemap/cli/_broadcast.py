@@ -23,6 +23,8 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--latin", choices=("refuse", "skip"), default="refuse",
                    help="what to do with Latin letters (default: refuse)")
     p.add_argument("--vertices", type=int, default=None, help="vertices of the face mesh")
+    p.add_argument("--faces", metavar="DIR", help="a scanned face set: a folder with faces.json, "
+                   "or the manifest itself (format in the README)")
     p.add_argument("--glb", metavar="OUT.glb", help="also write the animation as glTF")
     p.add_argument("--no-srt", action="store_true", help="no subtitle file")
     p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
@@ -52,7 +54,8 @@ def run(args: argparse.Namespace) -> int:
     text = _text(args)
     b = broadcast(text, args.output, fps=args.fps, size=(w, h),
                   syllable_seconds=args.syllable_seconds, latin=args.latin,
-                  n_vertices=args.vertices, srt=not args.no_srt, glb=args.glb, progress=log)
+                  n_vertices=args.vertices, srt=not args.no_srt, glb=args.glb, progress=log,
+                  manifest=args.faces)
     report = {"output": args.output, "frames": len(b.frames), "fps": b.fps,
               "seconds_of_video": len(b.frames) / b.fps, "syllables": len(b.timeline.cues),
               "vertices": int(b.frames.shape[1]),

@@ -13,6 +13,7 @@ from bemap._typing import FloatArray, IndexArray
 from bemap.applications.broadcast.faces import FaceShape, builtin_face_set
 from bemap.applications.broadcast.text import (
     NEUTRAL,
+    Keyframe,
     Timeline,
     make_timeline,
     text_to_units,
@@ -48,12 +49,22 @@ def viseme_surfaces(face_set: dict[str, FaceShape], *, n_vertices: int | None = 
 
 
 def broadcast_frames(timeline: Timeline, faces: IndexArray, surfaces: dict[str, FloatArray],
-                     fps: int) -> FloatArray:
-    """(k, n, 3) frames: a piecewise cubic Hermite homotopy through the timeline's keyframes."""
+                     fps: int, *, symbol_shape: dict[str, str] | None = None) -> FloatArray:
+    """(k, n, 3) frames: a piecewise cubic Hermite homotopy through the timeline's keyframes.
+
+    Keyframes pick their surface by viseme class, or by `symbol_shape` (symbol -> key of
+    `surfaces`) for a face set given by a manifest.
+    """
     times = np.array([k.time for k in timeline.keyframes])
     keep = np.concatenate([[True], np.diff(times) > 1e-9])
     keys = [k for k, ok in zip(timeline.keyframes, keep, strict=True) if ok]
-    K = np.stack([surfaces[k.viseme] for k in keys])
+
+    def shape(k: Keyframe) -> str:
+        if symbol_shape is None or not k.symbol:
+            return k.viseme
+        return symbol_shape[k.symbol]
+
+    K = np.stack([surfaces[shape(k)] for k in keys])
     morph = Morph(faces, K, times[keep], [])
     t = np.arange(int(np.ceil(timeline.duration * fps))) / fps
     return interpolate_frames(morph, t, method="pchip")
@@ -63,6 +74,7 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
               size: tuple[int, int] = (640, 640), syllable_seconds: float = 0.3,
               latin: str = "refuse", face_set: dict[str, FaceShape] | None = None,
               n_vertices: int | None = None, srt: bool = True,
+              manifest: str | os.PathLike[str] | None = None,
               glb: str | os.PathLike[str] | None = None,
               progress: Callable[[str], None] | None = None) -> Broadcast:
     """Turn Chinese text into a talking-face MP4 (and .srt subtitles, optionally a .glb).
@@ -78,9 +90,20 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
     """
     units = text_to_units(text, latin=latin)
     timeline = make_timeline(units, syllable_seconds=syllable_seconds)
-    faces_set = builtin_face_set() if face_set is None else face_set
-    F, surfaces, infos = viseme_surfaces(faces_set, n_vertices=n_vertices, progress=progress)
-    frames = broadcast_frames(timeline, F, surfaces, fps)
+    symbol_shape = None
+    infos: list[dict] = []
+    if manifest is not None:
+        from bemap.applications.broadcast.manifest import load_manifest, manifest_surfaces
+
+        fm = load_manifest(manifest)
+        F, surfaces, hit = manifest_surfaces(fm, n_vertices=n_vertices, progress=progress)
+        if progress is not None:
+            progress("face set from the cache" if hit else "face set registered and cached")
+        symbol_shape = fm.symbol_shape
+    else:
+        faces_set = builtin_face_set() if face_set is None else face_set
+        F, surfaces, infos = viseme_surfaces(faces_set, n_vertices=n_vertices, progress=progress)
+    frames = broadcast_frames(timeline, F, surfaces, fps, symbol_shape=symbol_shape)
     if progress is not None:
         progress(f"{len(frames)} frames of {frames.shape[1]} vertices, {timeline.duration:.1f} s")
     render_mp4(output, F, frames, fps=fps, size=size,

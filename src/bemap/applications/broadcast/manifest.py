@@ -1,0 +1,156 @@
+"""Face sets from a manifest, and the on-disk cache of their registration.
+
+A manifest (``faces.json`` in the face directory, or any JSON file) maps groups of
+the 37 phonetic symbols, or viseme class names, to mesh files, plus the neutral
+face; landmarks come from per-mesh landmark sets keyed by file stem::
+
+    {"neutral": "chy_1.ply",
+     "landmarks": "face_scan_landmarks.json",
+     "shapes": {"closed": "chy_2.ply", "ㄈ": "chy_3.ply", "open": "chy_4.ply", ...}}
+
+A shape's value may also be ``{"mesh": "...", "landmarks": "..."}``. Paths are
+relative to the manifest's folder (absolute paths are accepted). Every symbol must
+be covered, by its own key or its viseme class; a mesh may serve several keys.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from bemap._typing import FloatArray, IndexArray
+from bemap.applications.broadcast.text import NEUTRAL, SYMBOLS, VISEMES
+from bemap.applications.morph import build_morph
+from bemap.applications.register import read_landmarks
+from bemap.errors import MeshIOError
+from bemap.io import atomic_path, read_mesh
+
+__all__ = ["FaceManifest", "cache_dir", "load_manifest", "manifest_surfaces"]
+
+
+@dataclass(frozen=True)
+class FaceManifest:
+    """A resolved manifest: the mesh and landmark file of the neutral face and each shape."""
+
+    neutral: tuple[Path, Path]
+    shapes: dict[str, tuple[Path, Path]]     # key -> (mesh, landmarks)
+    symbol_shape: dict[str, str]             # each of the 37 symbols -> its shape key
+
+
+def _resolve(base: Path, value: object, default_lm: Path | None, what: str) -> tuple[Path, Path]:
+    if isinstance(value, str):
+        mesh, lm = value, None
+    elif isinstance(value, dict) and isinstance(value.get("mesh"), str):
+        mesh, lm = value["mesh"], value.get("landmarks")
+    else:
+        raise MeshIOError(f"manifest entry {what!r} must be a mesh path or "
+                          "{\"mesh\": ..., \"landmarks\": ...}")
+    mp = (base / mesh).resolve()
+    lp = (base / lm).resolve() if isinstance(lm, str) else default_lm
+    if lp is None:
+        raise MeshIOError(f"manifest entry {what!r} names no landmarks file and the manifest "
+                          "has no default \"landmarks\"")
+    return mp, lp
+
+
+def load_manifest(path: str | os.PathLike[str]) -> FaceManifest:
+    """Read and check a face-set manifest (a JSON file, or a folder holding ``faces.json``).
+
+    Raises
+    ------
+    MeshIOError
+        Missing or malformed manifest, files it names that do not exist, or symbols
+        that no shape covers (all of them listed in one message).
+    """
+    p = Path(path)
+    if p.is_dir():
+        p = p / "faces.json"
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise MeshIOError(f"cannot read the face manifest {p}: no such file") from None
+    except (OSError, ValueError) as exc:
+        raise MeshIOError(f"cannot read the face manifest {p.name}: {exc}") from None
+    if not isinstance(data, dict) or "neutral" not in data or not isinstance(
+            data.get("shapes"), dict):
+        raise MeshIOError(f"the face manifest {p.name} needs \"neutral\" and a \"shapes\" object")
+    base = p.parent
+    default_lm = (base / data["landmarks"]).resolve() if isinstance(data.get("landmarks"),
+                                                                     str) else None
+    neutral = _resolve(base, data["neutral"], default_lm, "neutral")
+    shapes = {str(k): _resolve(base, v, default_lm, str(k)) for k, v in data["shapes"].items()}
+    missing_files = sorted({str(f) for m, lm in [neutral, *shapes.values()] for f in (m, lm)
+                            if not f.is_file()})
+    if missing_files:
+        raise MeshIOError(f"the face manifest {p.name} names {len(missing_files)} missing files: "
+                          f"{', '.join(missing_files[:6])}")
+    symbol_shape: dict[str, str] = {}
+    for key in shapes:  # viseme class names first, then explicit symbol groups win
+        for s, v in VISEMES.items():
+            if v == key:
+                symbol_shape[s] = key
+    for key in shapes:
+        for s in key:
+            if s in VISEMES:
+                symbol_shape[s] = key
+    missing = [s for s in SYMBOLS if s not in symbol_shape]
+    if missing:
+        raise MeshIOError(f"the face manifest {p.name} covers no mouth shape for {len(missing)} "
+                          f"symbols: {' '.join(missing)}; add shapes for them (a symbol group "
+                          "or a viseme class name)")
+    return FaceManifest(neutral, shapes, symbol_shape)
+
+
+def cache_dir() -> Path:
+    """``$BEMAP_CACHE``, else ``$XDG_CACHE_HOME/bemap``, else ``~/.cache/bemap``."""
+    env = os.environ.get("BEMAP_CACHE")
+    if env:
+        return Path(env)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "bemap"
+
+
+def _key(manifest: FaceManifest, n_vertices: int | None) -> str:
+    from bemap import __version__
+
+    h = hashlib.sha256(f"bemap {__version__} n={n_vertices}".encode())
+    for name, (mesh, lm) in [(NEUTRAL, manifest.neutral), *sorted(manifest.shapes.items())]:
+        h.update(name.encode())
+        for f in (mesh, lm):
+            h.update(hashlib.sha256(f.read_bytes()).digest())
+    return h.hexdigest()[:32]
+
+
+def manifest_surfaces(manifest: FaceManifest, *, n_vertices: int | None = None,
+                      progress=None) -> tuple[IndexArray, dict[str, FloatArray], bool]:
+    """Every shape registered onto the neutral face's remesh, cached on disk by file content.
+
+    Returns the faces, the vertex positions per shape key (and ``neutral``), and
+    whether the cache was hit.
+    """
+    key = _key(manifest, n_vertices)
+    path = cache_dir() / f"faces-{key}.npz"
+    if path.is_file():
+        with np.load(path, allow_pickle=False) as z:
+            names = [str(n) for n in z["names"]]
+            return z["faces"], {n: z[f"shape_{i}"] for i, n in enumerate(names)}, True
+    neutral_mesh = read_mesh(manifest.neutral[0])
+    names = [NEUTRAL, *manifest.shapes]
+    meshes, lms = [neutral_mesh], []
+    for name in names[1:]:
+        mp, lp = manifest.shapes[name]
+        mesh = read_mesh(mp)
+        meshes.append(mesh)
+        lms.append(read_landmarks(lp, mesh, neutral_mesh, source_name=mp.stem,
+                                  target_name=manifest.neutral[0].stem))
+    morph = build_morph(meshes, lms, n_vertices=n_vertices, progress=progress)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {f"shape_{i}": morph.keyframes[i] for i in range(len(names))}
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        np.savez(fh, faces=morph.faces, names=np.array(names), **arrays)
+    return morph.faces, dict(zip(names, morph.keyframes, strict=True)), False

@@ -1,0 +1,102 @@
+"""Face sets from a manifest, the registration cache, and the scanned faces."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pypinyin")
+
+from bemap.applications.broadcast import ARTICULATION, face_surface
+from bemap.applications.broadcast.manifest import (
+    load_manifest,
+    manifest_surfaces,
+)
+from bemap.cli import main
+from bemap.errors import MeshIOError
+from bemap.io import write_mesh
+from tests.conftest import shared_mesh
+
+
+@pytest.fixture
+def face_dir(tmp_path, monkeypatch):
+    """bemap's own visemes written as files with a manifest and a landmark file."""
+    monkeypatch.setenv("BEMAP_CACHE", str(tmp_path / "cache"))
+    sets = {}
+    for k, name in enumerate(ARTICULATION):
+        f = face_surface(name, rings=12 + k, rng=k)
+        write_mesh(tmp_path / f"{name}.ply", f.mesh)
+        sets[name] = {"features": f.landmarks.tolist()}
+    (tmp_path / "lm.json").write_text(json.dumps(sets))
+    shapes = {name: f"{name}.ply" for name in ARTICULATION if name != "neutral"}
+    (tmp_path / "faces.json").write_text(json.dumps(
+        {"neutral": "neutral.ply", "landmarks": "lm.json", "shapes": shapes}))
+    return tmp_path
+
+
+def test_manifest_covers_every_symbol_and_caches(face_dir):
+    m = load_manifest(face_dir)
+    assert len(m.symbol_shape) == 37 and m.symbol_shape["ㄅ"] == "closed"
+    F, surfaces, hit = manifest_surfaces(m, n_vertices=300)
+    assert not hit and set(surfaces) == set(ARTICULATION)
+    F2, surfaces2, hit2 = manifest_surfaces(m, n_vertices=300)
+    assert hit2 and np.array_equal(F, F2)
+    assert all(np.array_equal(surfaces[k], surfaces2[k]) for k in surfaces)
+    (face_dir / "open.ply").write_bytes((face_dir / "mid.ply").read_bytes())  # content changed
+    assert not manifest_surfaces(load_manifest(face_dir), n_vertices=300)[2]
+
+
+def test_a_symbol_group_overrides_its_class(face_dir):
+    data = json.loads((face_dir / "faces.json").read_text())
+    data["shapes"]["ㄈㄅ"] = "rounded.ply"
+    (face_dir / "faces.json").write_text(json.dumps(data))
+    m = load_manifest(face_dir)
+    assert m.symbol_shape["ㄈ"] == m.symbol_shape["ㄅ"] == "ㄈㄅ"
+    assert m.symbol_shape["ㄆ"] == "closed"
+
+
+def test_manifest_errors(face_dir):
+    data = json.loads((face_dir / "faces.json").read_text())
+    del data["shapes"]["open"]
+    (face_dir / "m1.json").write_text(json.dumps(data))
+    with pytest.raises(MeshIOError, match="no mouth shape for 5 symbols: ㄚ ㄞ ㄠ ㄢ ㄤ"):
+        load_manifest(face_dir / "m1.json")
+    data["shapes"]["open"] = "missing.ply"
+    (face_dir / "m2.json").write_text(json.dumps(data))
+    with pytest.raises(MeshIOError, match="1 missing files"):
+        load_manifest(face_dir / "m2.json")
+    (face_dir / "m3.json").write_text("[1, 2]")
+    with pytest.raises(MeshIOError, match="needs \"neutral\""):
+        load_manifest(face_dir / "m3.json")
+    with pytest.raises(MeshIOError, match="no such file"):
+        load_manifest(face_dir / "nope.json")
+
+
+def test_broadcast_cli_with_a_manifest(face_dir, capsys):
+    out = face_dir / "hi.mp4"
+    assert main(["broadcast", "你好", "-o", str(out), "--faces", str(face_dir), "--fps", "8",
+                 "--size", "96x96", "--vertices", "300", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["syllables"] == 2 and out.is_file()
+    bad = face_dir / "bad.json"
+    bad.write_text(json.dumps({"neutral": "neutral.ply", "landmarks": "lm.json", "shapes": {}}))
+    assert main(["broadcast", "你好", "-o", str(face_dir / "x.mp4"), "--faces", str(bad)]) == 1
+    assert "37 symbols" in capsys.readouterr().err and not (face_dir / "x.mp4").exists()
+
+
+@pytest.mark.slow
+def test_broadcast_with_the_scanned_faces(tmp_path, monkeypatch):
+    pytest.importorskip("pyvista")
+    monkeypatch.setenv("BEMAP_CACHE", str(tmp_path / "cache"))
+    root = shared_mesh("faces_scans/chy_1.ply").parent
+    classes = [c for c in ARTICULATION if c != "neutral"]
+    scans = [f"chy_{k}.ply" for k in range(2, 9)]
+    shapes = {c: str(root / scans[i % len(scans)]) for i, c in enumerate(classes)}
+    (tmp_path / "faces.json").write_text(json.dumps({
+        "neutral": str(root / "chy_1.ply"), "landmarks": str(root / "face_scan_landmarks.json"),
+        "shapes": shapes}))
+    out = tmp_path / "scan.mp4"
+    assert main(["broadcast", "八衣", "-o", str(out), "--faces", str(tmp_path), "--fps", "8",
+                 "--size", "128x128", "--vertices", "6000", "-q"]) == 0
+    assert out.stat().st_size > 1000 and len(list((tmp_path / "cache").iterdir())) == 1
