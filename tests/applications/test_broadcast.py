@@ -90,3 +90,28 @@ def test_broadcast_cli_writes_video_and_subtitles(tmp_path, capsys):
     rep = json.loads(capsys.readouterr().out)
     assert rep["syllables"] == 1 and out.stat().st_size > 1000
     assert out.with_suffix(".srt").is_file()
+
+
+def _streams(path):
+    import subprocess
+
+    r = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-i", str(path)], capture_output=True,
+                       text=True)
+    return [ln for ln in r.stderr.splitlines() if "Stream #" in ln]
+
+
+def test_audio_is_spoken_and_muxed_where_a_synthesizer_exists(tmp_path, capsys):
+    from bemap.applications.broadcast.audio import find_synthesizer
+
+    out = tmp_path / "a.mp4"
+    argv = ["broadcast", "你好。", "-o", str(out), "--audio", "--fps", "8", "--size", "96x96",
+            "--vertices", "800", "-q"]
+    if find_synthesizer() is None:
+        assert main(argv) == 0
+        assert "silent" in capsys.readouterr().err
+        assert not any("Audio" in s for s in _streams(out))
+        pytest.skip("no espeak-ng here: checked the silent fallback only")
+    assert main(argv) == 0
+    streams = _streams(out)
+    assert any("Audio" in s for s in streams) and any("Video" in s for s in streams)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.mp4", "a.srt"]

@@ -27,6 +27,9 @@ def add_args(p: argparse.ArgumentParser) -> None:
                    "or the manifest itself (format in the README)")
     p.add_argument("--glb", metavar="OUT.glb", help="also write the animation as glTF")
     p.add_argument("--no-srt", action="store_true", help="no subtitle file")
+    p.add_argument("--audio", action="store_true",
+                   help="speak the text with espeak-ng's Mandarin voice and mux it in (silent, "
+                        "with a warning, where no synthesizer is installed)")
     p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
 
 
@@ -55,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     b = broadcast(text, args.output, fps=args.fps, size=(w, h),
                   syllable_seconds=args.syllable_seconds, latin=args.latin,
                   n_vertices=args.vertices, srt=not args.no_srt, glb=args.glb, progress=log,
-                  manifest=args.faces)
+                  manifest=args.faces, audio=args.audio)
     report = {"output": args.output, "frames": len(b.frames), "fps": b.fps,
               "seconds_of_video": len(b.frames) / b.fps, "syllables": len(b.timeline.cues),
               "vertices": int(b.frames.shape[1]),

@@ -74,7 +74,7 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
               size: tuple[int, int] = (640, 640), syllable_seconds: float = 0.3,
               latin: str = "refuse", face_set: dict[str, FaceShape] | None = None,
               n_vertices: int | None = None, srt: bool = True,
-              manifest: str | os.PathLike[str] | None = None,
+              manifest: str | os.PathLike[str] | None = None, audio: bool = False,
               glb: str | os.PathLike[str] | None = None,
               progress: Callable[[str], None] | None = None) -> Broadcast:
     """Turn Chinese text into a talking-face MP4 (and .srt subtitles, optionally a .glb).
@@ -90,6 +90,24 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
     """
     units = text_to_units(text, latin=latin)
     timeline = make_timeline(units, syllable_seconds=syllable_seconds)
+    wav = None
+    if audio:
+        from bemap.applications.broadcast.audio import find_synthesizer, scale_timeline, speak
+
+        synth = find_synthesizer()
+        if synth is None:
+            import warnings
+
+            warnings.warn("no Mandarin speech synthesizer found (install espeak-ng); the video "
+                          "is silent", UserWarning, stacklevel=2)
+        else:
+            import tempfile
+
+            wav = Path(tempfile.mkstemp(suffix=".wav")[1])
+            spoken = "".join(u.char for u in units)
+            timeline = scale_timeline(timeline, speak(spoken, wav, synthesizer=synth) + 0.2)
+            if progress is not None:
+                progress(f"speech: {timeline.duration:.1f} s; the syllables follow it")
     symbol_shape = None
     infos: list[dict] = []
     if manifest is not None:
@@ -109,6 +127,13 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
     render_mp4(output, F, frames, fps=fps, size=size,
                progress=(lambda i, n: progress(f"rendered {i}/{n}") if i % 25 == 0 or i == n
                          else None) if progress is not None else None)
+    if wav is not None:
+        from bemap.applications.broadcast.audio import mux_audio
+
+        try:
+            mux_audio(output, wav)
+        finally:
+            wav.unlink(missing_ok=True)
     if srt:
         write_srt(Path(output).with_suffix(".srt"), timeline)
     if glb is not None:
