@@ -9,7 +9,7 @@ import numpy as np
 from bemap._typing import FloatArray, IndexArray
 from bemap.errors import InvalidMeshArrayError
 from bemap.mesh.core import TriMesh
-from bemap.operators.geometry import corner_angles, face_areas, signed_areas
+from bemap.operators.geometry import corner_angles, face_areas, flipped_faces, signed_areas
 
 __all__ = [
     "angle_distortion",
@@ -73,8 +73,7 @@ def area_ratios(mesh: TriMesh, uv: FloatArray) -> FloatArray:
 
 def folded_faces(mesh: TriMesh, uv: FloatArray) -> IndexArray:
     """Indices of faces with signed area <= 0 relative to the whole map's orientation."""
-    s = signed_areas(_check_uv(mesh, uv), mesh.faces)
-    return np.flatnonzero(s * (1.0 if s.sum() >= 0 else -1.0) <= 0).astype(np.int64)
+    return flipped_faces(_check_uv(mesh, uv), mesh.faces)
 
 
 def triangle_quality(vertices: FloatArray, faces: IndexArray) -> tuple[FloatArray, FloatArray]:

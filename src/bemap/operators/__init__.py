@@ -1,6 +1,12 @@
 """Discrete differential operators."""
 
-from bemap.operators.geometry import corner_angles, corner_dots, face_areas, signed_areas
+from bemap.operators.geometry import (
+    corner_angles,
+    corner_dots,
+    face_areas,
+    flipped_faces,
+    signed_areas,
+)
 from bemap.operators.laplacian import (
     assemble_laplacian,
     balanced_weights,
@@ -20,6 +26,7 @@ __all__ = [
     "cotangent_weights",
     "dirichlet_energy",
     "face_areas",
+    "flipped_faces",
     "laplacian_frobenius_norm",
     "signed_areas",
     "stretch_weights",

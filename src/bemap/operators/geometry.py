@@ -6,7 +6,7 @@ import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
 
-__all__ = ["corner_angles", "corner_dots", "face_areas", "signed_areas"]
+__all__ = ["corner_angles", "corner_dots", "face_areas", "flipped_faces", "signed_areas"]
 
 
 def face_areas(vertices: FloatArray, faces: IndexArray) -> FloatArray:
@@ -71,3 +71,18 @@ def corner_angles(vertices: FloatArray, faces: IndexArray) -> FloatArray:
     else:
         cross = np.linalg.norm(np.cross(a, b), axis=-1)
     return np.arctan2(cross, dot)
+
+
+def flipped_faces(uv: FloatArray, faces: IndexArray) -> IndexArray:
+    """Faces with signed area <= 0 relative to the orientation of the whole map.
+
+    The one definition of a fold in bemap: a mirrored map is not "all folded".
+
+    Examples
+    --------
+    >>> uv = np.array([[0., 0.], [1., 0.], [0., 1.], [1., 1.]])
+    >>> flipped_faces(uv, np.array([[0, 1, 2], [1, 3, 2], [1, 2, 3]])).tolist()
+    [2]
+    """
+    s = signed_areas(uv, faces)
+    return np.flatnonzero(s * (1.0 if s.sum() >= 0 else -1.0) <= 0).astype(np.int64)

@@ -32,7 +32,7 @@ from bemap._typing import FloatArray, IndexArray
 from bemap.errors import FoldoverWarning, NotWellConditionedWarning, SolverError
 from bemap.mesh.checks import require_disk, require_well_conditioned
 from bemap.mesh.core import TriMesh
-from bemap.operators.geometry import signed_areas
+from bemap.operators.geometry import flipped_faces, signed_areas
 from bemap.parameterization._registry import DiskMap, GEvaluation, register_method
 from bemap.parameterization._system import DiskSystem, to_uv
 from bemap.solvers.sparse import SPDPattern
@@ -63,9 +63,7 @@ def count_folds(uv: FloatArray, faces: IndexArray) -> int:
     >>> count_folds(uv, np.array([[0, 1, 2], [1, 3, 2], [1, 2, 3]]))
     1
     """
-    s = signed_areas(uv, faces)
-    sign = 1.0 if s.sum() >= 0 else -1.0
-    return int(np.count_nonzero(s * sign <= 0))
+    return int(flipped_faces(uv, faces).size)
 
 
 def _mass_centre_face(mesh: TriMesh, mass_centre: str) -> int:
@@ -267,9 +265,8 @@ def _fold_free(system: DiskSystem, z: np.ndarray, w: np.ndarray) -> tuple[np.nda
     rings = 1
     n = mesh.n_vertices
     while folds:
-        s = signed_areas(to_uv(z), F)
         bad_v = np.zeros(n, dtype=bool)
-        bad_v[F[s * np.sign(s.sum()) <= 0].ravel()] = True
+        bad_v[F[flipped_faces(to_uv(z), F)].ravel()] = True
         for _ in range(rings):  # grow by one ring per pass (vectorised over edges)
             hit = bad_v[E[:, 0]] | bad_v[E[:, 1]]
             bad_v[E[hit].ravel()] = True
