@@ -13,7 +13,7 @@ import numpy as np
 
 from bemap.errors import MeshIOError
 from bemap.mesh.core import TriMesh
-from bemap.mesh.fill import fill_holes
+from bemap.mesh.fill import FilledMesh, fill_holes
 from bemap.mesh.repair import remove_ears, remove_unreferenced
 
 
@@ -56,8 +56,11 @@ def add_repair_args(p: argparse.ArgumentParser) -> None:
                    help="drop leaf faces whose tip vertex has no interior neighbour")
 
 
-def apply_repairs(mesh: TriMesh, args: argparse.Namespace, log: Progress) -> tuple[TriMesh, dict]:
+def apply_repairs(mesh: TriMesh, args: argparse.Namespace, log: Progress
+                  ) -> tuple[TriMesh, dict[str, Any], FilledMesh | None]:
+    """Run the repairs the user asked for; return the mesh, a report and the hole filling."""
     info: dict[str, Any] = {}
+    filled = None
     if args.remove_unreferenced:
         r = remove_unreferenced(mesh)
         info["removed_unreferenced"] = mesh.n_vertices - r.mesh.n_vertices
@@ -74,11 +77,10 @@ def apply_repairs(mesh: TriMesh, args: argparse.Namespace, log: Progress) -> tup
         info["added_vertices"] = int(filled.added_vertices.size)
         info["added_faces"] = int(filled.added_faces.size)
         log(f"filled {len(filled.filled_loops)} holes with {info['added_vertices']} vertices")
-        info["_filled"] = filled
         mesh = filled.mesh
     elif args.outer_vertex is not None or args.keep_filled:
         raise UsageError("--outer-vertex and --keep-filled need --fill-holes")
-    return mesh, info
+    return mesh, info, filled
 
 
 class UsageError(Exception):

@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from bemap.cli._common import Progress
+from bemap.cli._common import Progress, UsageError
 from bemap.io import atomic_path, write_map, write_mesh
 from bemap.metrics.distortion import distortion_summary
 from bemap.parameterization import METHODS
@@ -27,7 +27,7 @@ def add_args(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     log = Progress(args)
     if args.rings < 4 or args.rings > 400:
-        raise SystemExit(2)
+        raise UsageError(f"--rings must lie in [4, 400], got {args.rings}")
     out = Path(args.output_dir)
     out.mkdir(parents=True, exist_ok=True)
     mesh = relief(args.rings)

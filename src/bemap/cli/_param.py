@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
         check_output_suffix(args.plot, (".png",))
     mesh = read_mesh(args.input)
     log(f"read {args.input}: {mesh.n_vertices} vertices, {mesh.n_faces} faces")
-    mesh, repairs = apply_repairs(mesh, args, log)
+    mesh, repairs, filled = apply_repairs(mesh, args, log)
     common = {"paper": args.paper, "backend": args.backend}
     if args.method == "balanced":
         def progress(ev: GEvaluation) -> None:
@@ -101,7 +101,6 @@ def run(args: argparse.Namespace) -> int:
         result = METHODS[args.method](mesh, **common)
     log(f"{result.method} map: beta = {result.beta:.4f}, E = {result.energy:.6g}, "
         f"{result.seconds['total']:.2f} s")
-    filled = repairs.pop("_filled", None)
     out_mesh, out_uv = mesh, result.uv
     if filled is not None and not args.keep_filled:  # the input's own vertices and faces
         n0, m0 = filled.n_original_vertices, filled.n_original_faces

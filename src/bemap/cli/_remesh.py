@@ -8,6 +8,7 @@ from typing import Any
 from bemap.applications.remesh import remesh, remesh_quality
 from bemap.cli._common import (
     Progress,
+    UsageError,
     add_repair_args,
     apply_repairs,
     beta_arg,
@@ -45,9 +46,8 @@ def run(args: argparse.Namespace) -> int:
     if args.report:
         check_output_suffix(args.report, (".png",))
     if args.vertices is not None and args.vertices < 7:
-        raise SystemExit(2)
-    mesh, repairs = apply_repairs(read_mesh(args.input), args, log)
-    repairs.pop("_filled", None)
+        raise UsageError(f"--vertices must be at least 7, got {args.vertices}")
+    mesh, repairs, _ = apply_repairs(read_mesh(args.input), args, log)
     log(f"read {args.input}: {mesh.n_vertices} vertices, {mesh.n_faces} faces")
     opts: dict[str, Any] = {"backend": args.backend}
     if args.method == "balanced":
