@@ -99,6 +99,8 @@ class DiskSystem:
         he = mesh.halfedge_edges.reshape(-1, 3)
         self.corner_edge = [_c(he[:, (c + 1) % 3]) for c in range(3)]
         self.n_edges = len(mesh.edges)
+        self._degree_of: np.ndarray | None = None
+        self._degree: np.ndarray = np.zeros(0)
         self.w_d = cotangent_weights(mesh)
         self.norm_d = self.norm(self.w_d)
         self.w_d_normed = self.w_d / self.norm_d  # L_0: one array, so it is factored once
@@ -109,7 +111,12 @@ class DiskSystem:
         return self.interior.pattern.factorizations + self.boundary.pattern.factorizations
 
     def degree(self, w: np.ndarray) -> np.ndarray:
-        return (np.bincount(self.e0, w, self.n) + np.bincount(self.e1, w, self.n))
+        """(n,) row sums of the Laplacian with weights `w`, kept for the last `w` object
+        (both blocks of one iteration factor the same weights)."""
+        if w is not self._degree_of:
+            self._degree = np.bincount(self.e0, w, self.n) + np.bincount(self.e1, w, self.n)
+            self._degree_of = w
+        return self._degree
 
     def stretch_weights(self, z: ComplexArray) -> np.ndarray:
         """(e,) weights of L_S(f) (2.2): a corner adds its image edge-vector dot / (4 |tau|)."""
@@ -136,7 +143,7 @@ class DiskSystem:
     def solve_interior(self, w: np.ndarray, z: ComplexArray, *, factor: bool = True
                        ) -> ComplexArray:
         """Return a copy of `z` with the interior replaced by the harmonic extension."""
-        if factor and w is not self.interior._factored:
+        if factor:
             self.interior.factor(w, self.degree(w))
         out = z.copy()
         out[self.I] = self.interior.solve_from(w, z)
@@ -145,7 +152,7 @@ class DiskSystem:
     def solve_boundary(self, w: np.ndarray, z: ComplexArray, *, factor: bool = True
                        ) -> ComplexArray:
         """(b,) solution of ``L_BB x = -L_BI z_I``."""
-        if factor and w is not self.boundary._factored:
+        if factor:
             self.boundary.factor(w, self.degree(w))
         return self.boundary.solve_from(w, z)
 

@@ -33,6 +33,7 @@ from bemap.errors import FoldoverWarning, NotWellConditionedWarning, SolverError
 from bemap.mesh.checks import require_disk, require_well_conditioned
 from bemap.mesh.core import TriMesh
 from bemap.operators.geometry import flipped_faces, signed_areas
+from bemap.operators.laplacian import balanced_weights
 from bemap.parameterization._registry import DiskMap, GEvaluation, register_method
 from bemap.parameterization._system import DiskSystem, to_uv
 from bemap.solvers.sparse import SPDPattern
@@ -171,7 +172,7 @@ class _Engine:
             return s.w_d_normed, e_d
         ws = s.stretch_weights(z)
         ns = s.norm(ws)
-        w = ((1.0 - beta) / s.norm_d) * s.w_d + (beta / ns) * ws
+        w = balanced_weights(s.w_d, s.norm_d, ws, ns, beta)
         return w, (1.0 - beta) * e_d + beta * 0.5 * float(np.einsum("e,e->", ws, sq)) / ns
 
     def run(self, beta: float) -> tuple[np.ndarray, float, int, tuple[float, ...]]:
