@@ -227,8 +227,12 @@ def write_glb(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArra
 
 def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArray, *,
                fps: int = 25, size: tuple[int, int] = (640, 480),
+               view: FloatArray | None = None,
                progress: Callable[[int, int], None] | None = None) -> None:
     """Render frames off screen (lit, shaded, fixed camera) into an H.264 MP4.
+
+    The camera looks along -`view` (a (3,) direction; default: the first frame's
+    area-weighted mean normal, right for an open face, not for a whole head).
 
     Raises
     ------
@@ -254,9 +258,12 @@ def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArr
     lo, hi = frames.min(axis=(0, 1)), frames.max(axis=(0, 1))
     centre = (lo + hi) / 2
     # fixed camera on the mean normal direction of the first frame, framing all frames
-    P = frames[0][faces]
-    normal = np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]).sum(axis=0)
-    normal /= np.linalg.norm(normal)
+    if view is None:
+        P = frames[0][faces]
+        normal = np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]).sum(axis=0)
+    else:
+        normal = np.asarray(view, dtype=np.float64)
+    normal = normal / np.linalg.norm(normal)
     dist = 1.7 * float(np.linalg.norm(hi - lo))
     plotter.camera_position = [tuple(centre + dist * normal), tuple(centre), (0, 1, 0)]
     w, h = size

@@ -1,4 +1,4 @@
-"""The ``bemap`` command line: ``bemap param | metrics | remesh | demo``.
+"""The ``bemap`` command line: param, metrics, remesh, register, morph, broadcast, fuse, demo.
 
 Exit codes: 0 success, 1 a mesh, solver or file error (one line, no traceback
 unless ``--debug``), 2 a usage error.
@@ -10,14 +10,15 @@ import argparse
 import sys
 import warnings
 
-from bemap.cli import _broadcast, _demo, _metrics, _morph, _param, _register, _remesh
+from bemap.cli import _broadcast, _demo, _fuse, _metrics, _morph, _param, _register, _remesh
 from bemap.cli._common import UsageError
 from bemap.errors import BemapError
 
 __all__ = ["main"]
 
 SUBCOMMANDS = {"param": _param, "metrics": _metrics, "remesh": _remesh,
-               "register": _register, "morph": _morph, "broadcast": _broadcast, "demo": _demo}
+               "register": _register, "morph": _morph, "broadcast": _broadcast, "fuse": _fuse,
+               "demo": _demo}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -30,6 +30,11 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--audio", action="store_true",
                    help="speak the text with espeak-ng's Mandarin voice and mux it in (silent, "
                         "with a warning, where no synthesizer is installed)")
+    p.add_argument("--head", nargs="?", const="builtin", metavar="HEAD",
+                   help="fuse every frame into a head model (Section 5.4); alone: bemap's own "
+                        "head, which pairs with the built-in face set")
+    p.add_argument("--head-landmarks", metavar="A.json",
+                   help="the head's landmarks, in the order of the face set's (FILE or FILE#key)")
     p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
 
 
@@ -55,13 +60,30 @@ def run(args: argparse.Namespace) -> int:
     if args.fps < 1 or args.syllable_seconds <= 0:
         raise UsageError("--fps and --syllable-seconds must be positive")
     text = _text(args)
+    head = head_lm = None
+    if args.head == "builtin":
+        if args.head_landmarks:
+            raise UsageError("--head-landmarks goes with a HEAD file; the built-in head has "
+                             "its own")
+        from bemap.applications.broadcast.faces import head_surface
+
+        hs = head_surface()
+        head, head_lm = hs.mesh, hs.landmarks
+    elif args.head is not None:
+        if not args.head_landmarks:
+            raise UsageError("--head HEAD needs --head-landmarks")
+        from bemap.applications.fuse import read_landmark_list
+        from bemap.io import read_mesh
+
+        head = read_mesh(args.head)
+        head_lm = read_landmark_list(args.head_landmarks, head, name=Path(args.head).stem)
     b = broadcast(text, args.output, fps=args.fps, size=(w, h),
                   syllable_seconds=args.syllable_seconds, latin=args.latin,
                   n_vertices=args.vertices, srt=not args.no_srt, glb=args.glb, progress=log,
-                  manifest=args.faces, audio=args.audio)
+                  manifest=args.faces, audio=args.audio, head=head, head_landmarks=head_lm)
     report = {"output": args.output, "frames": len(b.frames), "fps": b.fps,
               "seconds_of_video": len(b.frames) / b.fps, "syllables": len(b.timeline.cues),
-              "vertices": int(b.frames.shape[1]),
+              "vertices": int(b.frames.shape[1]), "head": args.head,
               "subtitles": None if args.no_srt else str(Path(args.output).with_suffix(".srt"))}
     if args.json:
         emit_json(report)

@@ -19,7 +19,8 @@ from bemap._typing import FloatArray, IndexArray
 from bemap.mesh.core import TriMesh
 from bemap.shapes import _triangulate, polar_disk_points
 
-__all__ = ["ARTICULATION", "FEATURES", "FaceShape", "builtin_face_set", "face_surface"]
+__all__ = ["ARTICULATION", "FEATURES", "FaceShape", "builtin_face_set", "face_surface",
+           "head_surface"]
 
 #: (jaw, round, spread, press, labio) per viseme class, chosen from articulatory phonetics
 ARTICULATION: dict[str, tuple[float, float, float, float, float]] = {
@@ -122,3 +123,56 @@ def builtin_face_set(*, rings: int = 36) -> dict[str, FaceShape]:
     """One independently meshed face per viseme class (vertex counts differ)."""
     return {name: face_surface(name, rings=rings + 2 * k, rng=100 + k)
             for k, name in enumerate(ARTICULATION)}
+
+
+def _sphere(points: int, rng: int) -> tuple[FloatArray, IndexArray]:
+    """A near-uniform triangulated unit sphere: jittered Fibonacci points, their convex hull."""
+    from scipy.spatial import ConvexHull
+
+    k = np.arange(points) + 0.5
+    gen = np.random.default_rng(rng)
+    phi = np.arccos(1 - 2 * k / points)
+    theta = np.pi * (1 + 5 ** 0.5) * k + gen.uniform(-0.2, 0.2, points) / np.sqrt(points)
+    S = np.column_stack([np.sin(phi) * np.cos(theta), np.cos(phi), np.sin(phi) * np.sin(theta)])
+    F = ConvexHull(S).simplices.astype(np.int64)
+    out = (np.cross(S[F[:, 1]] - S[F[:, 0]], S[F[:, 2]] - S[F[:, 0]]) * S[F[:, 0]]).sum(1) < 0
+    F[out] = F[out][:, [0, 2, 1]]
+    return S, F
+
+
+def _head_shape(S: FloatArray) -> FloatArray:
+    """Sphere points to the head: an ovoid with the face's features raised on its front."""
+    x, y, z = S[:, 0], S[:, 1], S[:, 2]
+    P = np.column_stack([x, y]) / 0.85
+    front = np.clip(z, 0.0, 1.0) ** 2 * np.clip(1 - (P ** 2).sum(1), 0.0, 1.0)
+    base = 0.35 * (1 - (0.8 * P[:, 0]) ** 2 - 0.6 * P[:, 1] ** 2)
+    bumps = _articulate(P, ARTICULATION[NEUTRAL_SHAPE])[:, 2] - base
+    X = np.column_stack([0.82 * x, 1.05 * y, 0.95 * z + 0.18 * np.maximum(z, 0) ** 3])
+    X[:, 2] += 0.45 * bumps * front
+    return X
+
+
+NEUTRAL_SHAPE = "neutral"
+
+
+def head_surface(*, points: int = 6000, rng: int = 0) -> FaceShape:
+    """bemap's own head model: an ovoid head, open at the neck, with a face on its front.
+
+    Its landmarks are the vertices nearest to the face's `FEATURES`, so they pair
+    one to one with the landmarks of `face_surface` (the built-in fusion pair).
+
+    Examples
+    --------
+    >>> h = head_surface(points=1500)
+    >>> h.mesh.euler_characteristic, h.landmarks.shape
+    (1, (20,))
+    """
+    from bemap.mesh.repair import remove_unreferenced
+
+    S, F = _sphere(points, rng)
+    keep = S[F].mean(axis=1)[:, 1] > -0.88            # the neck opening
+    mesh = remove_unreferenced(TriMesh(_head_shape(S), F[keep])).mesh
+    Sk = S[np.unique(F[keep])]
+    P = FEATURES * 0.85
+    on_sphere = np.column_stack([P, np.sqrt(1 - (P ** 2).sum(1))])
+    return FaceShape("head", mesh, _distinct_nearest(Sk, on_sphere))

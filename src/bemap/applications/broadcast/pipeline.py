@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
-from bemap.applications.broadcast.faces import FaceShape, builtin_face_set
+from bemap.applications.broadcast.faces import FaceShape, _distinct_nearest, builtin_face_set
 from bemap.applications.broadcast.text import (
     NEUTRAL,
     Keyframe,
@@ -21,6 +21,8 @@ from bemap.applications.broadcast.text import (
 )
 from bemap.applications.morph import Morph, build_morph, interpolate_frames, render_mp4, write_glb
 from bemap.applications.register import Landmarks
+from bemap.errors import LandmarkError
+from bemap.mesh.core import TriMesh
 
 __all__ = ["Broadcast", "broadcast", "broadcast_frames", "viseme_surfaces"]
 
@@ -76,8 +78,13 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
               n_vertices: int | None = None, srt: bool = True,
               manifest: str | os.PathLike[str] | None = None, audio: bool = False,
               glb: str | os.PathLike[str] | None = None,
+              head: TriMesh | None = None, head_landmarks: IndexArray | None = None,
               progress: Callable[[str], None] | None = None) -> Broadcast:
     """Turn Chinese text into a talking-face MP4 (and .srt subtitles, optionally a .glb).
+
+    With a `head` (and its `head_landmarks`, paired in order with the face set's
+    landmarks), the neutral face is fused into the head once (Section 5.4) and every
+    frame's face is blended into it: the video shows the whole head speaking.
 
     Raises
     ------
@@ -122,9 +129,21 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
         faces_set = builtin_face_set() if face_set is None else face_set
         F, surfaces, infos = viseme_surfaces(faces_set, n_vertices=n_vertices, progress=progress)
     frames = broadcast_frames(timeline, F, surfaces, fps, symbol_shape=symbol_shape)
+    view = None
+    if head is not None:
+        if head_landmarks is None:
+            raise LandmarkError("a talking head needs the head's landmarks")
+        if manifest is not None:
+            lm_points = _manifest_landmark_points(fm)
+        else:
+            neutral = faces_set[NEUTRAL]
+            lm_points = neutral.mesh.vertices[neutral.landmarks]
+        F, frames, view, finfo = _fuse_head(head, head_landmarks, F, surfaces[NEUTRAL], frames,
+                                            lm_points, progress)
+        infos.append(finfo)
     if progress is not None:
         progress(f"{len(frames)} frames of {frames.shape[1]} vertices, {timeline.duration:.1f} s")
-    render_mp4(output, F, frames, fps=fps, size=size,
+    render_mp4(output, F, frames, fps=fps, size=size, view=view,
                progress=(lambda i, n: progress(f"rendered {i}/{n}") if i % 25 == 0 or i == n
                          else None) if progress is not None else None)
     if wav is not None:
@@ -139,3 +158,34 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
     if glb is not None:
         write_glb(glb, F, frames, np.arange(len(frames)) / fps)
     return Broadcast(timeline, F, frames, fps, infos)
+
+
+def _manifest_landmark_points(fm) -> FloatArray:
+    """The neutral face's landmark positions from a manifest (its ordered list)."""
+    from bemap.applications.fuse import read_landmark_list
+    from bemap.io import read_mesh
+
+    mesh_path, lm_path = fm.neutral
+    mesh = read_mesh(mesh_path)
+    return mesh.vertices[read_landmark_list(lm_path, mesh, name=mesh_path.stem)]
+
+
+def _fuse_head(head: TriMesh, head_landmarks: IndexArray, F: IndexArray, neutral: FloatArray,
+               frames: FloatArray, lm_points: FloatArray,
+               progress: Callable[[str], None] | None):
+    """Fuse the neutral frame's face into `head`, then blend every frame into it."""
+    from bemap.applications.fuse import fuse, fuse_frames, pair_landmarks
+
+    face = TriMesh(neutral, F)
+    Q = _distinct_nearest(face.vertices, lm_points)
+    P, Q, _ = pair_landmarks(np.asarray(head_landmarks), Q)
+    fusion = fuse(head, face, P, Q, progress=progress)
+    out = fuse_frames(fusion, frames)
+    Fs = head.faces[fusion.region.faces]
+    V = head.vertices
+    view = np.cross(V[Fs[:, 1]] - V[Fs[:, 0]], V[Fs[:, 2]] - V[Fs[:, 0]]).sum(0)
+    info = {"fusion": {k: v for k, v in fusion.report.items()}}
+    if progress is not None:
+        progress(f"talking head: {head.n_vertices} vertices, the face blended over "
+                 f"{fusion.region.vertices.size}")
+    return head.faces, out, view, info

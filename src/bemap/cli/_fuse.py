@@ -1,0 +1,107 @@
+"""``bemap fuse HEAD FACE --head-landmarks A --face-landmarks B -o FUSED``: Section 5.4."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from bemap.cli._common import Progress, UsageError, check_output_suffix, emit_json
+from bemap.errors import MeshIOError
+from bemap.io import MESH_SUFFIXES, read_mesh, write_mesh
+from bemap.mesh.core import TriMesh
+from bemap.solvers.sparse import BACKENDS
+
+HELP = "fuse a scanned face into a head model (alignment, deformation, registration, blend)"
+
+
+def add_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("head", nargs="?", help="the head model (default: bemap's own head)")
+    p.add_argument("face", nargs="?", help="the scanned face, a disk (default: bemap's own face)")
+    p.add_argument("--head-landmarks", metavar="A.json",
+                   help="the head's landmark vertices (FILE or FILE#key; format in the README)")
+    p.add_argument("--face-landmarks", metavar="B.json", help="the face's, in the same order")
+    p.add_argument("-o", "--output", required=True,
+                   help="the fused head, with the head's connectivity (.obj .ply .off .stl)")
+    p.add_argument("--region", metavar="IDX",
+                   help="the face region's head vertices (JSON list, or whitespace-separated "
+                        "integers) instead of the landmark outline")
+    p.add_argument("--margin", type=float, default=None,
+                   help="geodesic margin around the landmark outline, head units (default: "
+                        "matched to the scanned face's extent)")
+    p.add_argument("--lambda2", type=float, default=0.03, help="lambda^2 of (5.4) (default 0.03)")
+    p.add_argument("--iterations", type=int, default=30, help="steps of (5.4) at most")
+    p.add_argument("--plot", metavar="PNG", help="before / after renders and the weight w on S")
+    p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
+    p.add_argument("--solver", "--backend", dest="backend", default="auto",
+                   choices=("auto", *BACKENDS))
+
+
+def _region(path: str, head: TriMesh, stem: str) -> np.ndarray:
+    from bemap.applications.fuse import read_landmark_list
+
+    if path.lower().endswith(".json"):
+        return read_landmark_list(path, head, name=stem)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+        return np.array([int(t) for t in text.split()], dtype=np.int64)
+    except (OSError, UnicodeDecodeError) as exc:
+        raise MeshIOError(f"cannot read the region file {path}: {exc}") from None
+    except ValueError:
+        raise MeshIOError(f"the region file {path} holds something other than integers; give "
+                          "vertex indices separated by whitespace, or a JSON list") from None
+
+
+def run(args: argparse.Namespace) -> int:
+    from bemap.applications.fuse import fuse, pair_landmarks, read_landmark_list
+
+    log = Progress(args)
+    check_output_suffix(args.output, MESH_SUFFIXES)
+    if args.plot:
+        check_output_suffix(args.plot, (".png",))
+    if args.iterations < 1 or not args.lambda2 > 0:
+        raise UsageError("--iterations and --lambda2 must be positive")
+    if args.margin is not None and not args.margin >= 0:
+        raise UsageError("--margin must be a non-negative length")
+    note = "built-in pair"
+    if args.head is None:
+        if args.face is not None or args.head_landmarks or args.face_landmarks:
+            raise UsageError("give HEAD and FACE with --head-landmarks and --face-landmarks, or "
+                             "none of them for the built-in pair")
+        from bemap.applications.broadcast.faces import face_surface, head_surface
+
+        h, f = head_surface(), face_surface()
+        head, face, P, Q = h.mesh, f.mesh, h.landmarks, f.landmarks
+    else:
+        if args.face is None or not args.head_landmarks or not args.face_landmarks:
+            raise UsageError("with a HEAD, give the FACE, --head-landmarks and --face-landmarks")
+        head, face = read_mesh(args.head), read_mesh(args.face)
+        P = read_landmark_list(args.head_landmarks, head, name=Path(args.head).stem)
+        Q = read_landmark_list(args.face_landmarks, face, name=Path(args.face).stem)
+        P, Q, note = pair_landmarks(P, Q)
+    region = _region(args.region, head, Path(args.head or "head").stem) if args.region else None
+    log(f"{P.size} landmark pairs ({note})")
+    fu = fuse(head, face, P, Q, lam2=args.lambda2, iterations=args.iterations,
+              margin=args.margin, region_vertices=region, backend=args.backend, progress=log)
+    write_mesh(args.output, fu.mesh)
+    if args.plot:
+        from bemap.viz import plot_fusion
+
+        Fs = head.faces[fu.region.faces]
+        V = head.vertices
+        view = np.cross(V[Fs[:, 1]] - V[Fs[:, 0]], V[Fs[:, 2]] - V[Fs[:, 0]]).sum(0)
+        plot_fusion(args.plot, head.faces, head.vertices, fu.mesh.vertices, fu.region.vertices,
+                    fu.weights, view=view)
+    r = fu.report
+    report = {"head": args.head or "builtin", "face": args.face or "builtin",
+              "output": args.output, "landmarks": int(P.size), "pairing": note, **r}
+    if args.json:
+        emit_json(report)
+    elif not args.quiet:
+        print(f"fused {report['face']} into {report['head']}: seam gap "
+              f"{100 * r['seam_gap']:.3f} %, first-ring step {100 * r['seam_ring_step']:.3f} % "
+              f"of the head diagonal, normal jump {r['normal_jump_deg']:.1f} deg (head alone "
+              f"{r['normal_jump_before_deg']:.1f}), landmark residual max "
+              f"{100 * r['landmark_residual_max']:.3f} % -> {args.output}")
+    return 0

@@ -1,0 +1,381 @@
+"""Head-face alignment and fusion (Section 5.4)."""
+
+from __future__ import annotations
+
+import itertools
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from bemap.applications.broadcast.faces import face_surface, head_surface
+from bemap.applications.fuse import (
+    LandmarkDeformer,
+    blend_weights,
+    deform_to_landmarks,
+    face_region,
+    fuse,
+    fuse_frames,
+    geodesic_distance,
+    pair_landmarks,
+    read_landmark_list,
+    similarity_transform,
+)
+from bemap.cli import main
+from bemap.errors import LandmarkError, MeshIOError, TopologyError
+from bemap.io import read_mesh, write_mesh
+from bemap.mesh import TriMesh, require_disk
+from bemap.shapes import bumpy_cap, planar_disk
+from tests.conftest import shared_mesh
+
+
+@pytest.fixture(scope="module")
+def pair():
+    return head_surface(points=2500), face_surface(rings=14)
+
+
+@pytest.fixture(scope="module")
+def fusion(pair):
+    h, f = pair
+    return fuse(h.mesh, f.mesh, h.landmarks, f.landmarks)
+
+
+def _rotation(a: float, b: float, c: float) -> np.ndarray:
+    def rx(t):
+        return np.array([[1, 0, 0], [0, np.cos(t), -np.sin(t)], [0, np.sin(t), np.cos(t)]])
+
+    def rz(t):
+        return np.array([[np.cos(t), -np.sin(t), 0], [np.sin(t), np.cos(t), 0], [0, 0, 1]])
+
+    return rz(a) @ rx(b) @ rz(c)
+
+
+# ---- alignment ------------------------------------------------------------------------------
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-np.pi, np.pi), st.floats(0, np.pi), st.floats(-np.pi, np.pi),
+       st.floats(0.01, 100.0), st.lists(st.floats(-50, 50), min_size=3, max_size=3),
+       st.integers(0, 2 ** 31))
+def test_a_known_similarity_is_recovered_exactly(a, b, c, s, t, seed):
+    X = np.random.default_rng(seed).normal(size=(12, 3))
+    R = _rotation(a, b, c)
+    T = similarity_transform(X, s * X @ R.T + np.array(t))
+    assert T.scale == pytest.approx(s, rel=1e-10)
+    np.testing.assert_allclose(T.rotation, R, atol=1e-9)
+    np.testing.assert_allclose(T.translation, t, atol=1e-8 * (1 + s))
+    assert np.linalg.det(T.rotation) == pytest.approx(1.0)
+
+
+def test_a_mirror_image_gives_the_best_proper_rotation_not_a_reflection():
+    X = np.random.default_rng(1).normal(size=(10, 3))
+    T = similarity_transform(X, X * [1, 1, -1])
+    assert np.linalg.det(T.rotation) == pytest.approx(1.0)
+
+
+def test_rigid_alignment_keeps_the_scale():
+    X = np.random.default_rng(2).normal(size=(5, 3))
+    assert similarity_transform(X, 3 * X, scaling=False).scale == 1.0
+
+
+@pytest.mark.parametrize("src, why", [
+    (np.zeros((2, 3)), "at least 3"),
+    (np.array([[0, 0, 0], [1, 1, 1], [2, 2, 2.0]]), "one line"),
+    (np.array([[0, 0, 0], [1, 0, 0], [np.nan, 1, 0]]), "NaN"),
+])
+def test_alignment_refuses_degenerate_landmarks(src, why):
+    with pytest.raises(LandmarkError, match=why):
+        similarity_transform(src, src)
+
+
+# ---- deformation (5.4) ----------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def cap():
+    return bumpy_cap(12, rng=3)
+
+
+def test_landmarks_approach_their_targets_faster_as_lambda_grows(cap):
+    P = np.array([0, 40, 90, 150])
+    q = cap.vertices[P] + [0.0, 0.0, 0.15]
+    res = [deform_to_landmarks(cap, P, q, lam2=lam2, iterations=5, tol=0).residuals[-1]
+           for lam2 in (0.003, 0.03, 0.3, 3.0)]
+    assert all(b < a for a, b in itertools.pairwise(res))
+    assert res[-1] < 1e-3 * res[0]
+
+
+def test_the_residual_falls_at_every_step_and_reaches_the_tolerance(cap):
+    P = np.array([0, 40, 90])
+    q = cap.vertices[P] + [0.05, -0.1, 0.2]
+    d = deform_to_landmarks(cap, P, q, lam2=0.3, iterations=200, tol=1e-9)
+    assert np.all(np.diff(d.residuals) < 0)
+    diag = np.linalg.norm(np.ptp(cap.vertices, axis=0))
+    assert d.residuals[-1] <= 1e-9 * diag
+
+
+def test_a_translation_of_all_targets_translates_the_whole_mesh(cap):
+    # L_D annihilates constants: the smoothest displacement meeting a common shift is that shift
+    P = np.array([0, 40, 90, 150])
+    shift = np.array([0.3, -0.2, 0.1])
+    d = deform_to_landmarks(cap, P, cap.vertices[P] + shift, lam2=3.0, iterations=300, tol=1e-12)
+    np.testing.assert_allclose(d.vertices - cap.vertices, np.broadcast_to(shift, d.vertices.shape),
+                               atol=1e-6)
+
+
+def test_targets_at_the_landmarks_leave_the_mesh_unchanged(cap):
+    P = np.array([5, 50])
+    d = LandmarkDeformer(cap, P).deform(cap.vertices[P], iterations=3)
+    np.testing.assert_allclose(d.vertices, cap.vertices, atol=1e-12)
+
+
+@pytest.mark.parametrize("P, q, err", [
+    (np.array([0, 0]), np.zeros((2, 3)), "repeat"),
+    (np.array([10 ** 6]), np.zeros((1, 3)), "out of range"),
+    (np.array([0]), np.full((1, 3), np.inf), "finite"),
+    (np.array([0, 1]), np.zeros((3, 3)), "finite"),
+])
+def test_bad_deformation_landmarks_are_named(cap, P, q, err):
+    with pytest.raises(LandmarkError, match=err):
+        deform_to_landmarks(cap, P, q)
+
+
+def test_lambda_must_be_positive(cap):
+    with pytest.raises(ValueError, match="lam2"):
+        deform_to_landmarks(cap, np.array([0]), cap.vertices[:1], lam2=0)
+
+
+# ---- the face region and the weights --------------------------------------------------------
+
+def test_the_face_region_is_a_disk_holding_every_landmark(pair):
+    h, _ = pair
+    r = face_region(h.mesh, h.landmarks)
+    require_disk(r.filled.mesh)
+    assert np.isin(h.landmarks, r.vertices).all()
+    assert np.all(np.diff(r.vertices) > 0)                      # head order kept
+    np.testing.assert_array_equal(r.mesh.vertices, h.mesh.vertices[r.vertices])
+    # a larger margin gives a larger region that contains the smaller one
+    big = face_region(h.mesh, h.landmarks, margin=2 * r.margin)
+    assert np.isin(r.vertices, big.vertices).all() and big.vertices.size > r.vertices.size
+
+
+@pytest.mark.parametrize("lo, hi, why", [(0.3, 0.8, "2 boundary loops"),
+                                         (0.4, 2.0, "longer than its own seam")])
+def test_a_given_vertex_set_that_is_an_annulus_is_refused(lo, hi, why):
+    m = planar_disk(8)
+    r = np.linalg.norm(m.vertices[:, :2], axis=1)
+    with pytest.raises(TopologyError, match=why):
+        face_region(m, np.array([0, 1, 2]), vertices=np.flatnonzero((r > lo) & (r < hi)))
+
+
+def test_an_empty_region_is_refused(pair):
+    h, _ = pair
+    with pytest.raises(TopologyError, match="empty"):
+        face_region(h.mesh, h.landmarks, vertices=h.landmarks[:2])
+
+
+def test_landmarks_all_on_their_outline_are_refused(pair):
+    h, _ = pair
+    with pytest.raises(LandmarkError, match="outline"):
+        face_region(h.mesh, h.landmarks[[0, 1, 16]])
+
+
+def test_blend_weights_are_one_on_the_seam_zero_at_the_centre_and_follow_the_distance():
+    m = planar_disk(16)
+    r = face_region(m, np.array([0, 1, 2]), vertices=np.arange(m.n_vertices))
+    w = blend_weights(r)
+    np.testing.assert_array_equal(w[r.seam], 1.0)
+    assert w.min() == 0.0 and np.argmin(w) == 0                 # the centre vertex
+    # the analytic oracle on the unit disk: d = 1 - |x|, so w = 1 - (1 - |x|)^2
+    rad = np.linalg.norm(m.vertices[:, :2], axis=1)
+    assert np.abs(w - (1 - (1 - rad) ** 2)).max() < 0.05
+
+
+def test_geodesic_distance_is_zero_at_every_source_and_euclidean_on_a_plane():
+    m = planar_disk(12)
+    src = np.array([0, 7, 30])
+    d = geodesic_distance(m, src)
+    np.testing.assert_array_equal(d[src], 0.0)
+    eu = np.linalg.norm(m.vertices[:, None, :] - m.vertices[src][None], axis=2).min(1)
+    assert np.abs(d - eu).max() < 0.05
+
+
+# ---- the fusion -----------------------------------------------------------------------------
+
+def test_fusion_keeps_the_head_connectivity_and_closes_the_seam(pair, fusion):
+    h, _ = pair
+    np.testing.assert_array_equal(fusion.mesh.faces, h.mesh.faces)
+    r = fusion.report
+    assert r["seam_gap"] == 0.0
+    assert r["seam_ring_step"] < 0.005
+    assert r["registration_folds"] == 0 and r["flipped_faces"] == 0
+    outside = np.setdiff1d(np.arange(h.mesh.n_vertices), fusion.region.vertices)
+    np.testing.assert_array_equal(fusion.mesh.vertices[outside], fusion.deformed[outside])
+    # the fused face lies on the aligned face near the centre of S, where w is smallest
+    centre = fusion.region.vertices[np.argmin(fusion.weights)]
+    dist = np.linalg.norm(fusion.face.vertices - fusion.mesh.vertices[centre], axis=1).min()
+    assert dist < 0.01 * r["head_diagonal"]
+
+
+def test_fusing_the_frames_of_the_fused_face_reproduces_the_fusion(fusion):
+    original = _untransform(fusion, fusion.face.vertices)
+    out = fuse_frames(fusion, np.stack([original, original]))
+    np.testing.assert_allclose(out[0], fusion.mesh.vertices, atol=1e-9)
+    np.testing.assert_allclose(out[1], out[0])
+    with pytest.raises(ValueError, match="frames of shape"):
+        fuse_frames(fusion, np.zeros((1, 5, 3)))
+
+
+def _untransform(fusion, X):
+    T = fusion.transform
+    return (X - T.translation) @ T.rotation / T.scale
+
+
+def test_a_face_with_too_few_landmarks_is_refused(pair):
+    h, f = pair
+    with pytest.raises(LandmarkError, match="as many"):
+        fuse(h.mesh, f.mesh, h.landmarks, f.landmarks[:5])
+
+
+def test_pairing_68_points_with_51_drops_the_jaw():
+    a, b = np.arange(68), np.arange(100, 151)
+    P, _, note = pair_landmarks(a, b)
+    np.testing.assert_array_equal(P, np.arange(17, 68))
+    assert "jaw" in note
+    with pytest.raises(LandmarkError, match="same number"):
+        pair_landmarks(np.arange(10), np.arange(9))
+
+
+def test_landmark_lists_are_read_from_every_layout(tmp_path, pair):
+    m = pair[0].mesh
+    layouts = {"list.json": [3, 1, 2], "keyed.json": {"_about": "x", "points": [3, 1, 2]},
+               "stems.json": {"other": {"landmarks51": [0]},
+                              "head": {"boundary16": [9], "landmarks51": [3, 1, 2]}}}
+    for name, data in layouts.items():
+        (tmp_path / name).write_text(json.dumps(data))
+        got = read_landmark_list(tmp_path / name, m, name="head")
+        np.testing.assert_array_equal(got, [3, 1, 2])
+    assert read_landmark_list(f"{tmp_path / 'stems.json'}#boundary16", m,
+                              name="head").tolist() == [9]
+    (tmp_path / "bad.json").write_text("{")
+    with pytest.raises(MeshIOError, match="cannot read"):
+        read_landmark_list(tmp_path / "bad.json", m)
+    (tmp_path / "none.json").write_text('{"a": "b"}')
+    with pytest.raises(LandmarkError, match="no list"):
+        read_landmark_list(tmp_path / "none.json", m)
+    (tmp_path / "far.json").write_text(json.dumps([m.n_vertices]))
+    with pytest.raises(LandmarkError, match="out of range"):
+        read_landmark_list(tmp_path / "far.json", m)
+
+
+# ---- the command line -----------------------------------------------------------------------
+
+def test_cli_fuses_the_builtin_pair(tmp_path, capsys):
+    out = tmp_path / "fused.ply"
+    assert main(["fuse", "-o", str(out), "--json", "-q"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["seam_gap"] == 0.0 and report["seam_ring_step"] < 0.005
+    fused, head = read_mesh(out), head_surface()
+    np.testing.assert_array_equal(fused.faces, head.mesh.faces)
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory, pair):
+    d = tmp_path_factory.mktemp("fuse")
+    h, f = pair
+    write_mesh(d / "head.ply", h.mesh)
+    write_mesh(d / "face.ply", f.mesh)
+    (d / "head.json").write_text(json.dumps(h.landmarks.tolist()))
+    (d / "face.json").write_text(json.dumps(f.landmarks.tolist()))
+    (d / "short.json").write_text(json.dumps(f.landmarks[:7].tolist()))
+    return d
+
+
+def test_cli_fuses_files_with_a_plot(files, capsys):
+    d = files
+    code = main(["fuse", str(d / "head.ply"), str(d / "face.ply"), "--head-landmarks",
+                 str(d / "head.json"), "--face-landmarks", str(d / "face.json"), "-o",
+                 str(d / "out.obj"), "--plot", str(d / "fuse.png")])
+    assert code == 0
+    assert (d / "out.obj").stat().st_size > 0 and (d / "fuse.png").stat().st_size > 10_000
+    assert "seam gap 0.000 %" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("extra, code, message", [
+    (["HEAD"], 2, "with a HEAD"),
+    (["HEAD", "FACE", "--head-landmarks", "H", "--face-landmarks", "SHORT"], 1, "same number"),
+    (["HEAD", "FACE", "--head-landmarks", "MISSING", "--face-landmarks", "F"], 1, "cannot read"),
+    (["--margin", "-1"], 2, "margin"),
+    (["--iterations", "0"], 2, "positive"),
+    (["HEAD", "FACE", "--head-landmarks", "H", "--face-landmarks", "F", "--region", "H"], 1,
+     "empty"),
+])
+def test_cli_errors_are_one_line_and_write_nothing(files, capsys, extra, code, message):
+    d = files
+    sub = {"HEAD": str(d / "head.ply"), "FACE": str(d / "face.ply"), "H": str(d / "head.json"),
+           "F": str(d / "face.json"), "SHORT": str(d / "short.json"),
+           "MISSING": str(d / "nope.json")}
+    out = d / "never.ply"
+    assert main(["fuse", *[sub.get(a, a) for a in extra], "-o", str(out)]) == code
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_cli_refuses_a_face_that_is_not_a_disk(files, capsys, tmp_path):
+    d = files
+    h, f = head_surface(points=2500), face_surface(rings=14)
+    two = TriMesh(np.vstack([f.mesh.vertices, f.mesh.vertices + np.array([5, 0, 0])]),
+                  np.vstack([f.mesh.faces, f.mesh.faces + f.mesh.n_vertices]))
+    write_mesh(tmp_path / "two.ply", two)
+    code = main(["fuse", str(d / "head.ply"), str(tmp_path / "two.ply"), "--head-landmarks",
+                 str(d / "head.json"), "--face-landmarks", str(d / "face.json"), "-o",
+                 str(tmp_path / "x.ply")])
+    assert code == 1 and "component" in capsys.readouterr().err
+    assert h.mesh.n_vertices > 0
+
+
+# ---- the real pair --------------------------------------------------------------------------
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scan", ["chy_1", "chy_4"])
+def test_the_ict_head_and_a_scanned_face_fuse_without_a_gap(scan):
+    head = read_mesh(shared_mesh("faces_ict/ict_head_neutral.ply"))
+    face = read_mesh(shared_mesh(f"faces_scans/{scan}.ply"))
+    P = read_landmark_list(f"{shared_mesh('faces_ict/ict_landmarks_multipie68.json')}#multipie68",
+                           head)
+    Q = read_landmark_list(shared_mesh("faces_scans/face_scan_landmarks.json"), face, name=scan)
+    P, Q, _ = pair_landmarks(P, Q)
+    fu = fuse(head, face, P, Q)
+    r = fu.report
+    assert r["seam_gap"] <= 0.005 and r["seam_ring_step"] <= 0.005
+    assert r["registration_folds"] == 0
+    assert r["landmark_residual_max"] < 0.005
+    # the seam's normals turn no more than the head's own do there, give or take 2 degrees
+    assert r["normal_jump_deg"] <= r["normal_jump_before_deg"] + 2.0
+    require_disk(fu.region.filled.mesh)
+    assert fu.region.vertices.size > 3000
+
+
+def test_talking_head_frames_show_the_whole_head_and_move_the_mouth():
+    from bemap.applications.broadcast import broadcast_frames, viseme_surfaces
+    from bemap.applications.broadcast.pipeline import _fuse_head
+    from bemap.applications.broadcast.text import make_timeline, text_to_units
+
+    fs = {k: face_surface(k, rings=12, rng=i) for i, k in enumerate(["neutral", "open"])}
+    F, surf, _ = viseme_surfaces(fs)
+    surf = {**surf, **{k: surf["neutral"] for k in ("closed", "labiodental", "rounded", "spread",
+                                                   "mid", "alveolar", "velar")}}
+    tl = make_timeline(text_to_units("八"))
+    frames = broadcast_frames(tl, F, surf, 25)
+    h = head_surface(points=2500)
+    neutral = fs["neutral"]
+    HF, out, _, info = _fuse_head(h.mesh, h.landmarks, F, surf["neutral"], frames,
+                                     neutral.mesh.vertices[neutral.landmarks], None)
+    assert out.shape == (len(frames), h.mesh.n_vertices, 3)
+    np.testing.assert_array_equal(HF, h.mesh.faces)
+    lip = h.landmarks[11]                                    # the lower lip's centre
+    motion = np.linalg.norm(out[:, lip] - out[0, lip], axis=1).max()
+    back = np.flatnonzero(h.mesh.vertices[:, 2] < -0.5)      # the back of the head stays
+    assert motion > 0.02 and np.abs(out[:, back] - out[0, back]).max() < 1e-3 * motion
+    assert info["fusion"]["seam_gap"] == 0.0
