@@ -47,8 +47,9 @@ from bemap.operators.laplacian import cotangent_laplacian
 from bemap.solvers.sparse import SPDPattern
 
 __all__ = ["FaceRegion", "Fusion", "LandmarkDeformer", "Similarity", "blend_weights",
-           "deform_to_landmarks", "face_margin", "face_region", "fuse", "fuse_frames",
-           "geodesic_distance", "pair_landmarks", "read_landmark_list", "similarity_transform"]
+           "deform_to_landmarks", "face_direction", "face_margin", "face_region", "fuse",
+           "fuse_frames", "geodesic_distance", "pair_landmarks", "read_landmark_list",
+           "similarity_transform"]
 
 #: the paper's lambda^2 of (5.4)
 DEFAULT_LAMBDA2 = 0.03
@@ -855,6 +856,13 @@ def _report(head: TriMesh, deformation: Deformation, fused: TriMesh, region: Fac
         "region_vertices": int(region.vertices.size), "region_faces": int(region.faces.size),
         "margin": region.margin,
     }
+
+
+def face_direction(head: TriMesh, region: FaceRegion) -> FloatArray:
+    """(3,) unit vector: the area-weighted mean normal of S, the way the face looks."""
+    V, Fs = head.vertices, head.faces[region.faces]
+    n = np.cross(V[Fs[:, 1]] - V[Fs[:, 0]], V[Fs[:, 2]] - V[Fs[:, 0]]).sum(0)
+    return n / max(float(np.linalg.norm(n)), 1e-300)
 
 
 def fuse_frames(fusion: Fusion, frames: FloatArray, *, redeform: bool = True) -> FloatArray:

@@ -64,9 +64,23 @@ def run(args: argparse.Namespace) -> int:
         print("the broadcast video needs the extra: pip install 'bemap[broadcast]'")
         return 0
     from bemap.applications.broadcast import broadcast
+    from bemap.applications.broadcast.faces import face_surface, head_surface
+    from bemap.applications.fuse import face_direction, fuse
+    from bemap.viz import plot_fusion
 
+    head, face = head_surface(), face_surface()
+    fu = fuse(head.mesh, face.mesh, head.landmarks, face.landmarks, progress=log)
+    write_mesh(out / "fused_head.ply", fu.mesh)
+    plot_fusion(out / "fusion.png", head.mesh.faces, head.mesh.vertices, fu.mesh.vertices,
+                fu.region.vertices, fu.weights, view=face_direction(head.mesh, fu.region))
+    print(f"fused bemap's face into bemap's head: seam step "
+          f"{100 * fu.report['seam_ring_step']:.3f} % of the diagonal -> {out}/fused_head.ply, "
+          "fusion.png")
     line = "床前明月光，疑是地上霜。"
     b = broadcast(line, out / "broadcast.mp4", progress=log)
     print(f"broadcast of {line}: {len(b.frames)} frames ({len(b.frames) / b.fps:.1f} s) -> "
           f"{out}/broadcast.mp4 and broadcast.srt")
+    b = broadcast(line, out / "talking_head.mp4", head=head.mesh, head_landmarks=head.landmarks,
+                  srt=False, progress=log)
+    print(f"the same line as a talking head -> {out}/talking_head.mp4")
     return 0

@@ -86,13 +86,11 @@ def run(args: argparse.Namespace) -> int:
               margin=args.margin, region_vertices=region, backend=args.backend, progress=log)
     write_mesh(args.output, fu.mesh)
     if args.plot:
+        from bemap.applications.fuse import face_direction
         from bemap.viz import plot_fusion
 
-        Fs = head.faces[fu.region.faces]
-        V = head.vertices
-        view = np.cross(V[Fs[:, 1]] - V[Fs[:, 0]], V[Fs[:, 2]] - V[Fs[:, 0]]).sum(0)
         plot_fusion(args.plot, head.faces, head.vertices, fu.mesh.vertices, fu.region.vertices,
-                    fu.weights, view=view)
+                    fu.weights, view=face_direction(head, fu.region))
     r = fu.report
     report = {"head": args.head or "builtin", "face": args.face or "builtin",
               "output": args.output, "landmarks": int(P.size), "pairing": note, **r}

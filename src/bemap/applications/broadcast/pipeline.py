@@ -174,16 +174,14 @@ def _fuse_head(head: TriMesh, head_landmarks: IndexArray, F: IndexArray, neutral
                frames: FloatArray, lm_points: FloatArray,
                progress: Callable[[str], None] | None):
     """Fuse the neutral frame's face into `head`, then blend every frame into it."""
-    from bemap.applications.fuse import fuse, fuse_frames, pair_landmarks
+    from bemap.applications.fuse import face_direction, fuse, fuse_frames, pair_landmarks
 
     face = TriMesh(neutral, F)
     Q = _distinct_nearest(face.vertices, lm_points)
     P, Q, _ = pair_landmarks(np.asarray(head_landmarks), Q)
     fusion = fuse(head, face, P, Q, progress=progress)
     out = fuse_frames(fusion, frames)
-    Fs = head.faces[fusion.region.faces]
-    V = head.vertices
-    view = np.cross(V[Fs[:, 1]] - V[Fs[:, 0]], V[Fs[:, 2]] - V[Fs[:, 0]]).sum(0)
+    view = face_direction(head, fusion.region)
     info = {"fusion": {k: v for k, v in fusion.report.items()}}
     if progress is not None:
         progress(f"talking head: {head.n_vertices} vertices, the face blended over "
