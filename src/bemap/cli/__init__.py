@@ -1,4 +1,5 @@
-"""The ``bemap`` command line: param, metrics, remesh, register, morph, broadcast, fuse, demo.
+"""The ``bemap`` command line: param, metrics, remesh, register, morph, broadcast, fuse,
+batch, demo.
 
 Exit codes: 0 success, 1 a mesh, solver or file error (one line, no traceback
 unless ``--debug``), 2 a usage error.
@@ -10,7 +11,7 @@ import argparse
 import sys
 import warnings
 
-from bemap.cli import _broadcast, _demo, _fuse, _metrics, _morph, _param, _register, _remesh
+from bemap.cli import _batch, _broadcast, _demo, _fuse, _metrics, _morph, _param, _register, _remesh
 from bemap.cli._common import UsageError
 from bemap.errors import BemapError
 
@@ -18,7 +19,7 @@ __all__ = ["main"]
 
 SUBCOMMANDS = {"param": _param, "metrics": _metrics, "remesh": _remesh,
                "register": _register, "morph": _morph, "broadcast": _broadcast, "fuse": _fuse,
-               "demo": _demo}
+               "batch": _batch, "demo": _demo}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,214 @@
+"""What one batch task does to one mesh, on a worker: read, check limits, compute, write.
+
+`execute` never raises for a bad input: every failure becomes a row with the
+one-line error, so one broken mesh cannot stop a batch. Outputs are written
+atomically inside the output folder under a sanitised name.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+import time
+import traceback
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from bemap.errors import BemapError, MeshIOError
+
+__all__ = ["TASKS", "TaskSpec", "execute", "file_sha256", "safe_name"]
+
+#: the tasks `bemap batch` runs
+TASKS = ("param", "remesh", "register")
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """Everything a worker needs for one input (plain data, cheap to send).
+
+    Attributes
+    ----------
+    input : str
+        The mesh file.
+    name : str
+        The sanitised output stem (unique within the batch).
+    task : str
+        One of `TASKS`.
+    out_dir : str
+    options : dict
+        ``method``, ``beta``, ``vertices`` (remesh), ``template`` and ``landmarks``
+        (register), ``fill_holes``.
+    max_faces : int
+    max_bytes : int
+    """
+
+    input: str
+    name: str
+    task: str
+    out_dir: str
+    options: dict[str, Any] = field(default_factory=dict)
+    max_faces: int = 2_000_000
+    max_bytes: int = 1 << 30
+
+
+_SAFE = re.compile(r"[^A-Za-z0-9._-]+")
+
+
+def safe_name(path: str | os.PathLike[str]) -> str:
+    """A file stem that is safe as an output name: no separators, no leading dot.
+
+    Examples
+    --------
+    >>> safe_name("../../etc/pass wd.ply"), safe_name(".hidden.obj"), safe_name("面.ply")
+    ('pass_wd', 'hidden', 'mesh')
+    """
+    stem = _SAFE.sub("_", Path(path).stem).strip("._")
+    return stem if stem and stem.replace("_", "") else "mesh"
+
+
+def file_sha256(path: str | os.PathLike[str]) -> str:
+    """Hex SHA-256 of a file, read in 1 MiB blocks."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _inside(out_dir: Path, name: str) -> Path:
+    target = (out_dir / name).resolve()
+    if target.parent != out_dir.resolve():
+        raise MeshIOError(f"refusing to write {name!r} outside the output folder {out_dir}")
+    return target
+
+
+def _load(spec: TaskSpec):
+    from bemap.io import check_header, read_mesh
+
+    p = Path(spec.input)
+    try:
+        size = p.stat().st_size
+    except OSError as exc:
+        raise MeshIOError(f"cannot read {p}: {exc.strerror}") from None
+    if size > spec.max_bytes:
+        raise MeshIOError(f"{p.name} is {size} bytes, over the limit of {spec.max_bytes} "
+                          "(--max-mb); raise the limit to process it")
+    counts = check_header(p) if p.suffix.lower() != ".obj" else None
+    if counts is not None and counts[1] > spec.max_faces:
+        raise MeshIOError(f"{p.name} announces {counts[1]} faces, over the limit of "
+                          f"{spec.max_faces} (--max-faces); raise the limit to process it")
+    mesh = read_mesh(p)
+    if mesh.n_faces > spec.max_faces:
+        raise MeshIOError(f"{p.name} has {mesh.n_faces} faces, over the limit of "
+                          f"{spec.max_faces} (--max-faces); raise the limit to process it")
+    return mesh
+
+
+def _param(spec: TaskSpec, mesh, out: Path) -> tuple[list[Path], dict[str, Any]]:
+    from bemap.io import write_map
+    from bemap.metrics.distortion import distortion_summary
+
+    target, filled = _prepared(spec, mesh)
+    r = _disk_map(spec, target)
+    uv = r.uv[: mesh.n_vertices]
+    summary = distortion_summary(mesh, uv) if filled else distortion_summary(target, r.uv)
+    path = _inside(out, f"{spec.name}.obj")
+    write_map(path, mesh, uv)
+    return [path], {"beta": r.beta, "seconds_map": r.seconds["total"], **summary}
+
+
+def _disk_map(spec: TaskSpec, mesh):
+    from bemap.parameterization import parameterize_disk
+
+    method = spec.options.get("method", "balanced")
+    opts = {"beta": spec.options["beta"]} if method == "balanced" and "beta" in spec.options \
+        else {}
+    return parameterize_disk(mesh, method, **opts)
+
+
+def _prepared(spec: TaskSpec, mesh):
+    if not spec.options.get("fill_holes"):
+        return mesh, False
+    from bemap.mesh.fill import fill_holes
+
+    return fill_holes(mesh).mesh, True
+
+
+def _remesh(spec: TaskSpec, mesh, out: Path) -> tuple[list[Path], dict[str, Any]]:
+    from bemap.applications.remesh import remesh, remesh_quality
+    from bemap.io import write_mesh
+
+    target, _ = _prepared(spec, mesh)
+    r = remesh(_disk_map(spec, target), n_vertices=spec.options.get("vertices"))
+    path = _inside(out, f"{spec.name}_remesh.ply")
+    write_mesh(path, r.mesh)
+    q = remesh_quality(r.mesh)
+    return [path], {"vertices": r.mesh.n_vertices, "faces": r.mesh.n_faces,
+                    **{k: v for k, v in q.items() if isinstance(v, int | float)}}
+
+
+def _register(spec: TaskSpec, mesh, out: Path) -> tuple[list[Path], dict[str, Any]]:
+    from bemap.applications.register import read_landmarks, register_landmarks
+    from bemap.io import read_mesh, write_mesh
+    from bemap.mesh.core import TriMesh
+
+    template = Path(spec.options["template"])
+    target = read_mesh(template)
+    source, filled = _prepared(spec, mesh)
+    if filled:
+        from bemap.mesh.fill import fill_holes
+
+        target = fill_holes(target).mesh
+    lm = read_landmarks(spec.options["landmarks"], source, target,
+                        source_name=Path(spec.input).stem, target_name=template.stem)
+    reg = register_landmarks(source, target, lm)
+    moved = TriMesh(reg.mesh.vertices[: mesh.n_vertices], reg.mesh.faces[: mesh.n_faces])
+    path = _inside(out, f"{spec.name}_on_{safe_name(template)}.ply")
+    write_mesh(path, moved)
+    keep = ("folds", "iterations", "interior_residual_max", "interior_residual_mean",
+            "boundary_residual_max", "angle_distortion_mean")
+    return [path], {k: reg.info[k] for k in keep}
+
+
+_RUN = {"param": _param, "remesh": _remesh, "register": _register}
+
+
+def execute(spec: TaskSpec) -> dict[str, Any]:
+    """Run one task; return its manifest row (``status`` ``ok`` or ``failed``), never raise."""
+    t0 = time.perf_counter()
+    row: dict[str, Any] = {"input": spec.input, "name": spec.name, "task": spec.task,
+                           "pid": os.getpid()}
+    caught: list[warnings.WarningMessage] = []
+    try:
+        if spec.task not in _RUN:
+            raise ValueError(f"unknown task {spec.task!r}; choose one of {TASKS}")
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            mesh = _load(spec)
+            row["n_vertices"], row["n_faces"] = mesh.n_vertices, mesh.n_faces
+            paths, metrics = _RUN[spec.task](spec, mesh, Path(spec.out_dir))
+        row.update(status="ok", metrics=metrics,
+                   outputs=[{"path": p.name, "sha256": file_sha256(p)} for p in paths])
+    except (BemapError, ValueError, OSError) as exc:
+        row.update(status="failed", error_type=type(exc).__name__, error=_one_line(exc))
+    except MemoryError:
+        row.update(status="failed", error_type="MemoryError",
+                   error="out of memory; give the workers more memory or skip this mesh")
+    except Exception as exc:  # a bug in bemap: report it on the row, keep the batch going
+        tb = traceback.extract_tb(exc.__traceback__)
+        where = f" at {Path(tb[-1].filename).name}:{tb[-1].lineno}" if tb else ""
+        row.update(status="failed", error_type=type(exc).__name__,
+                   error=f"internal error{where}: {_one_line(exc)} (please report it)")
+    notes = list(dict.fromkeys(str(w.message).splitlines()[0] for w in caught))
+    if notes:
+        row["warnings"] = notes[:5]
+    row["seconds"] = round(time.perf_counter() - t0, 4)
+    return row
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
