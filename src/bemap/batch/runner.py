@@ -18,6 +18,7 @@ import json
 import logging
 import os
 import time
+import uuid
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -164,7 +165,8 @@ def _cluster(workers: int, memory_limit: str | int, dashboard: str | None):
 
     return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                         memory_limit=memory_limit, host="127.0.0.1",
-                        dashboard_address=dashboard, silence_logs=logging.CRITICAL)
+                        dashboard_address=dashboard or "127.0.0.1:0",
+                        silence_logs=logging.CRITICAL)
 
 
 def run_batch(inputs: Sequence[str | os.PathLike[str]], task: str,
@@ -206,7 +208,8 @@ def run_batch(inputs: Sequence[str | os.PathLike[str]], task: str,
     retry_failed : bool, optional
         Redo inputs whose recorded row failed (by default a rerun skips them).
     dashboard : str, optional
-        Address of the local cluster's dashboard (default: none).
+        Address of the local cluster's dashboard (default: a free port on 127.0.0.1,
+        never another interface unless asked).
     function : callable, optional
         What runs per input (default `execute`).
     progress : callable, optional
@@ -296,7 +299,10 @@ def _run(specs: list[TaskSpec], function: Callable[[TaskSpec], dict[str, Any]],
     from distributed.scheduler import KilledWorker
 
     own_cluster = own_client = None
-    with dask.config.set({"distributed.scheduler.allowed-failures": retries}):
+    # one task per worker thread at a time: a worker that dies then takes down only the task
+    # it was running, and innocent queued tasks are not counted against their retries
+    with dask.config.set({"distributed.scheduler.allowed-failures": retries,
+                          "distributed.scheduler.worker-saturation": 1.0}):
         if client is None:
             if scheduler is not None:
                 own_client = Client(scheduler, timeout="30s")
@@ -305,8 +311,8 @@ def _run(specs: list[TaskSpec], function: Callable[[TaskSpec], dict[str, Any]],
                 own_client = Client(own_cluster)
             client = own_client
         try:
-            futures = {client.submit(function, s, key=f"bemap-{s.task}-{s.name}-"
-                                     f"{hashlib.sha1(s.input.encode()).hexdigest()[:8]}",
+            run = uuid.uuid4().hex[:8]   # keys unique per run: a cluster may still hold old ones
+            futures = {client.submit(function, s, key=f"bemap-{s.task}-{s.name}-{run}",
                                      pure=False): s for s in specs}
             remaining = len(futures)
             if progress is not None:
