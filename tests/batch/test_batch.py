@@ -71,8 +71,7 @@ def make_collection(folder: Path, n_good: int = 22) -> tuple[list[Path], dict[st
     _write_obj(folder / "two_loops.obj", d.vertices[keep], np.searchsorted(keep, ring))
     V = d.vertices.copy()
     V[3, 1] = np.nan
-    (folder / "nan.obj").write_text("\n".join(
-        [f"v {x} {y} {z}" for x, y, z in V] + [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in d.faces]))
+    _write_obj(folder / "nan.obj", V, d.faces)
     (folder / "liar.ply").write_bytes(_liar(ok))
     (folder / "quads.off").write_text("OFF\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n")
     return good, dict(BAD)
