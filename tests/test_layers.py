@@ -1,4 +1,5 @@
-"""Import direction: mesh -> operators -> solvers -> parameterization -> metrics -> cli."""
+"""Import direction: mesh -> operators -> solvers -> parameterization -> metrics -> applications
+-> batch -> cli."""
 
 from __future__ import annotations
 
@@ -8,7 +9,8 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "bemap"
-ORDER = ["mesh", "operators", "solvers", "parameterization", "metrics", "applications", "cli"]
+ORDER = ["mesh", "operators", "solvers", "parameterization", "metrics", "applications", "batch",
+         "cli"]
 
 
 def _imports(path: Path) -> set[str]:
