@@ -159,6 +159,14 @@ def test_the_face_region_is_a_disk_holding_every_landmark(pair):
     assert np.isin(r.vertices, big.vertices).all() and big.vertices.size > r.vertices.size
 
 
+def test_a_closed_head_needs_no_cut():
+    h, f = head_surface(points=2000, neck=False), face_surface(rings=12)
+    assert not h.mesh.boundary_mask.any()
+    fu = fuse(h.mesh, f.mesh, h.landmarks, f.landmarks)
+    require_disk(fu.region.filled.mesh)
+    assert fu.report["seam_gap"] == 0.0 and fu.report["seam_ring_step"] < 0.005
+
+
 @pytest.mark.parametrize("lo, hi, why", [(0.3, 0.8, "2 boundary loops"),
                                          (0.4, 2.0, "longer than its own seam")])
 def test_a_given_vertex_set_that_is_an_annulus_is_refused(lo, hi, why):

@@ -155,8 +155,11 @@ def _head_shape(S: FloatArray) -> FloatArray:
 NEUTRAL_SHAPE = "neutral"
 
 
-def head_surface(*, points: int = 6000, rng: int = 0) -> FaceShape:
+def head_surface(*, points: int = 6000, rng: int = 0, neck: bool = True) -> FaceShape:
     """bemap's own head model: an ovoid head, open at the neck, with a face on its front.
+
+    With ``neck=False`` the head is closed (a sphere-like surface, as the scanned
+    heads of ``shared/meshes/closed``).
 
     Its landmarks are the vertices nearest to the face's `FEATURES`, so they pair
     one to one with the landmarks of `face_surface` (the built-in fusion pair).
@@ -170,7 +173,7 @@ def head_surface(*, points: int = 6000, rng: int = 0) -> FaceShape:
     from bemap.mesh.repair import remove_unreferenced
 
     S, F = _sphere(points, rng)
-    keep = S[F].mean(axis=1)[:, 1] > -0.88            # the neck opening
+    keep = S[F].mean(axis=1)[:, 1] > (-0.88 if neck else -2.0)   # the neck opening
     mesh = remove_unreferenced(TriMesh(_head_shape(S), F[keep])).mesh
     Sk = S[np.unique(F[keep])]
     P = FEATURES * 0.85
