@@ -166,6 +166,30 @@ def test_a_task_that_keeps_killing_workers_is_given_up(tmp_path):
     assert (s.done, s.failed) == (3, 1)
 
 
+def hog(spec: TaskSpec) -> dict:
+    """A task that grows without bound on inputs named hog*, else the real one."""
+    if Path(spec.input).name.startswith("hog"):
+        import time
+
+        chunks = []
+        for _ in range(200):                       # up to 10 GB, 50 MB at a time
+            chunks.append(np.ones(50 * 2 ** 20 // 8))
+            time.sleep(0.02)
+    return execute(spec)
+
+
+def test_the_memory_limit_stops_a_task_that_exhausts_memory(tmp_path):
+    folder = tmp_path / "in"
+    folder.mkdir()
+    write_mesh(folder / "fine.ply", bumpy_cap(6, rng=1))
+    write_mesh(folder / "hog.ply", bumpy_cap(6, rng=2))
+    s = run_batch([folder], "param", tmp_path / "out", workers=1, retries=0,
+                  memory_limit="600MiB", function=hog)
+    rows = {Path(r["input"]).name: r for r in s.rows}
+    assert rows["hog.ply"]["error_type"] == "KilledWorker", rows["hog.ply"]
+    assert rows["fine.ply"]["status"] == "ok"
+
+
 def test_resume_redoes_exactly_what_no_longer_verifies(tmp_path, client):
     folder = tmp_path / "in"
     folder.mkdir()
