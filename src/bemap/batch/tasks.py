@@ -7,6 +7,7 @@ atomically inside the output folder under a sanitised name.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import re
@@ -150,21 +151,31 @@ def _remesh(spec: TaskSpec, mesh, out: Path) -> tuple[list[Path], dict[str, Any]
                     **{k: v for k, v in q.items() if isinstance(v, int | float)}}
 
 
-def _register(spec: TaskSpec, mesh, out: Path) -> tuple[list[Path], dict[str, Any]]:
-    from bemap.applications.register import read_landmarks, register_landmarks
-    from bemap.io import read_mesh, write_mesh
-    from bemap.mesh.core import TriMesh
+@functools.lru_cache(maxsize=4)
+def _template(path: str, sha256: str, fill: bool):
+    """The template and its balanced disk map, once per worker process (keyed by content)."""
+    from bemap.io import read_mesh
+    from bemap.parameterization.balanced import balanced_disk_map
 
-    template = Path(spec.options["template"])
-    target = read_mesh(template)
-    source, filled = _prepared(spec, mesh)
-    if filled:
+    target = read_mesh(path)
+    if fill:
         from bemap.mesh.fill import fill_holes
 
         target = fill_holes(target).mesh
+    return target, balanced_disk_map(target)
+
+
+def _register(spec: TaskSpec, mesh, out: Path) -> tuple[list[Path], dict[str, Any]]:
+    from bemap.applications.register import read_landmarks, register_landmarks
+    from bemap.io import write_mesh
+    from bemap.mesh.core import TriMesh
+
+    template = Path(spec.options["template"])
+    source, filled = _prepared(spec, mesh)
+    target, g = _template(str(template), file_sha256(template), filled)
     lm = read_landmarks(spec.options["landmarks"], source, target,
                         source_name=Path(spec.input).stem, target_name=template.stem)
-    reg = register_landmarks(source, target, lm)
+    reg = register_landmarks(source, target, lm, g=g)
     moved = TriMesh(reg.mesh.vertices[: mesh.n_vertices], reg.mesh.faces[: mesh.n_faces])
     path = _inside(out, f"{spec.name}_on_{safe_name(template)}.ply")
     write_mesh(path, moved)
