@@ -533,12 +533,13 @@ def _inside(mesh: TriMesh, P: IndexArray) -> np.ndarray:
     return inside | on
 
 
-def face_margin(face: TriMesh, landmarks: IndexArray, *, quantile: float = 0.1) -> float:
+def face_margin(face: TriMesh, landmarks: IndexArray, *, quantile: float = 0.5) -> float:
     """A margin that makes the head's face region about as large as the scanned face.
 
     The geodesic distance on the face from the inside of its landmark outline to
-    its boundary, at the `quantile` of the boundary vertices, times 0.9 (so the
-    region stays within the scan).
+    its boundary, at the `quantile` of the boundary vertices (the median), times 0.9.
+    On the ICT head with the chy scans the median reaches the chin and the forehead;
+    the 10th percentile, tried first, stopped at the lower lip (same seam quality).
     """
     inside = _inside(face, _check_indices(landmarks, face.n_vertices, "face landmarks"))
     d = geodesic_distance(face, np.flatnonzero(inside))
