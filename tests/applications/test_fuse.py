@@ -330,6 +330,28 @@ def test_cli_errors_are_one_line_and_write_nothing(files, capsys, extra, code, m
     assert not out.exists()
 
 
+def test_cli_fills_the_holes_of_a_face_when_asked(files, capsys, tmp_path):
+    from bemap.mesh.repair import remove_unreferenced
+
+    d = files
+    f = face_surface(rings=14)
+    V = f.mesh.vertices
+    mouth = (V[f.landmarks[10]] + V[f.landmarks[11]]) / 2  # between the lips
+    order = np.argsort(np.linalg.norm(V - mouth, axis=1))
+    v = next(int(i) for i in order if i not in f.landmarks)
+    fan = (f.mesh.faces == v).any(axis=1)                   # a hole: the fan of one vertex
+    holed = remove_unreferenced(TriMesh(V, f.mesh.faces[~fan]))
+    kept = np.searchsorted(holed.kept_vertices, f.landmarks)
+    assert np.array_equal(holed.kept_vertices[kept], f.landmarks)   # no landmark in the hole
+    write_mesh(tmp_path / "holed.ply", holed.mesh)
+    (tmp_path / "holed.json").write_text(json.dumps(kept.tolist()))
+    argv = ["fuse", str(d / "head.ply"), str(tmp_path / "holed.ply"), "--head-landmarks",
+            str(d / "head.json"), "--face-landmarks", str(tmp_path / "holed.json"), "-o",
+            str(tmp_path / "fused.ply"), "-q"]
+    assert main(argv) == 1 and "fill the holes" in capsys.readouterr().err
+    assert main([*argv, "--fill-holes"]) == 0 and (tmp_path / "fused.ply").is_file()
+
+
 def test_cli_refuses_a_face_that_is_not_a_disk(files, capsys, tmp_path):
     d = files
     h, f = head_surface(points=2500), face_surface(rings=14)

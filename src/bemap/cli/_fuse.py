@@ -32,6 +32,8 @@ def add_args(p: argparse.ArgumentParser) -> None:
                         "matched to the scanned face's extent)")
     p.add_argument("--lambda2", type=float, default=0.03, help="lambda^2 of (5.4) (default 0.03)")
     p.add_argument("--iterations", type=int, default=30, help="steps of (5.4) at most")
+    p.add_argument("--fill-holes", action="store_true",
+                   help="fill the face's holes (eyes, mouth) first, for a face that is not a disk")
     p.add_argument("--plot", metavar="PNG", help="before / after renders and the weight w on S")
     p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
     p.add_argument("--solver", "--backend", dest="backend", default="auto",
@@ -77,6 +79,10 @@ def run(args: argparse.Namespace) -> int:
         if args.face is None or not args.head_landmarks or not args.face_landmarks:
             raise UsageError("with a HEAD, give the FACE, --head-landmarks and --face-landmarks")
         head, face = read_mesh(args.head), read_mesh(args.face)
+        if args.fill_holes:  # the face's own vertices keep their indices; patches come after
+            from bemap.mesh.fill import fill_holes
+
+            face = fill_holes(face).mesh
         P = read_landmark_list(args.head_landmarks, head, name=Path(args.head).stem)
         Q = read_landmark_list(args.face_landmarks, face, name=Path(args.face).stem)
         P, Q, note = pair_landmarks(P, Q)
