@@ -248,15 +248,15 @@ def run_batch(inputs: Sequence[str | os.PathLike[str]], task: str,
     manifest = out / MANIFEST
     previous = load_results(manifest)
     summary = BatchSummary(total=len(files), manifest=manifest)
-    specs, shas = [], {}
+    specs, shas, unreadable = [], {}, []
     for f, name in zip(files, _names(files), strict=True):  # over inputs (cheap checks)
         key = str(f.resolve())
         try:
             sha = file_sha256(f)
         except OSError as exc:
-            summary.rows.append({"input": key, "name": name, "task": task, "status": "failed",
-                                 "error_type": "MeshIOError",
-                                 "error": f"cannot read {f}: {exc.strerror}"})
+            unreadable.append({"input": key, "name": name, "task": task, "status": "failed",
+                               "error_type": "MeshIOError",
+                               "error": f"cannot read {f}: {exc.strerror}"})
             continue
         if _verified(previous.get(key), out, sha, task, options, retry_failed):
             summary.skipped += 1
@@ -272,6 +272,7 @@ def run_batch(inputs: Sequence[str | os.PathLike[str]], task: str,
             fh.write(json.dumps(row, sort_keys=True) + "\n")
             fh.flush()
             os.fsync(fh.fileno())
+            summary.rows.append(row)
             if row["status"] == "ok":
                 summary.done += 1
             else:
@@ -279,9 +280,8 @@ def run_batch(inputs: Sequence[str | os.PathLike[str]], task: str,
             if on_result is not None:
                 on_result(row)
 
-        for row in list(summary.rows):
+        for row in unreadable:
             write(row)
-        summary.rows = []
         if specs:
             _run(specs, function, write, summary, workers=workers, scheduler=scheduler,
                  client=client, memory_limit=memory_limit, retries=retries,
@@ -328,8 +328,7 @@ def _run(specs: list[TaskSpec], function: Callable[[TaskSpec], dict[str, Any]],
                 except Exception as exc:  # the cluster lost the task in another way
                     row = _failed(spec, type(exc).__name__, f"the task was lost: {exc}")
                 remaining -= 1
-                write(dict(row))
-                summary.rows.append(row)
+                write(row)
                 if progress is not None:
                     progress(summary, remaining)
         finally:

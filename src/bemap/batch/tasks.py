@@ -112,10 +112,10 @@ def _param(spec: TaskSpec, mesh, out: Path) -> tuple[list[Path], dict[str, Any]]
     from bemap.io import write_map
     from bemap.metrics.distortion import distortion_summary
 
-    target, filled = _prepared(spec, mesh)
+    target, _ = _prepared(spec, mesh)
     r = _disk_map(spec, target)
-    uv = r.uv[: mesh.n_vertices]
-    summary = distortion_summary(mesh, uv) if filled else distortion_summary(target, r.uv)
+    uv = r.uv[: mesh.n_vertices]   # the input's own vertices (hole patches come after them)
+    summary = distortion_summary(mesh, uv)
     path = _inside(out, f"{spec.name}.obj")
     write_map(path, mesh, uv)
     return [path], {"beta": r.beta, "seconds_map": r.seconds["total"], **summary}
