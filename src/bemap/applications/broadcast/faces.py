@@ -146,13 +146,11 @@ def _head_shape(S: FloatArray) -> FloatArray:
     P = np.column_stack([x, y]) / 0.85
     front = np.clip(z, 0.0, 1.0) ** 2 * np.clip(1 - (P ** 2).sum(1), 0.0, 1.0)
     base = 0.35 * (1 - (0.8 * P[:, 0]) ** 2 - 0.6 * P[:, 1] ** 2)
-    bumps = _articulate(P, ARTICULATION[NEUTRAL_SHAPE])[:, 2] - base
+    bumps = _articulate(P, ARTICULATION["neutral"])[:, 2] - base
     X = np.column_stack([0.82 * x, 1.05 * y, 0.95 * z + 0.18 * np.maximum(z, 0) ** 3])
     X[:, 2] += 0.45 * bumps * front
     return X
 
-
-NEUTRAL_SHAPE = "neutral"
 
 
 def head_surface(*, points: int = 6000, rng: int = 0, neck: bool = True) -> FaceShape:

@@ -182,7 +182,7 @@ def _fuse_head(head: TriMesh, head_landmarks: IndexArray, F: IndexArray, neutral
     fusion = fuse(head, face, P, Q, progress=progress)
     out = fuse_frames(fusion, frames)
     view = face_direction(head, fusion.region)
-    info = {"fusion": {k: v for k, v in fusion.report.items()}}
+    info = {"fusion": dict(fusion.report)}
     if progress is not None:
         progress(f"talking head: {head.n_vertices} vertices, the face blended over "
                  f"{fusion.region.vertices.size}")
