@@ -12,25 +12,21 @@ byte-identical outputs (the same input gives the same bytes on one machine).
 from __future__ import annotations
 
 import json
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+from _child import run_bemap
 
 MESHES = Path(__file__).resolve().parents[2] / "shared" / "meshes"
 
 
 def _batch(out: Path, workers: int) -> tuple[float, dict]:
-    t0 = time.perf_counter()
-    res = subprocess.run([sys.executable, "-m", "bemap", "batch", str(MESHES / "disk"),
-                          str(MESHES / "faces_scans"), "--task", "param", "-o", str(out),
-                          "--workers", str(workers), "--json", "-q"],
-                         capture_output=True, text=True)
-    wall = time.perf_counter() - t0
-    if res.returncode not in (0, 1):
-        raise SystemExit(res.stderr)
-    return wall, json.loads(res.stdout.strip().splitlines()[-1])
+    rc, rep, err, wall = run_bemap(["batch", str(MESHES / "disk"), str(MESHES / "faces_scans"),
+                                    "--task", "param", "-o", str(out), "--workers", str(workers)])
+    if rc not in (0, 1):
+        raise SystemExit(err)
+    return wall, rep
 
 
 def main() -> int:

@@ -13,25 +13,12 @@ landmark residuals, folds and peak memory. Renders go to ``bench/out/``.
 from __future__ import annotations
 
 import argparse
-import json
-import subprocess
 import sys
-import time
 from pathlib import Path
 
+from _child import run_bemap
+
 MESHES = Path(__file__).resolve().parents[2] / "shared" / "meshes"
-CHILD = r"""
-import io, json, sys, contextlib
-from bemap.cli import main
-buf = io.StringIO()
-with contextlib.redirect_stdout(buf):
-    rc = main(["fuse", *sys.argv[1:], "--json", "-q"])
-rep = json.loads(buf.getvalue())
-for line in open("/proc/self/status"):
-    if line.startswith("VmHWM:"):
-        rep["peak_mib"] = int(line.split()[1]) / 1024
-print(json.dumps(rep))
-"""
 
 
 def main() -> int:
@@ -55,15 +42,11 @@ def main() -> int:
             "normal jump deg (head alone) | landmark residual max % | registration folds | "
             "flipped faces | peak MiB |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for name, argv in runs:
-        t0 = time.perf_counter()
-        res = subprocess.run([sys.executable, "-c", CHILD, *argv, "-o",
-                              str(out / f"fused_{name}.ply"), "--plot",
-                              str(out / f"fused_{name}.png")], capture_output=True, text=True)
-        wall = time.perf_counter() - t0
-        if res.returncode != 0:
-            rows.append(f"| {name} | failed: {res.stderr.strip().splitlines()[-1]} |")
+        rc, r, err, wall = run_bemap(["fuse", *argv, "-o", str(out / f"fused_{name}.ply"),
+                                      "--plot", str(out / f"fused_{name}.png")])
+        if rc != 0:
+            rows.append(f"| {name} | failed: {err.strip().splitlines()[-1]} |")
             continue
-        r = json.loads(res.stdout.strip().splitlines()[-1])
         target = "bemap head" if name == "builtin" else "ICT head"
         rows.append(f"| {name} -> {target} | {wall:.1f} | {r['region_vertices']} | "
                     f"{100 * r['seam_gap']:.3f} | {100 * r['seam_ring_step']:.3f} | "
