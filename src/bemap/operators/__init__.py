@@ -1,6 +1,7 @@
 """Discrete differential operators."""
 
 from bemap.operators.geometry import (
+    beltrami_coefficients,
     corner_angles,
     corner_dots,
     face_areas,
@@ -20,6 +21,7 @@ from bemap.operators.laplacian import (
 __all__ = [
     "assemble_laplacian",
     "balanced_weights",
+    "beltrami_coefficients",
     "corner_angles",
     "corner_dots",
     "cotangent_laplacian",

@@ -6,7 +6,8 @@ import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
 
-__all__ = ["corner_angles", "corner_dots", "face_areas", "flipped_faces", "signed_areas"]
+__all__ = ["beltrami_coefficients", "corner_angles", "corner_dots", "face_areas", "flipped_faces",
+           "signed_areas"]
 
 
 def face_areas(vertices: FloatArray, faces: IndexArray) -> FloatArray:
@@ -86,3 +87,46 @@ def flipped_faces(uv: FloatArray, faces: IndexArray) -> IndexArray:
     """
     s = signed_areas(uv, faces)
     return np.flatnonzero(s * (1.0 if s.sum() >= 0 else -1.0) <= 0).astype(np.int64)
+
+
+def beltrami_coefficients(vertices: FloatArray, faces: IndexArray, uv: FloatArray
+                          ) -> np.ndarray:
+    """(m,) complex Beltrami coefficient mu = f_zbar / f_z of the piecewise-linear map.
+
+    Each 3D triangle is laid out in its own plane (first edge along the real axis,
+    third vertex in the upper half plane) and the affine map to its image in `uv`
+    is written ``f(p) = a p + b conj(p) + c``; ``mu = b / a``. ``|mu| = 0`` for a
+    similarity, ``|mu| < 1`` where the image keeps the face's orientation, ``> 1``
+    on a folded face.
+
+    Examples
+    --------
+    >>> V = np.array([[0., 0., 0.], [1., 0., 0.], [0., 1., 0.]])
+    >>> F = np.array([[0, 1, 2]])
+    >>> float(round(abs(beltrami_coefficients(V, F, 2.0 * V[:, :2])[0]), 12))
+    0.0
+    >>> float(round(abs(beltrami_coefficients(V, F, V[:, :2] * [2.0, 1.0])[0]), 6))  # (K-1)/(K+1)
+    0.333333
+    """
+    V = np.asarray(vertices, dtype=np.float64)
+    F = np.asarray(faces)
+    U = np.asarray(uv, dtype=np.float64)
+    e1 = V[F[:, 1]] - V[F[:, 0]]
+    e2 = V[F[:, 2]] - V[F[:, 0]]
+    if V.shape[1] == 2:
+        e1 = np.column_stack([e1, np.zeros(len(F))])
+        e2 = np.column_stack([e2, np.zeros(len(F))])
+    l1 = np.linalg.norm(e1, axis=1)
+    x = e1 / l1[:, None]
+    x2 = np.einsum("ij,ij->i", e2, x)
+    y2 = np.linalg.norm(e2 - x2[:, None] * x, axis=1)
+    p1 = l1.astype(np.complex128)
+    p2 = x2 + 1j * y2
+    z = U[:, 0] + 1j * U[:, 1]
+    q1 = z[F[:, 1]] - z[F[:, 0]]
+    q2 = z[F[:, 2]] - z[F[:, 0]]
+    det = p1 * np.conj(p2) - np.conj(p1) * p2
+    a = (q1 * np.conj(p2) - np.conj(p1) * q2) / det
+    b = (p1 * q2 - q1 * p2) / det
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return b / a

@@ -36,6 +36,11 @@ from bemap.mesh.checks import require_disk, require_well_conditioned
 from bemap.mesh.core import TriMesh
 from bemap.operators.geometry import flipped_faces
 from bemap.operators.laplacian import balanced_weights
+from bemap.parameterization._refine import (
+    conformal_correction,
+    optimise_conformal_boundary,
+    untangle,
+)
 from bemap.parameterization._registry import DiskMap, GEvaluation, register_method
 from bemap.parameterization._system import DiskSystem, to_uv
 
@@ -252,15 +257,18 @@ class _Engine:
     """g(beta) evaluations on one mesh, sharing the factorization patterns."""
 
     def __init__(self, system: DiskSystem, f0: np.ndarray, *, max_iter: int,
-                 energy_rtol: float = 0.0,
+                 energy_rtol: float = 0.0, ratio: bool = False,
                  callback: Callable[[GEvaluation], None] | None = None) -> None:
         self.sys = system
+        self.ratio = ratio
+        self.surface_area = 0.5 * float(system.mesh.double_areas.sum())
         self.energy_rtol = energy_rtol
         self.callback = callback
         self.f0 = f0
         self.max_iter = max_iter
         self.cache: dict[float, tuple[np.ndarray, float, int, tuple[float, ...]]] = {}
         self.order: list[float] = []
+        self.failures: list[str] = []
 
     def weights(self, beta: float, z: np.ndarray) -> tuple[np.ndarray, float]:
         """Edge weights of L_beta(f) and E_beta(f), both at the map `z`."""
@@ -274,28 +282,53 @@ class _Engine:
         w = balanced_weights(s.w_d, s.norm_d, ws, ns, beta)
         return w, (1.0 - beta) * e_d + beta * 0.5 * float(np.einsum("e,e->", ws, sq)) / ns
 
+    def stretch_ratio(self, z: np.ndarray) -> tuple[np.ndarray, float]:
+        """L_S(f)'s weights and the scale-free stretch energy E_S |M| / |f(M)|^2 (>= 1,
+        = 1 exactly for an equiareal map)."""
+        s = self.sys
+        sq = s.edge_sq(z)
+        ws = s.stretch_weights(z, sq)
+        zb = z[s.B]
+        area = 0.5 * float(np.sum((np.conj(zb) * np.roll(zb, -1)).imag))
+        return ws, 0.5 * float(np.einsum("e,e->", ws, sq)) * self.surface_area / area ** 2
+
     def run(self, beta: float) -> tuple[np.ndarray, float, int, tuple[float, ...]]:
         if beta in self.cache:
             return self.cache[beta]
         s = self.sys
         f = self.f0
-        w, E = self.weights(beta, f)
-        energies = [E]
+        ratio = self.ratio and beta == 1.0
+        measure = self.stretch_ratio if ratio else (lambda zz: self.weights(beta, zz))
+        w, E = measure(f)
+        # DiskMap.energies is E_beta (2.3) per iteration, whatever drove the iteration
+        energies = [self.weights(beta, f)[1] if ratio else E]
         accepted = 0
         for _ in range(self.max_iter):
             new = f.copy()
             # (2.7): the boundary from the interior inverted in the unit circle, f / |f|^2
-            new[s.B] = _normalise_boundary(s.solve_boundary(w, f, invert=True))
-            new = s.solve_interior(w, new)
-            w_new, E_new = self.weights(beta, new)
-            if E_new > E:
+            try:
+                new[s.B] = _normalise_boundary(s.solve_boundary(w, f, invert=True))
+                new = s.solve_interior(w, new)
+            except SolverError as exc:
+                # L_beta(f) is positive semidefinite for every f, but can be numerically
+                # singular (near-degenerate image triangles): keep the last good map
+                self.failures.append(str(exc))
                 break
-            small = E - E_new <= self.energy_rtol * E
+            if not np.isfinite(new).all():
+                self.failures.append("a solve produced non-finite values")
+                break
+            w_new, E_new = measure(new)
+            if not E_new <= E:
+                break
+            # the scale-free stretch energy's excess over 1 is what is left to minimise
+            small = E - E_new <= self.energy_rtol * ((E_new - 1.0) if ratio else E)
             f, w, E = new, w_new, E_new
-            energies.append(E)
+            energies.append(self.weights(beta, f)[1] if ratio else E)
             accepted += 1
             if small:
                 break
+        if ratio:
+            E = energies[-1]
         out = (f, E, accepted, tuple(energies))
         self.cache[beta] = out
         self.order.append(beta)
@@ -338,8 +371,8 @@ def _monotone_boundary(mesh: TriMesh, B: IndexArray, fb: np.ndarray) -> tuple[np
     return np.exp(1j * t), int((~good[:-1]).sum())
 
 
-def _fold_free(system: DiskSystem, z: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, dict]:
-    """Fold-aware final step: clamp negative weights near folds until the map is fold-free.
+def _tutte_clamp(system: DiskSystem, z: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, dict]:
+    """Last resort: clamp negative weights near folds until the map is fold-free.
 
     Each round clamps the weights of every edge within k rings of a folded face to
     at least ``1e-3`` times the median positive weight and re-solves the interior.
@@ -349,16 +382,8 @@ def _fold_free(system: DiskSystem, z: np.ndarray, w: np.ndarray) -> tuple[np.nda
     """
     mesh = system.mesh
     F, E = mesh.faces, mesh.edges
-    info: dict[str, Any] = {"folds_before": count_folds(to_uv(z), F)}
-    fb, moved = _monotone_boundary(mesh, system.B, z[system.B])
-    info["boundary_reordered"] = moved
-    z = z.copy()
-    z[system.B] = fb
     floor = 1e-3 * float(np.median(w[w > 0]))
-    folds = info["folds_before"]
-    if moved:
-        z = system.solve_interior(w, z)
-        folds = count_folds(to_uv(z), F)
+    folds = count_folds(to_uv(z), F)
     rounds, clamped = 0, 0
     rings = 1
     n = mesh.n_vertices
@@ -379,13 +404,51 @@ def _fold_free(system: DiskSystem, z: np.ndarray, w: np.ndarray) -> tuple[np.nda
         rings *= 2
         if rounds > 7:
             break
-    info.update(rounds=rounds, clamped_edges=clamped, folds_after=folds)
+    return z, {"rounds": rounds, "clamped_edges": clamped, "folds_after": folds}
+
+
+def _fold_free(system: DiskSystem, z: np.ndarray, w: np.ndarray, *, theta: float = 0.0
+               ) -> tuple[np.ndarray, dict]:
+    """Fold removal that keeps the map; the Tutte-Floater clamp only as the last resort.
+
+    1. Boundary vertices out of cyclic order on the circle are re-spaced between
+       their ordered neighbours (``path = "boundary"`` when that was all it took).
+    2. ``path = "local"``: only the vertices within a few rings of the folded faces
+       move, minimising an injectivity-barrier energy with the rest of the map
+       fixed (`bemap.parameterization._refine.untangle`).
+    3. ``path = "tutte"``: if folds remain, the interior is re-solved and negative
+       weights are clamped (ever wider, finally everywhere), which by Tutte-Floater
+       guarantees a bijective map.
+    """
+    mesh = system.mesh
+    F = mesh.faces
+    info: dict[str, Any] = {"folds_before": count_folds(to_uv(z), F)}
+    fb, moved = _monotone_boundary(mesh, system.B, z[system.B])
+    info["boundary_reordered"] = moved
+    z = z.copy()
+    z[system.B] = fb
+    folds = count_folds(to_uv(z), F)
+    path = "boundary" if moved else "none"
+    if folds:
+        z_local, local = untangle(mesh, z, system.is_b, theta=theta)
+        info["local"] = local
+        path = "local"
+        if local["folds_after"] == 0:
+            z, folds = z_local, 0
+    if folds:
+        z = system.solve_interior(w, z)
+        z, clamp = _tutte_clamp(system, z, w)
+        info.update(clamp)
+        folds = clamp["folds_after"]
+        path = "tutte"
+    info["path"] = path
+    info["folds_after"] = folds
     return z, info
 
 
 def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol: float,
          mass_centre: str, boundary_init: str, backend: str, allow_ears: bool,
-         method: str, energy_rtol: float = 0.0,
+         method: str, energy_rtol: float = 0.0, refine: bool = False,
          callback: Callable[[GEvaluation], None] | None = None) -> DiskMap:
     t0 = time.perf_counter()
     boundary = require_disk(mesh)
@@ -400,7 +463,7 @@ def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol:
     f0 = _initial(mesh, system, mass_centre=mass_centre, boundary_init=boundary_init)
     t1 = time.perf_counter()
     engine = _Engine(system, f0, max_iter=max_iter, energy_rtol=energy_rtol,
-                     callback=callback)
+                     ratio=refine and beta == 1.0, callback=callback)
     info: dict[str, Any] = {"mode": "paper" if paper else "default",
                             "backend": system.backend, "ears": wc.ears.tolist()}
     if beta == "auto":
@@ -418,6 +481,20 @@ def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol:
             raise ValueError(f"beta must be in [0, 1] or 'auto', got {beta!r}")
         engine.run(beta_v)
     z, E, iterations, energies = engine.run(beta_v)
+    if engine.failures:
+        info["solver_recovered"] = engine.failures
+        warnings.warn(f"a factorization of L_beta failed during the iteration "
+                      f"({engine.failures[0]}); the last good map was kept",
+                      NotWellConditionedWarning, stacklevel=3)
+    if refine and beta_v == 0.0:
+        folds_in = count_folds(to_uv(z), mesh.faces)
+        z_b, solves = optimise_conformal_boundary(system, z)
+        if count_folds(to_uv(z_b), mesh.faces) <= folds_in:
+            z = z_b
+        z, corr = conformal_correction(mesh, system, z, backend=backend)
+        corr["boundary_solves"] = solves
+        info["conformal_refinement"] = corr
+        E = engine.weights(0.0, z)[1]
     t2 = time.perf_counter()
     near = max(_BOUND_TOL, 2.0 * xatol)  # fminbnd stops about xatol short of a bound
     if beta == "auto" and (beta_v < near or beta_v > 1.0 - near):
@@ -436,7 +513,8 @@ def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol:
     info["folds_bem"] = folds
     if not paper and folds:
         w, _ = engine.weights(beta_v, z)
-        z, repair = _fold_free(system, z, w)
+        # the barrier keeps the shape (MIPS) term for the conformal end, adds area for beta > 0
+        z, repair = _fold_free(system, z, w, theta=min(beta_v, 0.9))
         info["fold_repair"] = repair
         _, E = engine.weights(beta_v, z)
         folds = repair["folds_after"]
@@ -555,10 +633,21 @@ def balanced_disk_map(mesh: TriMesh, /, *, beta: float | str = "auto", paper: bo
 @register_method("conformal")
 def conformal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int = 10,
                        mass_centre: str = "vertex", boundary_init: str = "dipole",
-                       backend: str = "auto", allow_ears: bool = True) -> DiskMap:
+                       backend: str = "auto", allow_ears: bool = True,
+                       refine: bool | None = None) -> DiskMap:
     """Conformal disk map: BEM with beta = 0 (conformal energy minimization).
 
+    By default (``paper=False``) the BEM map is then refined: its boundary angles
+    by L-BFGS on the conformal energy E_D - |f(M)| (interior cotangent-harmonic),
+    then its interior by L1-reweighted least-squares conformal solves that lower
+    the mean Beltrami coefficient per face (``info["conformal_refinement"]``);
+    folds are removed locally. On the paper's meshes and the face scans this is
+    more conformal (angle mean (4.1)) than Choi and Lui's disk conformal map
+    (``docs/accuracy.md``).
+
     {params}
+    refine : bool, optional
+        Run the refinement. Default: ``not paper``.
     Returns
     -------
     DiskMap
@@ -579,16 +668,33 @@ def conformal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int =
     """
     return _bem(mesh, beta=0.0, paper=paper, max_iter=max_iter, xatol=1e-4,
                 mass_centre=mass_centre, boundary_init=boundary_init, backend=backend,
-                allow_ears=allow_ears, method="conformal")
+                allow_ears=allow_ears, method="conformal",
+                refine=(not paper) if refine is None else refine)
 
 
 @register_method("equiareal")
-def equiareal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int = 10,
-                       mass_centre: str = "vertex", boundary_init: str = "dipole",
-                       backend: str = "auto", allow_ears: bool = True) -> DiskMap:
+def equiareal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int | None = None,
+                       mass_centre: str = "vertex", boundary_init: str | None = None,
+                       backend: str = "auto", allow_ears: bool = True,
+                       energy_rtol: float | None = None) -> DiskMap:
     """Equiareal disk map: BEM with beta = 1 (stretch energy minimization).
 
+    By default (``paper=False``) the iteration (2.7)-(2.10) starts from the
+    arc-length boundary (as SEM does; the dipole start of (2.5) is nearly conformal
+    and costs area accuracy at beta = 1), is driven by the scale-free stretch
+    energy ``E_S |M| / |f(M)|^2`` (>= 1, = 1 exactly when equiareal) instead of
+    the Frobenius-normalised one (which is not minimised by equiareal maps, see
+    NOTES 6.7), and runs until a step removes less than `energy_rtol` of the
+    energy's excess over 1, at most `max_iter` steps. Folds are removed locally.
+
     {params}
+    energy_rtol : float, optional
+        Default mode's stop rule (default 2e-3). Ignored with ``paper=True``.
+
+    Notes
+    -----
+    ``max_iter`` defaults to 10 with ``paper=True`` and 60 otherwise;
+    ``boundary_init`` to ``"dipole"`` with ``paper=True`` and ``"arclength"`` otherwise.
     Returns
     -------
     DiskMap
@@ -606,9 +712,16 @@ def equiareal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int =
     >>> equiareal_disk_map(bumpy_cap(rings=6)).beta
     1.0
     """
+    if max_iter is None:
+        max_iter = 10 if paper else 60
+    if boundary_init is None:
+        boundary_init = "dipole" if paper else "arclength"
+    if energy_rtol is None or paper:
+        energy_rtol = 0.0 if paper else 2e-3
     return _bem(mesh, beta=1.0, paper=paper, max_iter=max_iter, xatol=1e-4,
                 mass_centre=mass_centre, boundary_init=boundary_init, backend=backend,
-                allow_ears=allow_ears, method="equiareal")
+                allow_ears=allow_ears, method="equiareal", energy_rtol=energy_rtol,
+                refine=not paper)
 
 
 for _f in (conformal_disk_map, equiareal_disk_map):
