@@ -239,6 +239,47 @@ def _read_obj(p: Path) -> TriMesh:
     return TriMesh(V, F)
 
 
+_TMP_TAG = "bemap-tmp-"
+_TMP_PATTERN = re.compile(r"^\..*\." + _TMP_TAG + r"(\d+)\.")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # exists, owned by someone else
+        return True
+    return True
+
+
+def remove_stale_temporaries(folder: str | os.PathLike[str]) -> list[Path]:
+    """Delete the temporary files that `atomic_path` left in `folder` for dead processes.
+
+    Every temporary file's name carries its writer's process id
+    (``.NAME.bemap-tmp-PID.XXXX.SUFFIX``); a writer killed before its rename leaves
+    one behind, and the next write into the folder removes it. Files of live
+    processes (a concurrent writer) and every other file are left alone.
+
+    Returns
+    -------
+    list of Path
+        The files removed.
+    """
+    removed = []
+    with contextlib.suppress(OSError), os.scandir(folder) as it:
+        for entry in it:
+            m = _TMP_PATTERN.match(entry.name)
+            if m is None or not entry.is_file(follow_symlinks=False):
+                continue
+            pid = int(m.group(1))
+            if pid != os.getpid() and not _alive(pid):
+                with contextlib.suppress(OSError):
+                    os.unlink(entry.path)
+                    removed.append(Path(entry.path))
+    return removed
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary path beside `path`; rename it onto `path` only on success.
@@ -252,8 +293,10 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     folder = target.parent if str(target.parent) else Path(".")
     if not folder.is_dir():
         raise MeshIOError(f"cannot write {target}: folder {folder} does not exist")
+    remove_stale_temporaries(folder)
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=target.suffix, dir=folder)
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.{_TMP_TAG}{os.getpid()}.",
+                                   suffix=target.suffix, dir=folder)
     except OSError as exc:
         raise MeshIOError(f"cannot write {target}: {exc.strerror}") from None
     os.close(fd)
@@ -336,8 +379,9 @@ def write_map(path: str | os.PathLike[str], mesh: TriMesh, uv: FloatArray, *,
     suffix = p.suffix.lower()
     U = np.asarray(uv, dtype=np.float64)
     if suffix == ".npy":
-        with atomic_path(p) as tmp:
-            np.save(tmp, U, allow_pickle=False)
+        with atomic_path(p) as tmp, open(tmp, "wb") as fh:
+            # a file object: np.save would append ".npy" to a name ending in ".NPY"
+            np.save(fh, U, allow_pickle=False)
     elif suffix == ".csv":
         with atomic_path(p) as tmp:
             np.savetxt(tmp, U, delimiter=",", fmt="%.17g", header="u,v", comments="")

@@ -9,7 +9,7 @@ import numpy as np
 from bemap._typing import FloatArray, IndexArray
 from bemap.errors import InvalidMeshArrayError
 from bemap.mesh.core import TriMesh
-from bemap.operators.geometry import corner_angles, face_areas, flipped_faces, signed_areas
+from bemap.operators.geometry import corner_angles, flipped_faces, vertex_area_ratios
 
 __all__ = [
     "angle_distortion",
@@ -61,14 +61,7 @@ def area_ratios(mesh: TriMesh, uv: FloatArray) -> FloatArray:
     InvalidMeshArrayError
         If `uv` has the wrong shape or non-finite values.
     """
-    U = _check_uv(mesh, uv)
-    F = mesh.faces
-    a3 = face_areas(mesh.vertices, F)
-    a2 = np.abs(signed_areas(U, F))
-    n = mesh.n_vertices
-    ring3 = np.bincount(F.ravel(), np.repeat(a3 / a3.sum(), 3), n)
-    ring2 = np.bincount(F.ravel(), np.repeat(a2 / a2.sum(), 3), n)
-    return ring2 / ring3
+    return vertex_area_ratios(mesh.vertices, mesh.faces, _check_uv(mesh, uv))
 
 
 def folded_faces(mesh: TriMesh, uv: FloatArray) -> IndexArray:

@@ -7,6 +7,7 @@ from bemap.operators.geometry import (
     face_areas,
     flipped_faces,
     signed_areas,
+    vertex_area_ratios,
 )
 from bemap.operators.laplacian import (
     assemble_laplacian,
@@ -32,4 +33,5 @@ __all__ = [
     "laplacian_frobenius_norm",
     "signed_areas",
     "stretch_weights",
+    "vertex_area_ratios",
 ]

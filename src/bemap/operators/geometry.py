@@ -7,7 +7,7 @@ import numpy as np
 from bemap._typing import FloatArray, IndexArray
 
 __all__ = ["beltrami_coefficients", "corner_angles", "corner_dots", "face_areas", "flipped_faces",
-           "signed_areas"]
+           "signed_areas", "vertex_area_ratios"]
 
 
 def face_areas(vertices: FloatArray, faces: IndexArray) -> FloatArray:
@@ -130,3 +130,22 @@ def beltrami_coefficients(vertices: FloatArray, faces: IndexArray, uv: FloatArra
     b = (p1 * q2 - q1 * p2) / det
     with np.errstate(divide="ignore", invalid="ignore"):
         return b / a
+
+
+def vertex_area_ratios(vertices: FloatArray, faces: IndexArray, uv: FloatArray) -> FloatArray:
+    """(n,) area ratio (4.2) of a map per vertex: its 1-ring's share of the image area
+    (unsigned) over its share of the surface area.
+
+    Examples
+    --------
+    >>> V = np.array([[0., 0., 0.], [1., 0., 0.], [0., 1., 0.]])
+    >>> vertex_area_ratios(V, np.array([[0, 1, 2]]), 3.0 * V[:, :2]).tolist()
+    [1.0, 1.0, 1.0]
+    """
+    F = np.asarray(faces)
+    a3 = face_areas(vertices, F)
+    a2 = np.abs(signed_areas(uv, F))
+    n = int(np.asarray(vertices).shape[0])
+    ring3 = np.bincount(F.ravel(), np.repeat(a3 / a3.sum(), 3), n)
+    ring2 = np.bincount(F.ravel(), np.repeat(a2 / a2.sum(), 3), n)
+    return ring2 / ring3

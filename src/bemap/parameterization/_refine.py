@@ -30,16 +30,26 @@ from typing import Any
 import numpy as np
 from scipy.optimize import minimize
 
+from bemap.errors import SolverError
 from bemap.mesh.core import TriMesh
-from bemap.operators.geometry import beltrami_coefficients, corner_angles, flipped_faces
+from bemap.operators.geometry import (
+    beltrami_coefficients,
+    corner_angles,
+    flipped_faces,
+    vertex_area_ratios,
+)
 from bemap.parameterization._system import DiskSystem, to_uv
 from bemap.solvers.sparse import SPDPattern
 
-__all__ = ["conformal_correction", "optimise_conformal_boundary", "untangle"]
+__all__ = ["conformal_correction", "map_measures", "optimise_conformal_boundary", "untangle"]
 
 
-def _polygon_area(zb: np.ndarray) -> float:
-    return 0.5 * float(np.sum((np.conj(zb) * np.roll(zb, -1)).imag))
+def map_measures(mesh: TriMesh, z: np.ndarray) -> dict[str, float]:
+    """Angle-difference mean (4.1, degrees) and area-ratio SD (4.2) of a map."""
+    uv = to_uv(z)
+    d = np.abs(corner_angles(mesh.vertices, mesh.faces) - corner_angles(uv, mesh.faces))
+    ratios = vertex_area_ratios(mesh.vertices, mesh.faces, uv)
+    return {"angle_mean": float(np.degrees(d.mean())), "area_sd": float(ratios.std(ddof=1))}
 
 
 def optimise_conformal_boundary(system: DiskSystem, z: np.ndarray, *, max_iter: int = 40,
@@ -155,8 +165,8 @@ class _LSCMInterior:
         cc = np.bincount(self.h_edge, 0.5 * ce * self.h_sign, ne)      # C[i, j], i < j
         deg = np.bincount(m.edges[:, 0], w, m.n_vertices) + np.bincount(m.edges[:, 1], w,
                                                                           m.n_vertices)
-        I = self.sys.I
-        dI = deg[I]
+        interior = self.sys.I
+        dI = deg[interior]
         wi, ci = w[self.inner], np.where(self.swap, -cc[self.inner], cc[self.inner])
         k = self.k
         vals = np.concatenate([dI, np.zeros(k), dI, -wi, -ci, ci, -wi])
@@ -171,7 +181,7 @@ class _LSCMInterior:
         b[0::2], b[1::2] = re, im
         x = self.pattern.solve(b)
         out = z.copy()
-        out[I] = x[0::2] + 1j * x[1::2]
+        out[interior] = x[0::2] + 1j * x[1::2]
         return out
 
 
@@ -204,7 +214,10 @@ def conformal_correction(mesh: TriMesh, system: DiskSystem, z: np.ndarray, *,
         a2 = np.maximum(a2, 1e-3 * float(np.median(a2)))
         c = 1.0 / (a2 * np.maximum(mu, eps))
         c /= c.mean()
-        cur = system_l.solve(c, cur)
+        try:
+            cur = system_l.solve(c, cur)
+        except SolverError:  # reweighting made the system numerically singular: stop
+            break
         if not np.isfinite(cur).all():
             break
         val = angle_mean(cur)
@@ -234,80 +247,163 @@ def _reference_inverse(mesh: TriMesh) -> np.ndarray:
     return R
 
 
-def _barrier_energy(P: np.ndarray, Rinv: np.ndarray, area: np.ndarray, theta: float,
-                    eps: float) -> tuple[float, np.ndarray]:
-    """Regularised MIPS + area energy of faces with image edge matrices P (f, 2, 2)."""
-    J = P @ Rinv
-    a, b, c, d = J[:, 0, 0], J[:, 0, 1], J[:, 1, 0], J[:, 1, 1]
+def _barrier_terms(J: np.ndarray, theta: float, eps: float, hessian: bool
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Per-face energy, gradient (f, 4) and PSD-projected Hessian (f, 4, 4) in vec(J).
+
+    The regularised energy of Garanzha et al. (2021):
+    ``((1 - theta) tr(J^T J) + theta (det^2 + 1)) / chi(det, eps)`` with
+    ``chi = (det + sqrt(eps^2 + det^2)) / 2``, which is a barrier against
+    inversion as eps -> 0 (MIPS, the conformal distortion, for theta = 0).
+    """
+    j = J.reshape(-1, 4)
+    a, b, c, d = j[:, 0], j[:, 1], j[:, 2], j[:, 3]
     D = a * d - b * c
     root = np.sqrt(eps * eps + D * D)
-    chi = 0.5 * (D + root)
-    dchi = 0.5 * (1.0 + D / root)
-    tr = a * a + b * b + c * c + d * d
-    e = (1.0 - theta) * tr / chi + theta * (D * D + 1.0) / chi
-    cof = np.stack([np.stack([d, -c], axis=-1), np.stack([-b, a], axis=-1)], axis=-2)
-    dD = (-(1.0 - theta) * tr * dchi / chi ** 2
-          + theta * (2.0 * D / chi - (D * D + 1.0) * dchi / chi ** 2))
-    dJ = ((1.0 - theta) * 2.0 / chi)[:, None, None] * J + dD[:, None, None] * cof
-    dP = dJ @ np.transpose(Rinv, (0, 2, 1))
-    return float(np.dot(area, e)), area[:, None, None] * dP
+    # chi = (D + root) / 2, written without the cancellation that makes it 0 for D << -eps
+    chi = np.where(D >= 0, 0.5 * (D + root), 0.5 * eps * eps / (root - np.minimum(D, 0.0)))
+    dchi = chi / root
+    gD = np.stack([d, -c, -b, a], axis=1)
+    N = (1.0 - theta) * (a * a + b * b + c * c + d * d) + theta * (D * D + 1.0)
+    gN = (1.0 - theta) * 2.0 * j + (theta * 2.0 * D)[:, None] * gD
+    gchi = dchi[:, None] * gD
+    e = N / chi
+    g = gN / chi[:, None] - (N / chi ** 2)[:, None] * gchi
+    if not hessian:
+        return e, g, None
+    HD = np.zeros((4, 4))
+    HD[0, 3] = HD[3, 0] = 1.0
+    HD[1, 2] = HD[2, 1] = -1.0
+    d2chi = chi * (root - D) / root ** 3
+    outer = gD[:, :, None] * gD[:, None, :]
+    HN = ((1.0 - theta) * 2.0 * np.eye(4) + (theta * 2.0) * outer
+          + (theta * 2.0 * D)[:, None, None] * HD)
+    Hchi = d2chi[:, None, None] * outer + dchi[:, None, None] * HD
+    cross = gN[:, :, None] * gchi[:, None, :]
+    sym = cross + np.transpose(cross, (0, 2, 1))
+    H = (HN / chi[:, None, None] - sym / (chi ** 2)[:, None, None]
+         - (N / chi ** 2)[:, None, None] * Hchi
+         + (2.0 * N / chi ** 3)[:, None, None] * (gchi[:, :, None] * gchi[:, None, :]))
+    lam, Q = np.linalg.eigh(H)
+    H = (Q * np.maximum(lam, 0.0)[:, None, :]) @ np.transpose(Q, (0, 2, 1))
+    return e, g, H
+
+
+def _barrier_energy(P: np.ndarray, Rinv: np.ndarray, area: np.ndarray, theta: float,
+                    eps: float) -> tuple[float, np.ndarray]:
+    """Total barrier energy of faces with image edge matrices P (f, 2, 2), and dE/dP."""
+    e, g, _ = _barrier_terms(P @ Rinv, theta, eps, hessian=False)
+    dJ = g.reshape(-1, 2, 2)
+    return float(np.dot(area, e)), area[:, None, None] * (dJ @ np.transpose(Rinv, (0, 2, 1)))
 
 
 def _untangle_region(mesh: TriMesh, uv: np.ndarray, free: np.ndarray, theta: float,
-                     Rinv_all: np.ndarray) -> np.ndarray:
-    """Move the `free` vertices of `uv` to remove folds; everything else is fixed."""
+                     Rinv_all: np.ndarray, max_rounds: int = 40, local_scale: bool = False
+                     ) -> np.ndarray:
+    """Move the `free` vertices of `uv` to remove folds; everything else is fixed.
+
+    Projected Newton on the barrier energy (sparse Hessian, per-face PSD projection,
+    backtracking line search), with eps shrunk after each round as in Garanzha et al.
+    """
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
     F = mesh.faces
     faces = np.flatnonzero(free[F].any(axis=1))
     Ff = F[faces]
     area3 = 0.5 * mesh.double_areas[faces]
     Pall = np.stack([uv[Ff[:, 1]] - uv[Ff[:, 0]], uv[Ff[:, 2]] - uv[Ff[:, 0]]], axis=-1)
-    det_img = Pall[:, 0, 0] * Pall[:, 1, 1] - Pall[:, 0, 1] * Pall[:, 1, 0]
-    scale = np.sqrt(max(float(np.abs(det_img).sum()) / (2.0 * float(area3.sum())), 1e-300))
-    Rinv = Rinv_all[faces] / scale
+    det_img = np.abs(Pall[:, 0, 0] * Pall[:, 1, 1] - Pall[:, 0, 1] * Pall[:, 1, 0])
+    # the map's own local scale (a conformal map's varies by orders of magnitude):
+    # each face's reference is scaled to the mean area ratio of its vertices' rings
+    nv = mesh.n_vertices
+    num = np.bincount(Ff.ravel(), np.repeat(det_img, 3), nv)
+    den = np.bincount(Ff.ravel(), np.repeat(2.0 * area3, 3), nv)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        local = (num / den)[Ff].mean(axis=1)
+    med = float(np.median(det_img / (2.0 * area3)))
+    local = np.where(np.isfinite(local) & (local > 0), local, med)
+    local = np.clip(local, 1e-12 * med, None)
+    if not local_scale:
+        local = np.full(faces.size, float(det_img.sum() / (2.0 * area3.sum())))
+    R = Rinv_all[faces] / np.sqrt(local)[:, None, None]
     weight = area3 / area3.sum()
     idx = np.flatnonzero(free)
-    where = np.full(mesh.n_vertices, -1)
+    where = np.full(nv, -1)
     where[idx] = np.arange(idx.size)
+    k = idx.size
+    # d vec(J) / d (x0, y0, x1, y1, x2, y2): (f, 4, 6)
+    Mj = np.zeros((faces.size, 4, 6))
+    for row, (rc, coord) in enumerate([(0, 0), (1, 0), (0, 1), (1, 1)]):
+        r0, r1 = R[:, 0, rc], R[:, 1, rc]
+        Mj[:, row, coord] = -(r0 + r1)
+        Mj[:, row, 2 + coord] = r0
+        Mj[:, row, 4 + coord] = r1
+    # each face's 6 coordinates as free unknowns (2 * vertex + coordinate), -1 if fixed
+    dof = np.where(free[Ff][:, :, None], 2 * where[Ff][:, :, None] + np.arange(2), -1)
+    dof = dof.reshape(-1, 6)
     X = uv.copy()
 
-    def unpack(x: np.ndarray) -> np.ndarray:
+    def evaluate(x: np.ndarray, eps: float, hessian: bool
+                 ) -> tuple[float, np.ndarray, Any, float]:
         X[idx] = x.reshape(-1, 2)
-        return X
-
-    def fg(x: np.ndarray, eps: float) -> tuple[float, np.ndarray]:
-        Y = unpack(x)
-        P = np.stack([Y[Ff[:, 1]] - Y[Ff[:, 0]], Y[Ff[:, 2]] - Y[Ff[:, 0]]], axis=-1)
-        E, dP = _barrier_energy(P, Rinv, weight, theta, eps)
-        g1, g2 = dP[:, :, 0], dP[:, :, 1]
-        grad = np.zeros((mesh.n_vertices, 2))
-        np.add.at(grad, Ff[:, 1], g1)
-        np.add.at(grad, Ff[:, 2], g2)
-        np.add.at(grad, Ff[:, 0], -(g1 + g2))
-        return E, grad[idx].ravel()
+        P = np.stack([X[Ff[:, 1]] - X[Ff[:, 0]], X[Ff[:, 2]] - X[Ff[:, 0]]], axis=-1)
+        J = P @ R
+        e, g, H = _barrier_terms(J, theta, eps, hessian)
+        D = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
+        gx = np.einsum("fjc,fj->fc", Mj, g) * weight[:, None]
+        ok = dof >= 0
+        grad = np.bincount(dof[ok], gx[ok], 2 * k)
+        hess = None
+        if H is not None:
+            Hx = np.einsum("fja,fjk,fkb->fab", Mj, H, Mj) * weight[:, None, None]
+            both = ok[:, :, None] & ok[:, None, :]
+            rows = np.broadcast_to(dof[:, :, None], Hx.shape)[both]
+            cols = np.broadcast_to(dof[:, None, :], Hx.shape)[both]
+            hess = sp.csc_matrix((Hx[both], (rows, cols)), shape=(2 * k, 2 * k))
+        return float(np.dot(weight, e)), grad, hess, float(D.min())
 
     x = uv[idx].ravel().copy()
-
-    def min_det(x: np.ndarray) -> float:
-        Y = unpack(x)
-        P = np.stack([Y[Ff[:, 1]] - Y[Ff[:, 0]], Y[Ff[:, 2]] - Y[Ff[:, 0]]], axis=-1)
-        J = P @ Rinv
-        return float((J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]).min())
-
-    dmin = min_det(x)
+    E, g, H, dmin = evaluate(x, 1.0, False)
     eps = max(1e-3, 2.0 * abs(min(dmin, 0.0)))
-    for _ in range(40):
-        res = minimize(fg, x, args=(eps,), jac=True, method="L-BFGS-B",
-                       options={"maxiter": 300, "maxcor": 10})
-        x = res.x
-        dmin = min_det(x)
-        if dmin > 0 and eps <= 1e-6:
+    worst = [dmin]
+    for r in range(max_rounds):
+        if r >= 20 and dmin < 0 and dmin < 0.5 * worst[r - 20]:
+            break  # the worst face has not moved out of inversion: hopeless here
+        worst.append(dmin)
+        E, g, H, dmin = evaluate(x, eps, True)
+        E_start = E
+        for _ in range(8):  # Newton steps at this eps
+            reg = 1e-9 * max(float(np.abs(H.diagonal()).max()), 1e-300)
+            step = spla.spsolve((H + reg * sp.identity(2 * k, format="csc")).tocsc(), -g)
+            t = 1.0
+            slope = float(np.dot(g, step))
+            while t > 1e-6:
+                E_new = evaluate(x + t * step, eps, False)[0]
+                if E_new <= E + 1e-4 * t * slope:
+                    break
+                t *= 0.5
+            if t <= 1e-6:
+                break
+            x = x + t * step
+            done = E - E_new <= 1e-9 * abs(E)
+            E, g, H, dmin = evaluate(x, eps, True)
+            if done:
+                break
+        if dmin > 0 and eps < 1e-4:
             break
-        eps = max(eps * (0.1 if dmin > 0 else 0.5), 1e-9)
-    return unpack(x).copy()
+        # Garanzha et al.'s schedule: follow the energy's settling, stay above the worst det
+        sigma = max(1.0 - E / E_start, 0.1) if E_start > 0 else 0.1
+        root = np.sqrt(eps * eps + dmin * dmin)
+        chi_min = (0.5 * (dmin + root) if dmin >= 0 else 0.5 * eps * eps / (root - dmin))
+        mu = (1.0 - sigma) * chi_min
+        eps = 2.0 * np.sqrt(mu * (mu - dmin)) if dmin < mu else max(0.1 * eps, 1e-12)
+    X[idx] = x.reshape(-1, 2)
+    return X.copy()
 
 
 def untangle(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, theta: float = 0.0,
-             rings: int = 2, rounds: int = 4) -> tuple[np.ndarray, dict[str, Any]]:
+             rings: int = 2, rounds: int = 2) -> tuple[np.ndarray, dict[str, Any]]:
     """Remove the folds of `z` by moving only vertices near them.
 
     Parameters

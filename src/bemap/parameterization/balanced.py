@@ -38,6 +38,7 @@ from bemap.operators.geometry import flipped_faces
 from bemap.operators.laplacian import balanced_weights
 from bemap.parameterization._refine import (
     conformal_correction,
+    map_measures,
     optimise_conformal_boundary,
     untangle,
 )
@@ -253,6 +254,57 @@ def maximise_scalar(fun: Callable[[float], float], lo: float = 0.0, hi: float = 
     return xs[k], len(xs)
 
 
+#: conformal shares tried, in turn, when L_beta(f) does not factor
+_REGULARISATION = (1e-6, 1e-3, 1e-1)
+
+
+def _regularised(system: DiskSystem, w: np.ndarray, eta: float) -> np.ndarray:
+    """``w + eta (||w|| / ||L_D||) w_D``: a share eta of the conformal Laplacian."""
+    return w + (eta * system.norm(w) / system.norm_d) * system.w_d
+
+
+def _step(system: DiskSystem, w: np.ndarray, f: np.ndarray, failures: list[str]) -> np.ndarray:
+    """One iteration (2.7)-(2.10) with the weights `w` of L_beta(f).
+
+    L_beta(f) is positive semidefinite for every f, but an image that collapses a
+    region numerically (a deep narrow pit, whose harmonic image is exponentially
+    small) makes it singular in floating point, and the Cholesky factorization
+    meets a non-positive pivot. The step is then retried with a small share of
+    the conformal Laplacian added (positive definite on the interior), each
+    failure recorded in `failures`.
+    """
+    for eta in (0.0, *_REGULARISATION):
+        wt = w if eta == 0.0 else _regularised(system, w, eta)
+        try:
+            new = f.copy()
+            # (2.7): the boundary from the interior inverted in the unit circle, f / |f|^2
+            new[system.B] = _normalise_boundary(system.solve_boundary(wt, f, invert=True))
+            new = system.solve_interior(wt, new)
+        except SolverError as exc:
+            failures.append(f"{exc} (conformal share {eta:g})")
+            continue
+        if np.isfinite(new).all():
+            return new
+        failures.append(f"a solve produced non-finite values (conformal share {eta:g})")
+    raise SolverError("L_beta did not factor even with a 10 % share of the conformal "
+                      "Laplacian added")
+
+
+def _solve_interior_safe(system: DiskSystem, w: np.ndarray, z: np.ndarray,
+                         failures: list[str]) -> np.ndarray:
+    """`DiskSystem.solve_interior`, regularised as in `_step` when the weights do not factor."""
+    for eta in (0.0, *_REGULARISATION):
+        wt = w if eta == 0.0 else _regularised(system, w, eta)
+        try:
+            out = system.solve_interior(wt, z)
+        except SolverError as exc:
+            failures.append(f"{exc} (conformal share {eta:g})")
+            continue
+        if np.isfinite(out).all():
+            return out
+    raise SolverError("the interior system did not factor even with a 10 % conformal share")
+
+
 class _Engine:
     """g(beta) evaluations on one mesh, sharing the factorization patterns."""
 
@@ -304,18 +356,10 @@ class _Engine:
         energies = [self.weights(beta, f)[1] if ratio else E]
         accepted = 0
         for _ in range(self.max_iter):
-            new = f.copy()
-            # (2.7): the boundary from the interior inverted in the unit circle, f / |f|^2
             try:
-                new[s.B] = _normalise_boundary(s.solve_boundary(w, f, invert=True))
-                new = s.solve_interior(w, new)
+                new = _step(s, w, f, self.failures)
             except SolverError as exc:
-                # L_beta(f) is positive semidefinite for every f, but can be numerically
-                # singular (near-degenerate image triangles): keep the last good map
                 self.failures.append(str(exc))
-                break
-            if not np.isfinite(new).all():
-                self.failures.append("a solve produced non-finite values")
                 break
             w_new, E_new = measure(new)
             if not E_new <= E:
@@ -398,7 +442,7 @@ def _tutte_clamp(system: DiskSystem, z: np.ndarray, w: np.ndarray) -> tuple[np.n
             hit[:] = True
         w = np.where(hit, np.maximum(w, floor), w)
         clamped = int(np.count_nonzero(w == floor))
-        z = system.solve_interior(w, z)
+        z = _solve_interior_safe(system, w, z, [])
         folds = count_folds(to_uv(z), F)
         rounds += 1
         rings *= 2
@@ -436,7 +480,10 @@ def _fold_free(system: DiskSystem, z: np.ndarray, w: np.ndarray, *, theta: float
         if local["folds_after"] == 0:
             z, folds = z_local, 0
     if folds:
-        z = system.solve_interior(w, z)
+        failures: list[str] = []
+        z = _solve_interior_safe(system, w, z, failures)
+        if failures:
+            info["solver_recovered"] = failures
         z, clamp = _tutte_clamp(system, z, w)
         info.update(clamp)
         folds = clamp["folds_after"]
@@ -514,7 +561,10 @@ def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol:
     if not paper and folds:
         w, _ = engine.weights(beta_v, z)
         # the barrier keeps the shape (MIPS) term for the conformal end, adds area for beta > 0
+        before = map_measures(mesh, z)
         z, repair = _fold_free(system, z, w, theta=min(beta_v, 0.9))
+        repair["measures_before"] = before
+        repair["measures_after"] = map_measures(mesh, z)
         info["fold_repair"] = repair
         _, E = engine.weights(beta_v, z)
         folds = repair["folds_after"]
