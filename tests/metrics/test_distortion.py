@@ -61,3 +61,18 @@ def test_summary_boundary_radius(square_disk):
     s = distortion_summary(mesh, uv, boundary=require_disk(mesh))
     assert s["boundary_radius_min"] == pytest.approx(0.5)
     assert s["boundary_radius_max"] == pytest.approx(np.sqrt(0.5))
+
+
+def test_every_map_number_depends_on_the_map_and_the_mesh_numbers_are_labelled():
+    """Two maps of one mesh: every key but the mesh's own (``mesh_*``) changes."""
+    from bemap.parameterization import conformal_disk_map, equiareal_disk_map
+    from bemap.shapes import bumpy_cap
+
+    m = bumpy_cap(rings=8)
+    a = distortion_summary(m, conformal_disk_map(m).uv)
+    b = distortion_summary(m, equiareal_disk_map(m).uv)
+    for k in a:
+        if k.startswith("mesh_"):
+            assert a[k] == b[k]
+        elif k != "folds":
+            assert a[k] != b[k], k

@@ -94,7 +94,9 @@ def distortion_summary(mesh: TriMesh, uv: FloatArray, *, boundary: IndexArray | 
 
     Keys: ``angle_mean``, ``angle_sd`` (degrees, SD with ddof 1), ``area_mean``,
     ``area_sd``, ``folds``, ``log_area_mean`` (mean abs log area ratio),
-    ``quality_mean``, ``quality_rel_mean`` (Q of the input mesh), and, when
+    ``quality_mean``, ``quality_rel_mean`` (Q (5.1) of the map's image triangles,
+    in disk units, and scale-free), ``mesh_quality_mean``, ``mesh_quality_rel_mean``
+    (Q of the input mesh itself: the same for every map of it), and, when
     `boundary` is given, ``boundary_radius_min``, ``boundary_radius_max``,
     ``boundary_centre``.
 
@@ -105,7 +107,8 @@ def distortion_summary(mesh: TriMesh, uv: FloatArray, *, boundary: IndexArray | 
     """
     ang = angle_distortion(mesh, uv)
     ar = area_ratios(mesh, uv)
-    Q, Qr = triangle_quality(mesh.vertices, mesh.faces)
+    Q, Qr = triangle_quality(np.asarray(uv, dtype=np.float64), mesh.faces)
+    Q3, Q3r = triangle_quality(mesh.vertices, mesh.faces)
     out: dict[str, Any] = {
         "angle_mean": float(ang.mean()),
         "angle_sd": float(ang.std(ddof=1)) if ang.size > 1 else 0.0,
@@ -115,6 +118,8 @@ def distortion_summary(mesh: TriMesh, uv: FloatArray, *, boundary: IndexArray | 
         "folds": int(folded_faces(mesh, uv).size),
         "quality_mean": float(Q.mean()),
         "quality_rel_mean": float(Qr.mean()),
+        "mesh_quality_mean": float(Q3.mean()),
+        "mesh_quality_rel_mean": float(Q3r.mean()),
     }
     if boundary is not None:
         r = np.linalg.norm(np.asarray(uv)[boundary], axis=1)

@@ -97,7 +97,8 @@ def beltrami_coefficients(vertices: FloatArray, faces: IndexArray, uv: FloatArra
     third vertex in the upper half plane) and the affine map to its image in `uv`
     is written ``f(p) = a p + b conj(p) + c``; ``mu = b / a``. ``|mu| = 0`` for a
     similarity, ``|mu| < 1`` where the image keeps the face's orientation, ``> 1``
-    on a folded face.
+    on a folded face; ``(1 + |mu|) / (1 - |mu|)`` is the face's quasi-conformal
+    dilatation. The phase of mu is relative to each face's own frame.
 
     Examples
     --------
