@@ -75,10 +75,11 @@ def report(result: DiskMap, summary: dict[str, Any]) -> dict[str, Any]:
         "boundary_radius_min": summary.get("boundary_radius_min"),
         "boundary_radius_max": summary.get("boundary_radius_max"),
     }
-    if "fold_repair" in info:
-        out["fold_repair"] = info["fold_repair"]
-    if "note" in info:
-        out["note"] = info["note"]
+    # the same keys every time: null where a step did not run
+    out["fold_repair"] = info.get("fold_repair")  # its "path": boundary | local | tutte
+    out["conformal_refinement"] = info.get("conformal_refinement")
+    out["solver_recovered"] = info.get("solver_recovered", [])
+    out["note"] = info.get("note")
     return out
 
 

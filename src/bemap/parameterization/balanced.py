@@ -520,6 +520,15 @@ def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol:
             beta_v = float(res.x)
         else:
             beta_v, _ = maximise_scalar(lambda b: engine.run(b)[1], xatol=xatol)
+            near_v = max(_BOUND_TOL, 2.0 * xatol)
+            if beta_v < near_v or beta_v > 1.0 - near_v:
+                # g looks monotone: walk on towards the bound with fminbnd's tolerance,
+                # as --paper does (a few more evaluations, only in this case)
+                lo, hi = (0.0, 2.0 * near_v) if beta_v < 0.5 else (1.0 - 2.0 * near_v, 1.0)
+                res = minimize_scalar(lambda b: -engine.run(float(b))[1], bounds=(lo, hi),
+                                      method="bounded", options={"xatol": 1e-4})
+                if -float(res.fun) > engine.run(beta_v)[1]:
+                    beta_v = float(res.x)
         if beta_v not in engine.cache:  # fminbnd returns an evaluated point; be safe
             engine.run(beta_v)
     else:
@@ -626,10 +635,11 @@ def balanced_disk_map(mesh: TriMesh, /, *, beta: float | str = "auto", paper: bo
         ``paper=True``, else 2e-3.
     energy_rtol : float, optional
         Also stop a g(beta) evaluation once a step lowers E_beta by less than this
-        fraction. Default: 0 (the paper's rule only) with ``paper=True``, else 3e-3.
-        With the default search they cut the factorizations 3-4x; on the
-        paper's four meshes they move beta* by at most 0.004 and the distortion
-        metrics by at most 1.2 % (measured, see the README).
+        fraction. Default 0: the paper's rule only. 3e-3 halves the factorizations
+        but moves beta* on the face scans enough to change the angle mean or the
+        area SD by up to 7 % against ``paper=True`` (``docs/accuracy.md``); with 0
+        the default map is within 1 % of the paper's wherever the paper's is
+        fold-free and beta* is interior.
     callback : callable, optional
         Called with each `GEvaluation` as the beta* search proceeds (progress).
     paper, max_iter, mass_centre, boundary_init, backend, allow_ears
@@ -673,7 +683,7 @@ def balanced_disk_map(mesh: TriMesh, /, *, beta: float | str = "auto", paper: bo
     if xatol is None:
         xatol = 1e-4 if paper else 2e-3
     if energy_rtol is None:
-        energy_rtol = 0.0 if paper else 3e-3
+        energy_rtol = 0.0
     return _bem(mesh, beta=beta, paper=paper, max_iter=max_iter, xatol=xatol,
                 mass_centre=mass_centre, boundary_init=boundary_init, backend=backend,
                 allow_ears=allow_ears, method="balanced", energy_rtol=energy_rtol,
