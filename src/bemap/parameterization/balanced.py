@@ -263,46 +263,46 @@ def _regularised(system: DiskSystem, w: np.ndarray, eta: float) -> np.ndarray:
     return w + (eta * system.norm(w) / system.norm_d) * system.w_d
 
 
-def _step(system: DiskSystem, w: np.ndarray, f: np.ndarray, failures: list[str]) -> np.ndarray:
-    """One iteration (2.7)-(2.10) with the weights `w` of L_beta(f).
+def _regularised_retry(system: DiskSystem, w: np.ndarray,
+                       solve: Callable[[np.ndarray], np.ndarray],
+                       failures: list[str]) -> np.ndarray:
+    """``solve(w)``, retried with ever larger shares of the conformal Laplacian.
 
     L_beta(f) is positive semidefinite for every f, but an image that collapses a
     region numerically (a deep narrow pit, whose harmonic image is exponentially
     small) makes it singular in floating point, and the Cholesky factorization
-    meets a non-positive pivot. The step is then retried with a small share of
-    the conformal Laplacian added (positive definite on the interior), each
-    failure recorded in `failures`.
+    meets a non-positive pivot. The solve is then retried with a small share of
+    L_D added (positive definite on the interior); each failure is recorded in
+    `failures`.
     """
     for eta in (0.0, *_REGULARISATION):
         wt = w if eta == 0.0 else _regularised(system, w, eta)
         try:
-            new = f.copy()
-            # (2.7): the boundary from the interior inverted in the unit circle, f / |f|^2
-            new[system.B] = _normalise_boundary(system.solve_boundary(wt, f, invert=True))
-            new = system.solve_interior(wt, new)
-        except SolverError as exc:
-            failures.append(f"{exc} (conformal share {eta:g})")
-            continue
-        if np.isfinite(new).all():
-            return new
-        failures.append(f"a solve produced non-finite values (conformal share {eta:g})")
-    raise SolverError("L_beta did not factor even with a 10 % share of the conformal "
-                      "Laplacian added")
-
-
-def _solve_interior_safe(system: DiskSystem, w: np.ndarray, z: np.ndarray,
-                         failures: list[str]) -> np.ndarray:
-    """`DiskSystem.solve_interior`, regularised as in `_step` when the weights do not factor."""
-    for eta in (0.0, *_REGULARISATION):
-        wt = w if eta == 0.0 else _regularised(system, w, eta)
-        try:
-            out = system.solve_interior(wt, z)
+            out = solve(wt)
         except SolverError as exc:
             failures.append(f"{exc} (conformal share {eta:g})")
             continue
         if np.isfinite(out).all():
             return out
-    raise SolverError("the interior system did not factor even with a 10 % conformal share")
+        failures.append(f"a solve produced non-finite values (conformal share {eta:g})")
+    raise SolverError("L_beta did not factor even with a 10 % share of the conformal "
+                      "Laplacian added")
+
+
+def _step(system: DiskSystem, w: np.ndarray, f: np.ndarray, failures: list[str]) -> np.ndarray:
+    """One iteration (2.7)-(2.10) with the weights `w` of L_beta(f) (`_regularised_retry`)."""
+    def solve(wt: np.ndarray) -> np.ndarray:
+        new = f.copy()
+        # (2.7): the boundary from the interior inverted in the unit circle, f / |f|^2
+        new[system.B] = _normalise_boundary(system.solve_boundary(wt, f, invert=True))
+        return system.solve_interior(wt, new)
+    return _regularised_retry(system, w, solve, failures)
+
+
+def _solve_interior_safe(system: DiskSystem, w: np.ndarray, z: np.ndarray,
+                         failures: list[str]) -> np.ndarray:
+    """`DiskSystem.solve_interior` through `_regularised_retry`."""
+    return _regularised_retry(system, w, lambda wt: system.solve_interior(wt, z), failures)
 
 
 class _Engine:
