@@ -79,6 +79,14 @@ def optimise_conformal_boundary(system: DiskSystem, z: np.ndarray, *, max_iter: 
     nb = B.size
     base = z.copy()
     count = [0]
+    # with the interior harmonic, (L z)_I = 0: the gradient (L z)_B and E_D = 1/2 Re(z_B^* (L z)_B)
+    # need only the edges at the boundary
+    at_b = np.flatnonzero(s.is_b[s.e0] | s.is_b[s.e1])
+    pos = np.full(s.n, -1)
+    pos[B] = np.arange(nb)
+    ea, eb, wb = s.e0[at_b], s.e1[at_b], w[at_b]
+    pa, pb = pos[ea], pos[eb]
+    ka, kb = np.flatnonzero(pa >= 0), np.flatnonzero(pb >= 0)
 
     def fg(theta: np.ndarray) -> tuple[float, np.ndarray]:
         count[0] += 1
@@ -86,12 +94,11 @@ def optimise_conformal_boundary(system: DiskSystem, z: np.ndarray, *, max_iter: 
         full = base.copy()
         full[B] = zb
         full = s.solve_interior(w, full)
-        d = np.take(full, s.e0) - np.take(full, s.e1)
-        wd = w * d
-        # the gradient of E_D is L z; on the interior it vanishes (harmonic)
-        g = (np.bincount(s.e0, wd.real, s.n) - np.bincount(s.e1, wd.real, s.n)
-             + 1j * (np.bincount(s.e0, wd.imag, s.n) - np.bincount(s.e1, wd.imag, s.n)))[B]
-        e_d = 0.5 * float(np.einsum("e,e->", w, d.real * d.real + d.imag * d.imag))
+        wd = wb * (np.take(full, ea) - np.take(full, eb))
+        g = (np.bincount(pa[ka], wd.real[ka], nb) - np.bincount(pb[kb], wd.real[kb], nb)
+             + 1j * (np.bincount(pa[ka], wd.imag[ka], nb)
+                     - np.bincount(pb[kb], wd.imag[kb], nb)))
+        e_d = 0.5 * float(np.real(np.vdot(zb, g)))
         step = np.roll(theta, -1) - theta
         area = 0.5 * float(np.sum(np.sin(step)))
         grad = np.real(np.conj(g) * 1j * zb)

@@ -103,7 +103,9 @@ class _Block:
             zT = np.take(z, self.T)
             re[self.T] = zT.real
             im[self.T] = zT.imag
-        return self.pattern.solve(re) + 1j * self.pattern.solve(im)
+        # one back-substitution with both parts as columns: the factor is read once
+        X = self.pattern.solve(np.column_stack([re, im]))
+        return X[:, 0] + 1j * X[:, 1]
 
 
 class DiskSystem:
