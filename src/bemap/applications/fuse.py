@@ -25,7 +25,6 @@ mouth) are filled for the disk maps only.
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -38,7 +37,8 @@ import scipy.sparse.csgraph as csgraph
 
 from bemap._typing import FloatArray, IndexArray
 from bemap.applications.register import Landmarks, Registration, register_landmarks
-from bemap.errors import LandmarkError, MeshIOError, SolverError, TopologyError
+from bemap.errors import LandmarkError, SolverError, TopologyError
+from bemap.io import landmark_vertices, read_json
 from bemap.mesh.checks import require_disk, require_manifold
 from bemap.mesh.core import TriMesh
 from bemap.mesh.fill import FilledMesh, fill_holes, loop_lengths
@@ -235,7 +235,7 @@ class LandmarkDeformer:
         if not lam2 > 0:
             raise ValueError(f"lam2 must be positive, got {lam2}")
         self.mesh = mesh
-        self.P = _check_indices(landmarks, mesh.n_vertices, "landmarks")
+        self.P = _check_indices(landmarks, mesh.vertices, "landmarks", min_count=1)
         self.lam2 = float(lam2)
         n, P = mesh.n_vertices, self.P
         free = np.ones(n, dtype=bool)
@@ -287,18 +287,13 @@ class LandmarkDeformer:
         return Deformation(V, residuals, k)
 
 
-def _check_indices(idx: Any, n: int, what: str) -> IndexArray:
-    arr = np.asarray(idx)
-    if arr.ndim != 1 or (arr.size and arr.dtype.kind not in "iu"):
-        raise LandmarkError(f"expected {what} as a list of vertex indices, got shape {arr.shape}")
-    arr = arr.astype(np.int64)
-    bad = np.flatnonzero((arr < 0) | (arr >= n))
-    if bad.size:
-        raise LandmarkError(f"expected {what} in [0, {n}), found {bad.size} out of range, "
-                            f"first: {arr[bad[:5]].tolist()}", indices=arr[bad])
-    if np.unique(arr).size != arr.size:
-        raise LandmarkError(f"{what} repeat a vertex; give each landmark its own vertex")
-    return arr
+def _check_indices(idx: Any, vertices: FloatArray, what: str, *, min_count: int = 3
+                   ) -> IndexArray:
+    """Validated, distinct vertex indices (by default at least three: a similarity
+    needs them)."""
+    if isinstance(idx, np.ndarray):
+        idx = idx.tolist()
+    return landmark_vertices(idx, vertices, what, unique=True, min_count=min_count)
 
 
 def read_landmark_list(path: str | os.PathLike[str], mesh: TriMesh, *,
@@ -317,10 +312,7 @@ def read_landmark_list(path: str | os.PathLike[str], mesh: TriMesh, *,
         No landmark list for this mesh, or indices out of range or repeated.
     """
     spath, _, key = str(path).partition("#")
-    try:
-        data = json.loads(Path(spath).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
-        raise MeshIOError(f"cannot read the landmark file {spath}: {exc}") from None
+    data = read_json(spath, "landmark file")
 
     def is_list(v: Any) -> bool:
         return isinstance(v, list) and len(v) > 0 and all(
@@ -348,7 +340,8 @@ def read_landmark_list(path: str | os.PathLike[str], mesh: TriMesh, *,
         raise LandmarkError(f"found no list of landmark vertex indices in {spath}"
                             + (f" for {name!r}" if name else "") + "; expected a list of "
                             "integers, {\"key\": [...]}, or per-mesh sets keyed by file stem")
-    return _check_indices(found, mesh.n_vertices, f"landmarks from {Path(spath).name}")
+    return _check_indices(found, mesh.vertices, f"landmarks from {Path(spath).name}",
+                          min_count=1)
 
 
 def pair_landmarks(head: IndexArray, face: IndexArray) -> tuple[IndexArray, IndexArray, str]:
@@ -541,7 +534,7 @@ def face_margin(face: TriMesh, landmarks: IndexArray, *, quantile: float = 0.5) 
     On the ICT head with the chy scans the median reaches the chin and the forehead;
     the 10th percentile, tried first, stopped at the lower lip (same seam quality).
     """
-    inside = _inside(face, _check_indices(landmarks, face.n_vertices, "face landmarks"))
+    inside = _inside(face, _check_indices(landmarks, face.vertices, "face landmarks"))
     d = geodesic_distance(face, np.flatnonzero(inside))
     b = np.flatnonzero(face.boundary_mask)
     return 0.9 * float(np.quantile(d[b], quantile))
@@ -585,9 +578,9 @@ def face_region(head: TriMesh, landmarks: IndexArray, *, margin: float | None = 
     require_manifold(head)
     if vertices is not None:
         keep = np.zeros(head.n_vertices, dtype=bool)
-        keep[_check_indices(vertices, head.n_vertices, "region vertices")] = True
+        keep[_check_indices(vertices, head.vertices, "region vertices", min_count=1)] = True
         return _region_from_faces(head, np.flatnonzero(keep[head.faces].all(axis=1)), None)
-    P = _check_indices(landmarks, head.n_vertices, "face landmarks")
+    P = _check_indices(landmarks, head.vertices, "face landmarks")
     inside = _inside(head, P)
     if margin is None:
         ext = np.linalg.norm(head.vertices[P].max(0) - head.vertices[P].min(0))
@@ -801,8 +794,8 @@ def fuse(head: TriMesh, face: TriMesh, head_landmarks: IndexArray, face_landmark
     say = progress or (lambda s: None)
     require_manifold(head)
     require_disk(face)
-    P = _check_indices(head_landmarks, head.n_vertices, "head landmarks")
-    Q = _check_indices(face_landmarks, face.n_vertices, "face landmarks")
+    P = _check_indices(head_landmarks, head.vertices, "head landmarks")
+    Q = _check_indices(face_landmarks, face.vertices, "face landmarks")
     if P.size != Q.size:
         raise LandmarkError(f"expected as many head landmarks as face landmarks, got {P.size} "
                             f"and {Q.size}")

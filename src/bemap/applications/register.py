@@ -15,7 +15,6 @@ undone and lambda halved for the rest of the schedule.
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,7 +25,8 @@ import scipy.sparse as sp
 
 from bemap._typing import FloatArray, IndexArray
 from bemap.applications.remesh import locate_points
-from bemap.errors import LandmarkError, MeshIOError, SolverError
+from bemap.errors import LandmarkError, SolverError
+from bemap.io import landmark_vertices, read_json
 from bemap.mesh.checks import require_disk
 from bemap.mesh.core import TriMesh
 from bemap.metrics.distortion import folded_faces
@@ -85,21 +85,7 @@ class Registration:
 
 def _indices(values: Any, mesh: TriMesh, what: str, *, boundary: IndexArray | None) -> IndexArray:
     """Vertex indices from a list of ints, or of 3D points snapped to the nearest vertex."""
-    arr = np.asarray(values)
-    if arr.size == 0:
-        return np.zeros(0, dtype=np.int64)
-    if arr.ndim == 2 and arr.shape[1] == 3:
-        pool = np.arange(mesh.n_vertices) if boundary is None else boundary
-        d = ((mesh.vertices[pool][None, :, :] - arr[:, None, :].astype(float)) ** 2).sum(-1)
-        return pool[np.argmin(d, axis=1)].astype(np.int64)
-    if arr.ndim != 1 or arr.dtype.kind not in "iu":
-        raise LandmarkError(f"expected {what} as a list of vertex indices or of [x, y, z] points, "
-                            f"got an array of shape {arr.shape}")
-    bad = np.flatnonzero((arr < 0) | (arr >= mesh.n_vertices))
-    if bad.size:
-        raise LandmarkError(f"expected {what} in [0, {mesh.n_vertices}), found {bad.size} out of "
-                            f"range, first: {arr[bad[:5]].tolist()}", indices=arr[bad])
-    return arr.astype(np.int64)
+    return landmark_vertices(values, mesh.vertices, what, pool=boundary)
 
 
 def _pairs(entry: Any, source: TriMesh, target: TriMesh, kind: str,
@@ -107,11 +93,12 @@ def _pairs(entry: Any, source: TriMesh, target: TriMesh, kind: str,
     if isinstance(entry, dict):
         s = _indices(entry.get("source", []), source, f"{kind} source landmarks", boundary=sb)
         t = _indices(entry.get("target", []), target, f"{kind} target landmarks", boundary=tb)
+    elif isinstance(entry, list) and all(isinstance(x, list) and len(x) == 2 for x in entry):
+        s = _indices([x[0] for x in entry], source, f"{kind} source landmarks", boundary=sb)
+        t = _indices([x[1] for x in entry], target, f"{kind} target landmarks", boundary=tb)
     else:
-        arr = np.asarray(entry, dtype=np.int64).reshape(-1, 2) if len(entry) else \
-            np.zeros((0, 2), dtype=np.int64)
-        s = _indices(arr[:, 0], source, f"{kind} source landmarks", boundary=sb)
-        t = _indices(arr[:, 1], target, f"{kind} target landmarks", boundary=tb)
+        raise LandmarkError(f"expected the {kind} landmarks as [[source, target], ...] pairs "
+                            "or {\"source\": [...], \"target\": [...]}")
     if s.size != t.size:
         raise LandmarkError(f"expected as many {kind} target landmarks as source ones, found "
                             f"{s.size} source and {t.size} target; pair them one to one")
@@ -139,24 +126,24 @@ def read_landmarks(path: str | os.PathLike[str], source: TriMesh, target: TriMes
         Out-of-range indices, unequal counts, missing mesh names.
     """
     p = Path(path)
-    try:
-        data = json.loads(p.read_text())
-    except FileNotFoundError:
-        raise MeshIOError(f"cannot read landmarks {p}: no such file") from None
-    except (OSError, ValueError) as exc:
-        raise MeshIOError(f"cannot read landmarks {p.name}: not valid JSON ({exc})") from None
+    data = read_json(p, "landmark file")
     if not isinstance(data, dict):
         raise LandmarkError(f"expected a JSON object in {p.name}, got {type(data).__name__}")
     sb, tb = require_disk(source), require_disk(target)
     if "interior" in data or "boundary" in data:
         si, ti = _pairs(data.get("interior", []), source, target, "interior", None, None)
         sbd, tbd = _pairs(data.get("boundary", []), source, target, "boundary", sb, tb)
+        if si.size + sbd.size == 0:
+            raise LandmarkError(f"{p.name} holds no landmark pair; give at least one")
         return Landmarks(si, ti, sbd, tbd)
     if source_name not in data or target_name not in data:
         names = sorted(k for k in data if not k.startswith("_"))
         raise LandmarkError(f"expected landmark sets for {source_name!r} and {target_name!r} in "
                             f"{p.name}, found sets for {names[:10]}")
     S, T = data[source_name], data[target_name]
+    if not isinstance(S, dict) or not isinstance(T, dict):
+        raise LandmarkError(f"expected an object of named landmark lists for {source_name!r} "
+                            f"and {target_name!r} in {p.name}")
     shared = [k for k in S if k in T and not k.startswith("_")]
     if not shared:
         raise LandmarkError(f"{source_name!r} and {target_name!r} share no landmark list name")

@@ -26,7 +26,7 @@ from typing import Any
 
 from bemap.batch.tasks import TASKS, TaskSpec, execute, file_sha256, safe_name
 from bemap.errors import MeshIOError
-from bemap.io import MESH_SUFFIXES
+from bemap.io import MESH_SUFFIXES, strict_json
 
 __all__ = ["MANIFEST", "BatchSummary", "collect_inputs", "load_results", "run_batch"]
 
@@ -269,7 +269,7 @@ def run_batch(inputs: Sequence[str | os.PathLike[str]], task: str,
         def write(row: dict[str, Any]) -> None:
             row.setdefault("options", options)
             row.setdefault("input_sha256", shas.get(row["input"]))
-            fh.write(json.dumps(row, sort_keys=True) + "\n")
+            fh.write(json.dumps(strict_json(row), sort_keys=True, allow_nan=False) + "\n")
             fh.flush()
             os.fsync(fh.fileno())
             summary.rows.append(row)

@@ -8,6 +8,7 @@ unless ``--debug``), 2 a usage error.
 from __future__ import annotations
 
 import argparse
+import errno
 import sys
 import warnings
 
@@ -15,7 +16,7 @@ from bemap.cli import _batch, _broadcast, _demo, _fuse, _metrics, _morph, _param
 from bemap.cli._common import UsageError
 from bemap.errors import BemapError
 
-__all__ = ["main"]
+__all__ = ["describe_failure", "main"]
 
 SUBCOMMANDS = {"param": _param, "metrics": _metrics, "remesh": _remesh,
                "register": _register, "morph": _morph, "broadcast": _broadcast, "fuse": _fuse,
@@ -62,3 +63,27 @@ def main(argv: list[str] | None = None) -> int:
         except KeyboardInterrupt:
             print(f"bemap {args.command}: interrupted", file=sys.stderr)
             return 130
+        except Exception as exc:  # the one error boundary: never a traceback without --debug
+            if args.debug:
+                raise
+            print(f"bemap {args.command}: error: {describe_failure(exc)}", file=sys.stderr)
+            return 1
+
+
+def describe_failure(exc: BaseException) -> str:
+    """One line naming what failed, for an exception that is not a `BemapError`."""
+    if isinstance(exc, OSError):
+        what = exc.strerror or str(exc) or type(exc).__name__
+        where = f": {exc.filename}" if getattr(exc, "filename", None) else ""
+        hints = {errno.ENOSPC: " (the disk is full: free space and run again)",
+                 errno.EACCES: " (check the file's permissions)",
+                 errno.EISDIR: " (a folder was given where a file is needed)"}
+        hint = hints.get(exc.errno or 0, "")
+        return f"{what}{where}{hint}"
+    if isinstance(exc, RecursionError):
+        return "the input is nested too deeply to read (a JSON file with hundreds of levels?)"
+    if isinstance(exc, MemoryError):
+        return "out of memory: the request is too large for this machine; ask for less"
+    text = " ".join(str(exc).split()) or "(no message)"
+    return (f"unexpected {type(exc).__name__}: {text[:300]} (this is a bug in bemap: run with "
+            "--debug for the traceback and report it)")

@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     log = Progress(args)
     check_output_suffix(args.output, (".mp4",))
     if args.glb:
-        check_output_suffix(args.glb, (".glb",))
+        check_output_suffix(args.glb, (".glb",), inputs=(args.output,))
     w, h = args.size
     if args.fps < 1 or args.syllable_seconds <= 0:
         raise UsageError("--fps and --syllable-seconds must be positive")

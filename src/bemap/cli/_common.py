@@ -9,9 +9,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from bemap.errors import MeshIOError
+from bemap.io import strict_json
 from bemap.mesh.core import TriMesh
 from bemap.mesh.fill import FilledMesh, fill_holes
 from bemap.mesh.repair import remove_ears, remove_unreferenced
@@ -102,24 +101,36 @@ class Progress:
 
 
 def emit_json(obj: dict[str, Any]) -> None:
-    def default(o: Any) -> Any:
-        if isinstance(o, np.integer):
-            return int(o)
-        if isinstance(o, np.floating):
-            return float(o)
-        if isinstance(o, np.ndarray):
-            return o.tolist()
-        raise TypeError(type(o).__name__)
-
-    print(json.dumps(obj, default=default, indent=None))
+    """Print `obj` as one line of strict JSON (undefined numbers as null)."""
+    print(json.dumps(strict_json(obj), indent=None, allow_nan=False))
 
 
-def check_output_suffix(path: str, allowed: tuple[str, ...]) -> None:
-    """Fail before any work when an output cannot be written: its suffix or its folder."""
+def check_output_suffix(path: str, allowed: tuple[str, ...], *, inputs: tuple[str, ...] = ()
+                        ) -> None:
+    """Fail before any work when an output cannot be written.
+
+    Refused: a suffix (any case) that picks no format, a folder that does not exist,
+    a path that is an existing folder, and a path that is one of the `inputs` (the
+    output would overwrite the data it is made from).
+    """
     low = path.lower()
     if not low.endswith(allowed):
         raise MeshIOError(f"cannot write {path}: the suffix picks the format, use one of "
                           f"{', '.join(allowed)}")
-    folder = Path(path).parent
+    target = Path(path)
+    folder = target.parent
     if not folder.is_dir():
         raise MeshIOError(f"cannot write {path}: folder {folder} does not exist; create it first")
+    if target.is_dir():
+        raise MeshIOError(f"cannot write {path}: it is an existing folder; name a file")
+    for src in inputs:
+        if src and _same_file(target, Path(src)):
+            raise MeshIOError(f"cannot write {path}: it is the input {src}; writing there "
+                              "would overwrite your data, name another file")
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.exists() and b.exists() and a.samefile(b)
+    except OSError:
+        return a.resolve() == b.resolve()

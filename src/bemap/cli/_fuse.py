@@ -59,9 +59,9 @@ def run(args: argparse.Namespace) -> int:
     from bemap.applications.fuse import fuse, pair_landmarks, read_landmark_list
 
     log = Progress(args)
-    check_output_suffix(args.output, MESH_SUFFIXES)
+    check_output_suffix(args.output, MESH_SUFFIXES, inputs=_inputs(args))
     if args.plot:
-        check_output_suffix(args.plot, (".png",))
+        check_output_suffix(args.plot, (".png",), inputs=_inputs(args))
     if args.iterations < 1 or not args.lambda2 > 0:
         raise UsageError("--iterations and --lambda2 must be positive")
     if args.margin is not None and not args.margin >= 0:
@@ -109,3 +109,7 @@ def run(args: argparse.Namespace) -> int:
               f"{r['normal_jump_before_deg']:.1f}), landmark residual max "
               f"{100 * r['landmark_residual_max']:.3f} % -> {args.output}")
     return 0
+
+
+def _inputs(args: argparse.Namespace) -> tuple[str, ...]:
+    return tuple(x for x in (args.head, args.face, getattr(args, "region", None)) if x)

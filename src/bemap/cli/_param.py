@@ -86,9 +86,9 @@ def report(result: DiskMap, summary: dict[str, Any]) -> dict[str, Any]:
 def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     log = Progress(args)
-    check_output_suffix(args.output, OUTPUTS)
+    check_output_suffix(args.output, OUTPUTS, inputs=(args.input,))
     if args.plot:
-        check_output_suffix(args.plot, (".png",))
+        check_output_suffix(args.plot, (".png",), inputs=(args.input, args.output))
     mesh = read_mesh(args.input)
     log(f"read {args.input}: {mesh.n_vertices} vertices, {mesh.n_faces} faces")
     mesh, repairs, filled = apply_repairs(mesh, args, log)

@@ -33,9 +33,9 @@ def add_args(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     log = Progress(args)
-    check_output_suffix(args.output, MESH_SUFFIXES)
+    check_output_suffix(args.output, MESH_SUFFIXES, inputs=(args.source, args.target))
     if args.plot:
-        check_output_suffix(args.plot, (".png",))
+        check_output_suffix(args.plot, (".png",), inputs=(args.source, args.target, args.output))
     source, target = read_mesh(args.source), read_mesh(args.target)
     n0, m0 = source.n_vertices, source.n_faces
     if args.fill_holes:

@@ -42,9 +42,9 @@ def add_args(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     log = Progress(args)
-    check_output_suffix(args.output, MESH_SUFFIXES)
+    check_output_suffix(args.output, MESH_SUFFIXES, inputs=(args.input,))
     if args.report:
-        check_output_suffix(args.report, (".png",))
+        check_output_suffix(args.report, (".png",), inputs=(args.input, args.output))
     if args.vertices is not None and args.vertices < 7:
         raise UsageError(f"--vertices must be at least 7, got {args.vertices}")
     mesh, repairs, _ = apply_repairs(read_mesh(args.input), args, log)

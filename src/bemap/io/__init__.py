@@ -9,21 +9,35 @@ is atomic: a temporary file in the target folder, renamed into place.
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import re
 import tempfile
 import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from bemap._typing import FloatArray
-from bemap.errors import BemapError, MeshIOError
+from bemap._typing import FloatArray, IndexArray
+from bemap.errors import BemapError, LandmarkError, MeshIOError
 from bemap.mesh.core import TriMesh
 
-__all__ = ["MESH_SUFFIXES", "UV_SUFFIXES", "atomic_path", "check_header", "read_mesh", "read_uv",
-           "write_map", "write_mesh"]
+__all__ = [
+    "MESH_SUFFIXES",
+    "UV_SUFFIXES",
+    "atomic_path",
+    "check_header",
+    "landmark_vertices",
+    "read_json",
+    "read_mesh",
+    "read_uv",
+    "remove_stale_temporaries",
+    "strict_json",
+    "write_map",
+    "write_mesh",
+]
 
 MESH_SUFFIXES = (".obj", ".ply", ".off", ".stl")
 UV_SUFFIXES = (".npy", ".csv")
@@ -444,3 +458,137 @@ def _csv_header_rows(p: Path) -> int:
     except ValueError:
         return 1
     return 0
+
+
+def strict_json(obj: Any) -> Any:
+    """`obj` with numpy scalars and arrays as Python values and every NaN or infinity as
+    None, so that it serialises as strict JSON (``NaN`` and ``Infinity`` are not JSON)."""
+    if isinstance(obj, dict):
+        return {str(k): strict_json(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [strict_json(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return strict_json(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        v = float(obj)
+        return v if np.isfinite(v) else None
+    return obj
+
+
+#: the largest JSON file bemap reads (landmarks, manifests): far above any real one
+MAX_JSON_BYTES = 64 * 2**20
+#: the most landmarks one list may hold
+MAX_LANDMARKS = 100_000
+
+
+def _reject_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a JSON number")
+
+
+def read_json(path: str | os.PathLike[str], what: str) -> Any:
+    """Parse a JSON file strictly, every failure a one-line `MeshIOError`.
+
+    Refused: a missing path, a folder or a FIFO or device, an unreadable file, a
+    file over `MAX_JSON_BYTES`, text that is not UTF-8 or not JSON, ``NaN`` and
+    ``Infinity`` (not JSON, though Python's parser takes them), and nesting too
+    deep to parse.
+
+    Parameters
+    ----------
+    path : path-like
+    what : str
+        What the file holds, for the messages ("landmark file").
+    """
+    p = Path(path)
+    try:
+        st = p.stat()
+    except FileNotFoundError:
+        raise MeshIOError(f"cannot read the {what} {p}: no such file") from None
+    except OSError as exc:
+        raise MeshIOError(f"cannot read the {what} {p}: {exc.strerror}") from None
+    if not p.is_file():
+        kind = "a folder" if p.is_dir() else "not a regular file (a FIFO or device?)"
+        raise MeshIOError(f"cannot read the {what} {p}: it is {kind}; name a JSON file")
+    if st.st_size > MAX_JSON_BYTES:
+        raise MeshIOError(f"cannot read the {what} {p}: {st.st_size / 2**20:.0f} MiB is over "
+                          f"the {MAX_JSON_BYTES // 2**20} MiB limit for JSON inputs")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except PermissionError:
+        raise MeshIOError(f"cannot read the {what} {p}: permission denied") from None
+    except OSError as exc:
+        raise MeshIOError(f"cannot read the {what} {p}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise MeshIOError(f"cannot read the {what} {p}: not UTF-8 text") from None
+    try:
+        return json.loads(text, parse_constant=_reject_constant)
+    except RecursionError:
+        raise MeshIOError(f"cannot read the {what} {p}: nested too deeply") from None
+    except ValueError as exc:
+        raise MeshIOError(f"cannot read the {what} {p}: not valid JSON ({exc})") from None
+
+
+def landmark_vertices(values: Any, vertices: FloatArray, what: str, *,
+                      pool: IndexArray | None = None, unique: bool = False,
+                      min_count: int = 0) -> IndexArray:
+    """Landmark vertex indices from a parsed JSON value, validated.
+
+    `values` is a list of vertex indices (integers: no booleans, no floats such as
+    1.7) or a list of ``[x, y, z]`` points (finite numbers), each point snapped to
+    the nearest vertex of `pool` (default: every vertex) with a KD-tree.
+
+    Raises
+    ------
+    LandmarkError
+        Anything else: the message names what was expected and what was found.
+    """
+    n = int(np.asarray(vertices).shape[0])
+    if not isinstance(values, list):
+        raise LandmarkError(f"expected {what} as a JSON list, got {_json_kind(values)}")
+    if len(values) > MAX_LANDMARKS:
+        raise LandmarkError(f"expected at most {MAX_LANDMARKS} {what}, got {len(values)}")
+    if len(values) < min_count:
+        raise LandmarkError(f"expected at least {min_count} {what}, got {len(values)}")
+    if not values:
+        return np.zeros(0, dtype=np.int64)
+    if all(isinstance(v, list) for v in values):
+        ok = all(len(v) == 3 and all(_is_number(x) for x in v) for v in values)
+        if not ok:
+            raise LandmarkError(f"expected {what} as [x, y, z] points of three numbers each; "
+                                "found a row that is not")
+        P = np.array(values, dtype=np.float64)
+        if not np.isfinite(P).all() or np.abs(P).max() > 1e150:
+            raise LandmarkError(f"expected {what} as finite [x, y, z] points, found NaN, "
+                                "infinite or absurdly large coordinates")
+        from scipy.spatial import cKDTree
+
+        cand = np.arange(n) if pool is None else np.asarray(pool, dtype=np.int64)
+        _, k = cKDTree(np.asarray(vertices)[cand]).query(P)
+        arr = cand[np.asarray(k, dtype=np.int64)]
+    else:
+        bad = [v for v in values if not (isinstance(v, int) and not isinstance(v, bool))]
+        if bad:
+            raise LandmarkError(f"expected {what} as vertex indices (integers) or [x, y, z] "
+                                f"points, found {_json_kind(bad[0])} {bad[0]!r:.40}")
+        big = [v for v in values if not 0 <= v < n]
+        if big:
+            arr_bad = np.array([v for v in big if abs(v) < 2**62], dtype=np.int64)
+            raise LandmarkError(f"expected {what} in [0, {n}), found {len(big)} out of range, "
+                                f"first: {big[:5]}", indices=arr_bad)
+        arr = np.array(values, dtype=np.int64)
+    if unique and np.unique(arr).size != arr.size:
+        raise LandmarkError(f"{what} repeat a vertex; give each landmark its own vertex")
+    return arr
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _json_kind(v: Any) -> str:
+    return {dict: "an object", list: "a list", str: "a string", bool: "a boolean",
+            type(None): "null", int: "an integer", float: "a number"}.get(type(v), type(v).__name__)
