@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
+    "BatchError",
     "BemapError",
     "ConvergenceError",
     "DegenerateMeshError",
@@ -137,6 +138,10 @@ class ConvergenceError(SolverError):
 
 class MeshIOError(BemapError, OSError):
     """Unknown format, unreadable or malformed file, or a failed write."""
+
+
+class BatchError(BemapError, RuntimeError):
+    """A batch cannot run: its scheduler cannot be reached, or its options are invalid."""
 
 
 class FoldoverWarning(UserWarning):

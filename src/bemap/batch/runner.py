@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from bemap.batch.tasks import TASKS, TaskSpec, execute, file_sha256, safe_name
-from bemap.errors import MeshIOError
+from bemap.errors import BatchError, MeshIOError
 from bemap.io import MESH_SUFFIXES, strict_json
 
 __all__ = ["MANIFEST", "BatchSummary", "collect_inputs", "load_results", "run_batch"]
@@ -305,7 +305,15 @@ def _run(specs: list[TaskSpec], function: Callable[[TaskSpec], dict[str, Any]],
                           "distributed.scheduler.worker-saturation": 1.0}):
         if client is None:
             if scheduler is not None:
-                own_client = Client(scheduler, timeout="30s")
+                try:
+                    own_client = Client(scheduler, timeout="10s")
+                except (OSError, TimeoutError, ValueError, MemoryError) as exc:
+                    # a dead address, a refused port, a service that is not a Dask scheduler
+                    # (whose answer can decode as an absurd message length)
+                    what = " ".join(str(exc).split())[:200] or type(exc).__name__
+                    raise BatchError(f"cannot reach the Dask scheduler {scheduler} within 10 s "
+                                     f"({what}); check the address and that the scheduler "
+                                     "runs") from None
             else:
                 own_cluster = _cluster(workers, memory_limit, dashboard)
                 own_client = Client(own_cluster)

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 
-from bemap.cli._common import UsageError, emit_json
+from bemap.cli._common import UsageError, emit_json, float_arg, int_arg
 
 HELP = "run param, remesh or register over many meshes on a Dask cluster, resumably"
 
@@ -21,19 +22,20 @@ def add_args(p: argparse.ArgumentParser) -> None:
                    help="register: landmark sets keyed by file stem (format in the README)")
     p.add_argument("--method", choices=("balanced", "conformal", "equiareal"),
                    default="balanced")
-    p.add_argument("--vertices", type=int, default=None, help="remesh: lattice vertices")
+    p.add_argument("--vertices", type=int_arg("vertices"), default=None,
+                   help="remesh: lattice vertices")
     p.add_argument("--fill-holes", action="store_true", help="fill holes before mapping")
-    p.add_argument("--workers", type=int, default=2,
+    p.add_argument("--workers", type=int_arg("workers"), default=2,
                    help="worker processes of the local cluster (default 2)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="use this existing Dask cluster instead of a local one")
     p.add_argument("--memory-limit", default="4GiB",
                    help="per local worker; a worker over it is restarted (default 4GiB)")
-    p.add_argument("--retries", type=int, default=2,
+    p.add_argument("--retries", type=int_arg("retries"), default=2,
                    help="worker deaths a task may cause before it is given up (default 2)")
-    p.add_argument("--max-faces", type=int, default=2_000_000,
+    p.add_argument("--max-faces", type=int_arg("max_faces"), default=2_000_000,
                    help="inputs with more faces fail (default 2,000,000)")
-    p.add_argument("--max-mb", type=float, default=1024.0,
+    p.add_argument("--max-mb", type=float_arg("max_mb"), default=1024.0,
                    help="inputs larger than this many MiB fail (default 1024)")
     p.add_argument("--retry-failed", action="store_true",
                    help="redo inputs whose recorded result is a failure")
@@ -70,8 +72,18 @@ def run(args: argparse.Namespace) -> int:
                          "non-negative")
     if args.task == "register" and not (args.template and args.landmarks):
         raise UsageError("--task register needs --template and --landmarks")
-    if args.scheduler and not args.scheduler.startswith(("tcp://", "tls://", "inproc://")):
+    if args.scheduler and not re.fullmatch(r"(tcp|tls)://[^\s:/]+:\d{1,5}", args.scheduler):
         raise UsageError(f"--scheduler must look like tcp://HOST:PORT, got {args.scheduler!r}")
+    try:
+        from dask.utils import parse_bytes
+
+        limit = parse_bytes(args.memory_limit)
+    except (ValueError, TypeError):
+        raise UsageError(f"--memory-limit must be a size such as 4GiB or 500MB, got "
+                         f"{args.memory_limit!r}") from None
+    if not 0 < limit <= 2**50:
+        raise UsageError(f"--memory-limit must be positive and at most 1 PiB, got "
+                         f"{args.memory_limit!r}")
     options = {"method": args.method}
     if args.vertices is not None:
         options["vertices"] = args.vertices

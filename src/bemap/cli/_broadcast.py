@@ -6,7 +6,19 @@ import argparse
 import sys
 from pathlib import Path
 
-from bemap.cli._common import Progress, UsageError, check_output_suffix, emit_json, size_arg
+import numpy as np
+
+from bemap.cli._common import (
+    GLB_MAX_FRAMES,
+    TEXT_MAX_CHARACTERS,
+    Progress,
+    UsageError,
+    check_output_suffix,
+    emit_json,
+    float_arg,
+    int_arg,
+    size_arg,
+)
 from bemap.errors import MeshIOError
 
 HELP = "Chinese text to a talking-face video (Zhuyin, registered mouth shapes, pchip morph)"
@@ -16,13 +28,14 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("text", nargs="?", help="the Chinese text ('-' or nothing: standard input)")
     p.add_argument("--text-file", metavar="FILE", help="read the text from a UTF-8 file")
     p.add_argument("-o", "--output", required=True, help="the video (.mp4); subtitles go beside")
-    p.add_argument("--fps", type=int, default=25)
+    p.add_argument("--fps", type=int_arg("fps"), default=25)
     p.add_argument("--size", type=size_arg, default=(640, 640),
                    help="video size WxH (default 640x640)")
-    p.add_argument("--syllable-seconds", type=float, default=0.3)
+    p.add_argument("--syllable-seconds", type=float_arg("syllable_seconds"), default=0.3)
     p.add_argument("--latin", choices=("refuse", "skip"), default="refuse",
                    help="what to do with Latin letters (default: refuse)")
-    p.add_argument("--vertices", type=int, default=None, help="vertices of the face mesh")
+    p.add_argument("--vertices", type=int_arg("vertices"), default=None,
+                   help="vertices of the face mesh")
     p.add_argument("--faces", metavar="DIR", help="a scanned face set: a folder with faces.json, "
                    "or the manifest itself (format in the README)")
     p.add_argument("--glb", metavar="OUT.glb", help="also write the animation as glTF")
@@ -60,6 +73,16 @@ def run(args: argparse.Namespace) -> int:
     if args.fps < 1 or args.syllable_seconds <= 0:
         raise UsageError("--fps and --syllable-seconds must be positive")
     text = _text(args)
+    if len(text) > TEXT_MAX_CHARACTERS:
+        raise UsageError(f"the text has {len(text)} characters; one broadcast takes at most "
+                         f"{TEXT_MAX_CHARACTERS} (the documented limit): split it")
+    if args.glb:
+        # at most one frame per syllable-seconds * fps per character: refuse before any work
+        est = int(np.ceil(len(text) * args.syllable_seconds * args.fps)) + 2
+        if est > GLB_MAX_FRAMES:
+            raise UsageError(f"--glb would hold about {est} frames; one glTF takes at most "
+                             f"{GLB_MAX_FRAMES} (the documented limit): shorten the text or "
+                             "lower --fps")
     head = head_lm = None
     if args.head == "builtin":
         if args.head_landmarks:

@@ -6,8 +6,11 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from bemap.errors import MeshIOError
 from bemap.io import strict_json
@@ -30,14 +33,72 @@ def beta_arg(text: str) -> float | str:
     return value
 
 
+#: the documented limits on every size a user controls (README, "Limits"); each is checked
+#: when the command line is parsed, before any work or allocation
+LIMITS: dict[str, tuple[float, float]] = {
+    "size": (16, 4096),              # video frame width and height, pixels
+    "frames": (2, 5000),             # morph frames
+    "vertices": (10, 2_000_000),     # remesh / morph / broadcast lattice vertices
+    "fps": (1, 120),
+    "syllable_seconds": (0.05, 10.0),
+    "iterations": (1, 1000),
+    "workers": (1, 64),
+    "retries": (0, 10),
+    "max_faces": (1, 100_000_000),
+    "max_mb": (0.001, 1_000_000.0),
+    "margin": (0.0, 1e9),
+    "lambda2": (1e-12, 1e12),
+}
+#: frames in one glTF file: its morph targets, and their weights track, grow with the square
+GLB_MAX_FRAMES = 1000
+#: characters of text in one broadcast
+TEXT_MAX_CHARACTERS = 1000
+
+
+def int_arg(name: str) -> Callable[[str], int]:
+    """argparse type: an integer within ``LIMITS[name]`` (inclusive)."""
+    lo, hi = (int(x) for x in LIMITS[name])
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer in [{lo}, {hi}], got "
+                                             f"{text!r}") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"expected an integer in [{lo}, {hi}] (the "
+                                             f"documented limit), got {value}")
+        return value
+    return parse
+
+
+def float_arg(name: str) -> Callable[[str], float]:
+    """argparse type: a finite number within ``LIMITS[name]`` (inclusive)."""
+    lo, hi = LIMITS[name]
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number in [{lo:g}, {hi:g}], got "
+                                             f"{text!r}") from None
+        if not (np.isfinite(value) and lo <= value <= hi):
+            raise argparse.ArgumentTypeError(f"expected a finite number in [{lo:g}, {hi:g}] "
+                                             f"(the documented limit), got {text!r}")
+        return value
+    return parse
+
+
 def size_arg(text: str) -> tuple[int, int]:
-    """argparse type for ``--size WxH`` (video frames)."""
+    """argparse type for ``--size WxH`` (video frames), each side within ``LIMITS["size"]``."""
+    lo, hi = (int(x) for x in LIMITS["size"])
     try:
         w, h = (int(x) for x in text.lower().split("x"))
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected WxH such as 640x480, got {text!r}") from None
-    if w < 16 or h < 16:
-        raise argparse.ArgumentTypeError(f"frames must be at least 16x16, got {text!r}")
+    if not (lo <= w <= hi and lo <= h <= hi):
+        raise argparse.ArgumentTypeError(f"expected each side of the frame in [{lo}, {hi}] "
+                                         f"pixels (the documented limit), got {text!r}")
     return w, h
 
 

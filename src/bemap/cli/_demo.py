@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 from bemap.cli._common import Progress, UsageError
-from bemap.io import atomic_path, write_map, write_mesh
+from bemap.io import atomic_path, strict_json, write_map, write_mesh
 from bemap.metrics.distortion import distortion_summary
 from bemap.parameterization import METHODS
 from bemap.shapes import relief
@@ -29,6 +29,9 @@ def run(args: argparse.Namespace) -> int:
     if args.rings < 4 or args.rings > 400:
         raise UsageError(f"--rings must lie in [4, 400], got {args.rings}")
     out = Path(args.output_dir)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"-o {out} is an existing file; the demo writes a folder: name a "
+                         "folder (it is created if missing, reused if it exists)")
     out.mkdir(parents=True, exist_ok=True)
     mesh = relief(args.rings)
     log(f"generated relief surface: {mesh.n_vertices} vertices, {mesh.n_faces} faces")
@@ -51,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{name:<10} {m.beta:7.4f} {s['angle_mean']:11.3f} {s['angle_sd']:9.3f} "
               f"{s['area_sd']:8.4f} {s['folds']:6d} {m.seconds['total']:8.2f}")
     with atomic_path(out / "report.json") as tmp:
-        tmp.write_text(json.dumps(rows, indent=2))
+        tmp.write_text(json.dumps(strict_json(rows), indent=2, allow_nan=False))
     print(f"wrote {out}/relief.ply, relief_balanced.obj (UVs), relief_balanced_disk.obj, "
           "relief_maps.png, report.json")
     if args.no_video:

@@ -7,7 +7,14 @@ from pathlib import Path
 
 import numpy as np
 
-from bemap.cli._common import Progress, UsageError, check_output_suffix, emit_json
+from bemap.cli._common import (
+    Progress,
+    UsageError,
+    check_output_suffix,
+    emit_json,
+    float_arg,
+    int_arg,
+)
 from bemap.errors import MeshIOError
 from bemap.io import MESH_SUFFIXES, read_mesh, write_mesh
 from bemap.mesh.core import TriMesh
@@ -27,11 +34,13 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--region", metavar="IDX",
                    help="the face region's head vertices (JSON list, or whitespace-separated "
                         "integers) instead of the landmark outline")
-    p.add_argument("--margin", type=float, default=None,
+    p.add_argument("--margin", type=float_arg("margin"), default=None,
                    help="geodesic margin around the landmark outline, head units (default: "
                         "matched to the scanned face's extent)")
-    p.add_argument("--lambda2", type=float, default=0.03, help="lambda^2 of (5.4) (default 0.03)")
-    p.add_argument("--iterations", type=int, default=30, help="steps of (5.4) at most")
+    p.add_argument("--lambda2", type=float_arg("lambda2"), default=0.03,
+                   help="lambda^2 of (5.4) (default 0.03)")
+    p.add_argument("--iterations", type=int_arg("iterations"), default=30,
+                   help="steps of (5.4) at most")
     p.add_argument("--fill-holes", action="store_true",
                    help="fill the face's holes (eyes, mouth) first, for a face that is not a disk")
     p.add_argument("--plot", metavar="PNG", help="before / after renders and the weight w on S")

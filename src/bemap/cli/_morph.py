@@ -15,7 +15,7 @@ from bemap.applications.morph import (
     write_glb,
 )
 from bemap.applications.register import read_landmarks
-from bemap.cli._common import Progress, UsageError, emit_json, size_arg
+from bemap.cli._common import GLB_MAX_FRAMES, Progress, UsageError, emit_json, int_arg, size_arg
 from bemap.io import read_mesh
 
 HELP = "morph through surfaces registered by landmarks (linear for 2, pchip for 3 or more)"
@@ -26,15 +26,16 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--landmarks", required=True, metavar="LM.json",
                    help="landmark sets keyed by file stem (format in the README)")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder")
-    p.add_argument("--frames", type=int, default=50, help="frames in the sequence (default 50)")
+    p.add_argument("--frames", type=int_arg("frames"), default=50,
+                   help="frames in the sequence (default 50)")
     p.add_argument("--interpolation", choices=("auto", "linear", "pchip"), default="auto")
-    p.add_argument("--vertices", type=int, default=None,
+    p.add_argument("--vertices", type=int_arg("vertices"), default=None,
                    help="vertices of the common remesh (default: the first surface's)")
     p.add_argument("--format", choices=("ply", "obj"), default="ply", help="frame files")
     p.add_argument("--no-frames", action="store_true", help="skip the per-frame mesh files")
     p.add_argument("--glb", action="store_true", help="also write morph.glb (morph targets)")
     p.add_argument("--mp4", action="store_true", help="also render morph.mp4 off screen")
-    p.add_argument("--fps", type=int, default=25)
+    p.add_argument("--fps", type=int_arg("fps"), default=25)
     p.add_argument("--size", type=size_arg, default=(640, 480),
                    help="video size WxH (default 640x480)")
     p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
@@ -44,8 +45,13 @@ def run(args: argparse.Namespace) -> int:
     log = Progress(args)
     if len(args.meshes) < 2:
         raise UsageError("give at least two surfaces")
-    if args.frames < 2:
-        raise UsageError("--frames must be at least 2")
+    if args.glb and args.frames > GLB_MAX_FRAMES:
+        raise UsageError(f"--glb takes at most {GLB_MAX_FRAMES} frames (the documented limit: "
+                         f"a glTF's morph targets grow with their square), got {args.frames}")
+    out = Path(args.output)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"-o {out} is an existing file; morph writes a folder of frames: "
+                         "name a folder (it is created if missing)")
     w, h = args.size
     meshes = [read_mesh(p) for p in args.meshes]
     stems = [Path(p).stem for p in args.meshes]
@@ -54,7 +60,6 @@ def run(args: argparse.Namespace) -> int:
     morph = build_morph(meshes, lms, n_vertices=args.vertices, progress=log)
     t = np.linspace(morph.times[0], morph.times[-1], args.frames)
     frames = interpolate_frames(morph, t, method=args.interpolation)
-    out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
     written = []
     if not args.no_frames:

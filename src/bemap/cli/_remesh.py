@@ -14,6 +14,7 @@ from bemap.cli._common import (
     beta_arg,
     check_output_suffix,
     emit_json,
+    int_arg,
 )
 from bemap.io import MESH_SUFFIXES, read_mesh, write_mesh
 from bemap.parameterization import METHODS
@@ -26,7 +27,7 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("input", help="mesh file (.obj, .ply, .off, .stl)")
     p.add_argument("-o", "--output", required=True,
                    help="the remeshed surface (.obj, .ply, .off, .stl)")
-    p.add_argument("--vertices", type=int, default=None, metavar="N",
+    p.add_argument("--vertices", type=int_arg("vertices"), default=None, metavar="N",
                    help="lattice vertices over the whole disk (default: the input's count)")
     p.add_argument("-m", "--method", default="balanced", choices=sorted(METHODS))
     p.add_argument("--beta", type=beta_arg, default="auto")

@@ -71,10 +71,20 @@ def read_mesh(path: str | os.PathLike[str]) -> TriMesh:
         raise MeshIOError(f"cannot read {p.name}: unknown mesh suffix {p.suffix!r}; use one of "
                           f"{', '.join(MESH_SUFFIXES)}")
     if not p.is_file():
+        if p.exists():
+            raise MeshIOError(f"cannot read {p}: not a regular file (a FIFO or device?); "
+                              "name a mesh file")
         raise MeshIOError(f"cannot read {p}: no such file")
-    if suffix == ".obj":
-        return _read_obj(p)
-    check_header(p)
+    if not os.access(p, os.R_OK):
+        raise MeshIOError(f"cannot read {p}: permission denied")
+    try:
+        if suffix == ".obj":
+            return _read_obj(p)
+        check_header(p)
+    except BemapError:
+        raise
+    except OSError as exc:  # unreadable after all (a race, an I/O error)
+        raise MeshIOError(f"cannot read {p}: {exc.strerror or exc}") from None
     import importlib
 
     reader = importlib.import_module(f"meshio.{suffix[1:]}").read  # raises, never exits
@@ -247,9 +257,16 @@ def _read_obj(p: Path) -> TriMesh:
                           f"face {int(bad[0])}; triangulate the mesh first")
     try:
         F = np.array(rows, dtype=np.int64)
-    except ValueError as exc:
+    except (ValueError, OverflowError) as exc:
         raise MeshIOError(f"cannot read {p.name}: malformed OBJ face ({exc})") from None
-    F = np.where(F < 0, F + len(V), F - 1)  # 1-based; negative = relative to the end
+    n = len(V)
+    bad = np.flatnonzero(((F == 0) | (F > n) | (F < -n)).any(axis=1))
+    if bad.size:
+        raise MeshIOError(f"cannot read {p.name}: OBJ face indices are 1-based (or negative, "
+                          f"counting back from the last vertex) and must name one of the {n} "
+                          f"vertices; {bad.size} faces do not, first face {int(bad[0])}: "
+                          f"{F[bad[0]].tolist()}")
+    F = np.where(F < 0, F + n, F - 1)  # 1-based; negative = relative to the end
     return TriMesh(V, F)
 
 
@@ -425,7 +442,10 @@ def read_uv(path: str | os.PathLike[str], *, n_vertices: int | None = None) -> F
         elif suffix in (".obj", ".ply"):
             import meshio
 
-            with contextlib.redirect_stdout(None):
+            if suffix == ".ply":
+                check_header(p)  # a header that lies is refused before meshio allocates
+            with contextlib.redirect_stdout(None), warnings.catch_warnings():
+                warnings.simplefilter("ignore")
                 m = meshio.read(str(p))
             if "obj:vt" in m.point_data:
                 U = np.asarray(m.point_data["obj:vt"])[:, :2]
@@ -438,11 +458,17 @@ def read_uv(path: str | os.PathLike[str], *, n_vertices: int | None = None) -> F
     except MeshIOError:
         raise
     except Exception as exc:
-        raise MeshIOError(f"cannot read a map from {p.name}: {str(exc).splitlines()[0]}"
-                          ) from None
-    U = np.asarray(U, dtype=np.float64)
-    if U.ndim != 2 or U.shape[1] < 2:
-        raise MeshIOError(f"expected an (n, 2) map in {p.name}, got shape {U.shape}")
+        first = " ".join(str(exc).split())[:200] or type(exc).__name__
+        raise MeshIOError(f"cannot read a map from {p.name}: {first}") from None
+    U = np.asarray(U)
+    if U.dtype.kind not in "fiu":
+        raise MeshIOError(f"expected a map of numbers in {p.name}, got an array of "
+                          f"{U.dtype} values")
+    U = U.astype(np.float64)
+    columns_ok = U.shape[1] >= 2 if suffix in (".obj", ".ply") else U.shape[1] == 2
+    if U.ndim != 2 or not columns_ok:
+        raise MeshIOError(f"expected an (n, 2) map in {p.name} (u, v per vertex), got shape "
+                          f"{U.shape}")
     U = U[:, :2]
     if n_vertices is not None and len(U) != n_vertices:
         raise MeshIOError(f"expected {n_vertices} map rows in {p.name} (one per vertex), "

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
@@ -9,7 +10,12 @@ import numpy as np
 from bemap._typing import FloatArray, IndexArray
 from bemap.errors import InvalidMeshArrayError
 from bemap.mesh.core import TriMesh
-from bemap.operators.geometry import corner_angles, flipped_faces, vertex_area_ratios
+from bemap.operators.geometry import (
+    corner_angles,
+    flipped_faces,
+    signed_areas,
+    vertex_area_ratios,
+)
 
 __all__ = [
     "angle_distortion",
@@ -61,7 +67,13 @@ def area_ratios(mesh: TriMesh, uv: FloatArray) -> FloatArray:
     InvalidMeshArrayError
         If `uv` has the wrong shape or non-finite values.
     """
-    return vertex_area_ratios(mesh.vertices, mesh.faces, _check_uv(mesh, uv))
+    U = _check_uv(mesh, uv)
+    if not np.abs(signed_areas(U, mesh.faces)).sum() > 0:
+        warnings.warn("the map has zero total area (all its triangles are degenerate): the "
+                      "area ratios are undefined (NaN, null in JSON)", RuntimeWarning,
+                      stacklevel=2)
+        return np.full(mesh.n_vertices, np.nan)
+    return vertex_area_ratios(mesh.vertices, mesh.faces, U)
 
 
 def folded_faces(mesh: TriMesh, uv: FloatArray) -> IndexArray:
@@ -107,7 +119,8 @@ def distortion_summary(mesh: TriMesh, uv: FloatArray, *, boundary: IndexArray | 
     """
     ang = angle_distortion(mesh, uv)
     ar = area_ratios(mesh, uv)
-    Q, Qr = triangle_quality(np.asarray(uv, dtype=np.float64), mesh.faces)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        Q, Qr = triangle_quality(np.asarray(uv, dtype=np.float64), mesh.faces)
     Q3, Q3r = triangle_quality(mesh.vertices, mesh.faces)
     out: dict[str, Any] = {
         "angle_mean": float(ang.mean()),
