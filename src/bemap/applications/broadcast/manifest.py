@@ -18,6 +18,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -135,10 +136,13 @@ def manifest_surfaces(manifest: FaceManifest, *, n_vertices: int | None = None,
     """
     key = _key(manifest, n_vertices)
     path = cache_dir() / f"faces-{key}.npz"
-    if path.is_file():
-        with np.load(path, allow_pickle=False) as z:
-            names = [str(n) for n in z["names"]]
-            return z["faces"], {n: z[f"shape_{i}"] for i, n in enumerate(names)}, True
+    if path.exists():
+        try:
+            faces, shapes = _load_cache(path)
+            return faces, shapes, True
+        except _CacheInvalidError as exc:
+            warnings.warn(f"the face-set cache {path} did not verify ({exc}); it is rebuilt",
+                          RuntimeWarning, stacklevel=2)
     neutral_mesh = read_mesh(manifest.neutral[0])
     names = [NEUTRAL, *manifest.shapes]
     meshes, lms = [neutral_mesh], []
@@ -150,7 +154,70 @@ def manifest_surfaces(manifest: FaceManifest, *, n_vertices: int | None = None,
                                   target_name=manifest.neutral[0].stem))
     morph = build_morph(meshes, lms, n_vertices=n_vertices, progress=progress)
     path.parent.mkdir(parents=True, exist_ok=True)
-    arrays = {f"shape_{i}": morph.keyframes[i] for i in range(len(names))}
+    arrays = {f"shape_{i}": np.asarray(morph.keyframes[i], dtype=np.float64)
+              for i in range(len(names))}
+    faces = np.asarray(morph.faces, dtype=np.int64)
+    name_arr = np.array(names)
+    digest = _cache_digest(faces, name_arr, arrays)
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        np.savez(fh, faces=morph.faces, names=np.array(names), **arrays)
+        contents: dict[str, np.ndarray] = {"format": np.array(CACHE_FORMAT),
+                                           "digest": np.array(digest), "faces": faces,
+                                           "names": name_arr, **arrays}
+        np.savez(fh, **contents)  # type: ignore[arg-type]
     return morph.faces, dict(zip(names, morph.keyframes, strict=True)), False
+
+
+#: the layout version of the face-set cache files; a file of another version is rebuilt
+CACHE_FORMAT = 2
+
+
+class _CacheInvalidError(Exception):
+    pass
+
+
+def _cache_digest(faces: np.ndarray, names: np.ndarray, arrays: dict[str, np.ndarray]) -> str:
+    """sha256 over every array's dtype, shape and bytes, in a fixed order."""
+    h = hashlib.sha256()
+    for key, a in [("faces", faces), ("names", names), *sorted(arrays.items())]:
+        a = np.ascontiguousarray(a)
+        h.update(f"{key}:{a.dtype.str}:{a.shape}".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def _load_cache(path: Path) -> tuple[IndexArray, dict[str, FloatArray]]:
+    """A verified cache file's faces and shapes, or `_CacheInvalidError` saying what is wrong.
+
+    A cache is a copy: its format version, its checksum over the content, and the
+    arrays themselves (indices in range, finite positions of one shape) are checked
+    before anything is used, so a truncated, garbage or tampered file is rebuilt
+    instead of crashing a run (or the renderer).
+    """
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+    except Exception as exc:  # truncated zip, garbage, a folder: all mean "rebuild"
+        raise _CacheInvalidError(f"unreadable: {type(exc).__name__}") from None
+    try:
+        fmt = int(data.pop("format"))
+        digest = str(data.pop("digest"))
+        faces, names = data.pop("faces"), data.pop("names")
+    except (KeyError, TypeError, ValueError):
+        raise _CacheInvalidError("not a bemap face-set cache") from None
+    if fmt != CACHE_FORMAT:
+        raise _CacheInvalidError(f"format {fmt}, expected {CACHE_FORMAT}")
+    if digest != _cache_digest(faces, names, data):
+        raise _CacheInvalidError("its checksum does not match its content")
+    keys = [f"shape_{i}" for i in range(len(names))]
+    if sorted(keys) != sorted(data):
+        raise _CacheInvalidError("its shapes do not match its names")
+    n = {data[k].shape for k in keys}
+    if len(n) != 1 or len(next(iter(n))) != 2 or next(iter(n))[1] != 3:
+        raise _CacheInvalidError("its shapes are not (n, 3) arrays of one size")
+    nv = next(iter(n))[0]
+    if (faces.dtype.kind not in "iu" or faces.ndim != 2 or faces.shape[1] != 3
+            or faces.size == 0 or faces.min() < 0 or faces.max() >= nv):
+        raise _CacheInvalidError("its faces are not triangles of its vertices")
+    if not all(np.isfinite(data[k]).all() for k in keys):
+        raise _CacheInvalidError("its positions are not finite")
+    return faces, {str(nm): data[k] for nm, k in zip(names, keys, strict=True)}
