@@ -351,3 +351,82 @@ def test_read_json_refuses_folders_and_huge_files(tmp_path):
         read_json(tmp_path, "landmark file")
     with pytest.raises(MeshIOError, match="no such file"):
         read_json(tmp_path / "none.json", "landmark file")
+
+
+# -- 5. upper bounds -------------------------------------------------------------------------
+
+def test_a_frame_sequence_over_the_memory_limit_is_refused_before_allocation():
+    from bemap.applications.morph import Morph, interpolate_frames
+    from bemap.errors import ResourceLimitError
+
+    keys = np.zeros((2, 1000, 3))
+    m = Morph(np.array([[0, 1, 2]]), keys, np.array([0.0, 1.0]), [])
+    with pytest.raises(ResourceLimitError, match="GiB"):
+        interpolate_frames(m, np.linspace(0, 1, 10**6))  # 24 GB of frames
+    assert interpolate_frames(m, np.linspace(0, 1, 5)).shape == (5, 1000, 3)
+
+
+# -- 6. batch names across runs -------------------------------------------------------------
+
+def test_batch_outputs_of_same_named_inputs_never_overwrite_across_runs(tmp_path):
+    pytest.importorskip("distributed")
+    from bemap.batch import run_batch
+    from bemap.batch.tasks import execute
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir()
+    b.mkdir()
+    write_mesh(a / "face.ply", bumpy_cap(rings=5))
+    write_mesh(b / "face.ply", bumpy_cap(rings=6, height=0.3))
+    out = tmp_path / "out"
+    s1 = run_batch([a], "param", out, workers=1, function=execute)
+    first = {o["path"]: o["sha256"] for r in s1.rows for o in r["outputs"]}
+    s2 = run_batch([b], "param", out, workers=1, function=execute)
+    second = {o["path"]: o["sha256"] for r in s2.rows for o in r["outputs"]}
+    assert not set(first) & set(second), (first, second)
+    from bemap.batch.tasks import file_sha256
+    for path, sha in {**first, **second}.items():
+        assert file_sha256(out / path) == sha  # both runs' outputs are intact
+
+
+def test_a_dangling_symlink_in_a_batch_folder_gets_a_failed_row(tmp_path):
+    from bemap.batch.runner import collect_inputs
+
+    (tmp_path / "in").mkdir()
+    write_mesh(tmp_path / "in" / "ok.ply", bumpy_cap(rings=4))
+    (tmp_path / "in" / "gone.ply").symlink_to(tmp_path / "nowhere.ply")
+    names = sorted(p.name for p in collect_inputs([tmp_path / "in"]))
+    assert names == ["gone.ply", "ok.ply"]
+
+
+# -- 7. byte-identical outputs ----------------------------------------------------------------
+
+def test_ply_outputs_are_byte_identical_between_runs(tmp_path):
+    import time
+
+    from bemap.io import read_mesh, read_uv, write_map
+
+    m = bumpy_cap(rings=6)
+    uv = m.vertices[:, :2] / np.abs(m.vertices[:, :2]).max()
+    write_map(tmp_path / "a.ply", m, uv)
+    time.sleep(0.01)
+    write_map(tmp_path / "b.ply", m, uv)
+    assert (tmp_path / "a.ply").read_bytes() == (tmp_path / "b.ply").read_bytes()
+    back = read_mesh(tmp_path / "a.ply")
+    assert np.array_equal(back.vertices, m.vertices) and np.array_equal(back.faces, m.faces)
+    assert np.array_equal(read_uv(tmp_path / "a.ply"), uv)
+
+
+# -- 8. smaller ----------------------------------------------------------------------------------
+
+def test_a_failed_plot_leaves_no_output(mesh_file, tmp_path, capsys, monkeypatch):
+    import bemap.viz
+
+    def broken(*a, **k):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(bemap.viz, "plot_disk_maps", broken)
+    rc, _, err = _run(["param", mesh_file, "-o", tmp_path / "m.obj", "--plot",
+                       tmp_path / "p.png"], capsys)
+    assert rc == 1 and "disk is full" in err
+    assert not (tmp_path / "m.obj").exists()

@@ -25,6 +25,7 @@ __all__ = [
     "NotWellConditionedError",
     "NotWellConditionedWarning",
     "OrientationError",
+    "ResourceLimitError",
     "SolverError",
     "TopologyError",
     "UnreferencedVerticesError",
@@ -138,6 +139,10 @@ class ConvergenceError(SolverError):
 
 class MeshIOError(BemapError, OSError):
     """Unknown format, unreadable or malformed file, or a failed write."""
+
+
+class ResourceLimitError(BemapError, ValueError):
+    """A request over one of bemap's documented size limits (frames, vertices, memory)."""
 
 
 class BatchError(BemapError, RuntimeError):

@@ -23,6 +23,7 @@ import numpy as np
 from bemap._typing import FloatArray, IndexArray
 from bemap.applications.register import Landmarks, pull_back, register_landmarks
 from bemap.applications.remesh import remesh
+from bemap.errors import ResourceLimitError
 from bemap.io import atomic_path, write_mesh
 from bemap.mesh.core import TriMesh
 from bemap.parameterization._registry import DiskMap
@@ -116,6 +117,10 @@ def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
     return Morph(np.asarray(base.mesh.faces), np.stack(frames), T, infos)
 
 
+#: the most memory one interpolated frame sequence may take (k frames x n vertices x 3 x 8 B)
+MAX_FRAME_BYTES = 4 * 2**30
+
+
 def interpolate_frames(morph: Morph, t: FloatArray, *, method: str = "auto") -> FloatArray:
     """(len(t), n, 3) in-between surfaces at times `t`.
 
@@ -131,6 +136,12 @@ def interpolate_frames(morph: Morph, t: FloatArray, *, method: str = "auto") -> 
     [0.25, 0.25, 0.25]
     """
     K = len(morph.times)
+    k, n = len(np.atleast_1d(t)), morph.keyframes.shape[1]
+    need = k * n * 3 * 8
+    if need > MAX_FRAME_BYTES:
+        raise ResourceLimitError(f"{k} frames of {n} vertices need {need / 2**30:.1f} GiB, over "
+                                 f"the {MAX_FRAME_BYTES // 2**30} GiB limit on one frame "
+                                 "sequence: ask for fewer frames or vertices")
     if method == "auto":
         method = "linear" if K == 2 else "pchip"
     t = np.clip(np.asarray(t, dtype=np.float64), morph.times[0], morph.times[-1])

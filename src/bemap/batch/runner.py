@@ -79,8 +79,9 @@ def collect_inputs(items: Sequence[str | os.PathLike[str]]) -> list[Path]:
         s = os.fspath(item)
         p = Path(s)
         if p.is_dir():
+            # a dangling symlink is kept: it becomes a failed row, not a silent omission
             found += sorted(q for q in p.iterdir() if q.suffix.lower() in MESH_SUFFIXES
-                            and q.is_file())
+                            and (q.is_file() or q.is_symlink()))
         elif p.suffix.lower() in (".txt", ".json") and p.is_file():
             found += _list_file(p)
         elif p.is_file():
@@ -89,7 +90,7 @@ def collect_inputs(items: Sequence[str | os.PathLike[str]]) -> list[Path]:
             hits = sorted(Path(h) for h in glob.glob(s, recursive=True))
             if not hits:
                 raise MeshIOError(f"the pattern {s!r} matches no file")
-            found += [h for h in hits if h.is_file()]
+            found += [h for h in hits if h.is_file() or h.is_symlink()]
         else:
             raise MeshIOError(f"cannot use input {s!r}: no such file, folder or pattern")
     seen: set[str] = set()
@@ -249,8 +250,14 @@ def run_batch(inputs: Sequence[str | os.PathLike[str]], task: str,
     previous = load_results(manifest)
     summary = BatchSummary(total=len(files), manifest=manifest)
     specs, shas, unreadable = [], {}, []
+    # a name an earlier run gave another input stays that input's: outputs never collide
+    # across runs into one folder (two scans/face.ply from different folders, say)
+    taken = {row["name"]: inp for inp, row in previous.items()
+             if isinstance(row.get("name"), str)}
     for f, name in zip(files, _names(files), strict=True):  # over inputs (cheap checks)
         key = str(f.resolve())
+        if taken.get(name, key) != key:
+            name = f"{name}-{hashlib.sha1(key.encode()).hexdigest()[:8]}"
         try:
             sha = file_sha256(f)
         except OSError as exc:

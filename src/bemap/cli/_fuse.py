@@ -99,13 +99,13 @@ def run(args: argparse.Namespace) -> int:
     log(f"{P.size} landmark pairs ({note})")
     fu = fuse(head, face, P, Q, lam2=args.lambda2, iterations=args.iterations,
               margin=args.margin, region_vertices=region, backend=args.backend, progress=log)
-    write_mesh(args.output, fu.mesh)
-    if args.plot:
+    if args.plot:  # first: a failed picture leaves no output behind
         from bemap.applications.fuse import face_direction
         from bemap.viz import plot_fusion
 
         plot_fusion(args.plot, head.faces, head.vertices, fu.mesh.vertices, fu.region.vertices,
                     fu.weights, view=face_direction(head, fu.region))
+    write_mesh(args.output, fu.mesh)
     r = fu.report
     report = {"head": args.head or "builtin", "face": args.face or "builtin",
               "output": args.output, "landmarks": int(P.size), "pairing": note, **r}

@@ -108,9 +108,7 @@ def run(args: argparse.Namespace) -> int:
         out_mesh = TriMesh(mesh.vertices[:n0], mesh.faces[:m0])
         out_uv = result.uv[:n0]
     summary = distortion_summary(out_mesh, out_uv, boundary=result.boundary)
-    write_map(args.output, out_mesh, out_uv, flat=args.flat)
-    log(f"wrote {args.output}")
-    if args.plot:
+    if args.plot:  # first: a plot that fails leaves no output behind
         from bemap.viz import plot_disk_maps
 
         others = {name: METHODS[name](mesh, **common) for name in ("conformal", "equiareal")}
@@ -118,6 +116,8 @@ def run(args: argparse.Namespace) -> int:
             else [others.get("conformal", result), result]
         plot_disk_maps(args.plot, maps, title=f"{args.input}: {mesh.n_faces} faces")
         log(f"wrote {args.plot}")
+    write_map(args.output, out_mesh, out_uv, flat=args.flat)
+    log(f"wrote {args.output}")
     out = report(result, summary)
     out["n_vertices"], out["n_faces"] = out_mesh.n_vertices, out_mesh.n_faces
     out.update(repairs)

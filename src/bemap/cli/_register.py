@@ -48,11 +48,11 @@ def run(args: argparse.Namespace) -> int:
     out_mesh = reg.mesh
     if args.fill_holes:  # the source's own vertices and faces, placed on the target
         out_mesh = TriMesh(reg.mesh.vertices[:n0], reg.mesh.faces[:m0])
-    write_mesh(args.output, out_mesh)
-    if args.plot:
+    if args.plot:  # first: a failed picture leaves no output behind
         from bemap.viz import plot_registration
 
         plot_registration(args.plot, reg, lm)
+    write_mesh(args.output, out_mesh)
     report = {"source": args.source, "target": args.target, "output": args.output,
               **{k: v for k, v in reg.info.items() if k not in ("disk_residual",)}}
     if args.json:

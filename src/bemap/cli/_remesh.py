@@ -56,8 +56,6 @@ def run(args: argparse.Namespace) -> int:
     main_map = METHODS[args.method](mesh, **opts)
     log(f"{main_map.method} map, beta = {main_map.beta:.4f}")
     main_remesh = remesh(main_map, n_vertices=args.vertices)
-    write_mesh(args.output, main_remesh.mesh)
-    log(f"wrote {args.output}: {main_remesh.mesh.n_vertices} vertices")
     label = f"{main_map.method} (beta {main_map.beta:.3f})"
     report: dict[str, Any] = {"input": args.input, "output": args.output,
                               "raw": remesh_quality(mesh), label: remesh_quality(main_remesh.mesh)}
@@ -76,6 +74,8 @@ def run(args: argparse.Namespace) -> int:
 
         plot_remesh_histograms(args.report, meshes, title=f"remeshing {args.input}")
         log(f"wrote {args.report}")
+    write_mesh(args.output, main_remesh.mesh)  # last: a failed picture leaves no output
+    log(f"wrote {args.output}: {main_remesh.mesh.n_vertices} vertices")
     report.update(repairs)
     if args.json:
         emit_json(report)

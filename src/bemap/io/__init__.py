@@ -363,14 +363,35 @@ def _write_meshio(path: Path, V: FloatArray, F: np.ndarray, uv: FloatArray | Non
     point_data = {} if uv is None else {"u": np.ascontiguousarray(uv[:, 0]),
                                         "v": np.ascontiguousarray(uv[:, 1])}
     mesh = meshio.Mesh(V, [("triangle", F.astype(np.int32))], point_data=point_data)
-    kwargs = {"binary": True} if fmt == "ply" else {}
     with contextlib.redirect_stdout(None):
-        meshio.write(str(path), mesh, file_format=fmt, **kwargs)
+        meshio.write(str(path), mesh, file_format=fmt)
+
+
+def _write_ply(path: Path, V: FloatArray, F: np.ndarray, uv: FloatArray | None) -> None:
+    """Binary little-endian PLY with a header of bemap's own: the same bytes for the same
+    mesh on every run (meshio's writer adds a timestamp comment)."""
+    props = ["x", "y", "z"] + ([] if uv is None else ["u", "v"])
+    header = ("ply\nformat binary_little_endian 1.0\ncomment written by bemap\n"
+              f"element vertex {len(V)}\n"
+              + "".join(f"property double {n}\n" for n in props)
+              + f"element face {len(F)}\nproperty list uchar int vertex_indices\nend_header\n")
+    verts = np.empty(len(V), dtype=[(n, "<f8") for n in props])
+    for k, n in enumerate(("x", "y", "z")):
+        verts[n] = V[:, k]
+    if uv is not None:
+        verts["u"], verts["v"] = uv[:, 0], uv[:, 1]
+    faces = np.empty(len(F), dtype=[("n", "u1"), ("i", "<i4", (3,))])
+    faces["n"] = 3
+    faces["i"] = F
+    with open(path, "wb") as fh:
+        fh.write(header.encode("ascii"))
+        fh.write(verts.tobytes())
+        fh.write(faces.tobytes())
 
 
 _WRITERS: dict[str, Callable[..., None]] = {
     ".obj": _write_obj,
-    ".ply": lambda p, V, F, uv: _write_meshio(p, V, F, uv, "ply"),
+    ".ply": _write_ply,
     ".off": lambda p, V, F, uv: _write_meshio(p, V, F, None, "off"),
     ".stl": lambda p, V, F, uv: _write_meshio(p, V, F, None, "stl"),
 }
