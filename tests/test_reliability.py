@@ -430,3 +430,21 @@ def test_a_failed_plot_leaves_no_output(mesh_file, tmp_path, capsys, monkeypatch
                        tmp_path / "p.png"], capsys)
     assert rc == 1 and "disk is full" in err
     assert not (tmp_path / "m.obj").exists()
+
+
+def test_reading_an_obj_does_not_hold_a_python_object_per_number(tmp_path):
+    """A subprocess reads a 9 MB OBJ; its peak over the import baseline stays within 6x the
+    file (the old per-record lists took 10-12x)."""
+    from bemap.io import write_mesh as wm
+
+    m = bumpy_cap(rings=150)
+    p = tmp_path / "m.obj"
+    wm(p, m)
+    code = ("import resource, bemap; base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss; "
+            f"m = bemap.read_mesh({str(p)!r}); "
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - base, m.n_faces)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    grown_kib, faces = int(out[0]), int(out[1])
+    assert faces == m.n_faces
+    assert grown_kib * 1024 < 6 * p.stat().st_size, (grown_kib, p.stat().st_size)

@@ -229,9 +229,33 @@ def check_header(path: str | os.PathLike[str]) -> tuple[int, int] | None:
     return None
 
 
-_OBJ_V = re.compile(rb"^v[ \t]+(\S+)[ \t]+(\S+)[ \t]+(\S+)", re.M)
+_OBJ_V = re.compile(rb"^v[ \t]+(\S+[ \t]+\S+[ \t]+\S+)", re.M)
 _OBJ_F = re.compile(rb"^f[ \t]+(.*?)[ \t]*$", re.M)
 _OBJ_SLASH = re.compile(rb"/[^ \t]*")
+
+
+#: a token that is not a plain integer of at most 18 digits (no "1.5", "1e3", "2x")
+_NOT_INT = re.compile(rb"(?<!\S)(?![+-]?\d{1,18}(?!\S))\S+")
+
+
+def _numbers(buf: bytes, dtype: Any, count: int, p: Path, what: str) -> np.ndarray:
+    """`count` numbers from a whitespace-separated buffer, or a `MeshIOError` naming the
+    first token that is not one (the buffer is scanned, never split into a list)."""
+    if dtype is np.int64:
+        m = _NOT_INT.search(buf)
+        if m is not None:
+            raise MeshIOError(f"cannot read {p.name}: malformed OBJ {what} index "
+                              f"{m.group(0)[:30].decode(errors='replace')!r}")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy warns, and stops, at an unparsable token
+        try:
+            out = np.fromstring(buf, dtype=dtype, sep=" ")
+        except (ValueError, DeprecationWarning):
+            out = np.zeros(0, dtype=dtype)
+    if out.size != count:
+        raise MeshIOError(f"cannot read {p.name}: malformed OBJ {what} records (expected "
+                          f"{count} numbers, read {out.size})")
+    return out
 
 
 def _read_obj(p: Path) -> TriMesh:
@@ -242,23 +266,24 @@ def _read_obj(p: Path) -> TriMesh:
     record types it needs itself (vectorised over records).
     """
     data = p.read_bytes()
-    try:
-        V = np.array(_OBJ_V.findall(data), dtype=np.float64).reshape(-1, 3)
-        rows = [_OBJ_SLASH.sub(b"", f).split() for f in _OBJ_F.findall(data)]
-    except ValueError as exc:
-        raise MeshIOError(f"cannot read {p.name}: malformed OBJ vertex ({exc})") from None
-    if not rows:
+    # parsed as whole buffers (np.fromstring over the joined records), not as lists of
+    # Python objects per number: a 66 MB OBJ peaks at about 4x its size, not 10x
+    vlines = _OBJ_V.findall(data)
+    V = _numbers(b" ".join(vlines), np.float64, 3 * len(vlines), p, "vertex").reshape(-1, 3)
+    del vlines
+    flines = _OBJ_F.findall(data)
+    del data
+    if not flines:
         raise MeshIOError(f"cannot read {p.name}: the file holds no faces")
-    sizes = np.fromiter((len(r) for r in rows), dtype=np.int64, count=len(rows))
+    sizes = np.fromiter((len(f.split()) for f in flines), dtype=np.int64, count=len(flines))
     if (sizes != 3).any():
         bad = np.flatnonzero(sizes != 3)
         raise MeshIOError(f"cannot read {p.name}: expected triangles only, found {bad.size} "
                           f"faces with {sorted(set(sizes[bad].tolist()))[:4]} corners, first "
                           f"face {int(bad[0])}; triangulate the mesh first")
-    try:
-        F = np.array(rows, dtype=np.int64)
-    except (ValueError, OverflowError) as exc:
-        raise MeshIOError(f"cannot read {p.name}: malformed OBJ face ({exc})") from None
+    joined = _OBJ_SLASH.sub(b"", b" ".join(flines))
+    del flines
+    F = _numbers(joined, np.int64, 3 * len(sizes), p, "face").reshape(-1, 3)
     n = len(V)
     bad = np.flatnonzero(((F == 0) | (F > n) | (F < -n)).any(axis=1))
     if bad.size:
