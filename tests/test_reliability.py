@@ -448,3 +448,19 @@ def test_reading_an_obj_does_not_hold_a_python_object_per_number(tmp_path):
     grown_kib, faces = int(out[0]), int(out[1])
     assert faces == m.n_faces
     assert grown_kib * 1024 < 6 * p.stat().st_size, (grown_kib, p.stat().st_size)
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=SUPPRESS)
+@given(json_values | st.fixed_dictionaries({"neutral": json_values, "shapes": json_values,
+                                            "landmarks": json_values}))
+def test_fuzz_the_face_manifest_and_batch_list_readers(tmp_path, value):
+    from bemap.applications.broadcast.manifest import load_manifest
+    from bemap.batch.runner import collect_inputs
+
+    p = tmp_path / "faces.json"
+    p.write_text(json.dumps(value))
+    for read in (lambda: load_manifest(p), lambda: collect_inputs([p])):
+        try:
+            read()
+        except BemapError:
+            pass

@@ -26,7 +26,7 @@ from typing import Any
 
 from bemap.batch.tasks import TASKS, TaskSpec, execute, file_sha256, safe_name
 from bemap.errors import BatchError, MeshIOError
-from bemap.io import MESH_SUFFIXES, strict_json
+from bemap.io import MESH_SUFFIXES, read_json, strict_json
 
 __all__ = ["MANIFEST", "BatchSummary", "collect_inputs", "load_results", "run_batch"]
 
@@ -104,14 +104,17 @@ def collect_inputs(items: Sequence[str | os.PathLike[str]]) -> list[Path]:
 
 
 def _list_file(p: Path) -> list[Path]:
-    try:
-        text = p.read_text(encoding="utf-8")
-        entries = json.loads(text) if p.suffix.lower() == ".json" else [
-            line.strip() for line in text.splitlines()
-            if line.strip() and not line.lstrip().startswith("#")]
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
-        raise MeshIOError(f"cannot read the input list {p}: {exc}") from None
-    if not isinstance(entries, list) or not all(isinstance(e, str) for e in entries):
+    if p.suffix.lower() == ".json":
+        entries = read_json(p, "input list")
+    else:
+        try:
+            text = p.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise MeshIOError(f"cannot read the input list {p}: {exc}") from None
+        entries = [line.strip() for line in text.splitlines()
+                   if line.strip() and not line.lstrip().startswith("#")]
+    if not isinstance(entries, list) or not all(isinstance(e, str) and "\0" not in e
+                                                for e in entries):
         raise MeshIOError(f"the input list {p} must be a JSON list of paths (or one path per "
                           "line in a .txt file)")
     return [(p.parent / e) if not Path(e).is_absolute() else Path(e) for e in entries]

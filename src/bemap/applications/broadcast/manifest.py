@@ -16,7 +16,6 @@ be covered, by its own key or its viseme class; a mesh may serve several keys.
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 import warnings
 from dataclasses import dataclass
@@ -29,7 +28,7 @@ from bemap.applications.broadcast.text import NEUTRAL, SYMBOLS, VISEMES
 from bemap.applications.morph import build_morph
 from bemap.applications.register import read_landmarks
 from bemap.errors import MeshIOError
-from bemap.io import atomic_path, read_mesh
+from bemap.io import atomic_path, read_json, read_mesh
 
 __all__ = ["FaceManifest", "cache_dir", "load_manifest", "manifest_surfaces"]
 
@@ -51,6 +50,8 @@ def _resolve(base: Path, value: object, default_lm: Path | None, what: str) -> t
     else:
         raise MeshIOError(f"manifest entry {what!r} must be a mesh path or "
                           "{\"mesh\": ..., \"landmarks\": ...}")
+    if "\0" in mesh or (isinstance(lm, str) and "\0" in lm):
+        raise MeshIOError(f"manifest entry {what!r} holds a NUL character in a path")
     mp = (base / mesh).resolve()
     lp = (base / lm).resolve() if isinstance(lm, str) else default_lm
     if lp is None:
@@ -71,18 +72,15 @@ def load_manifest(path: str | os.PathLike[str]) -> FaceManifest:
     p = Path(path)
     if p.is_dir():
         p = p / "faces.json"
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise MeshIOError(f"cannot read the face manifest {p}: no such file") from None
-    except (OSError, ValueError) as exc:
-        raise MeshIOError(f"cannot read the face manifest {p.name}: {exc}") from None
+    data = read_json(p, "face manifest")
     if not isinstance(data, dict) or "neutral" not in data or not isinstance(
             data.get("shapes"), dict):
         raise MeshIOError(f"the face manifest {p.name} needs \"neutral\" and a \"shapes\" object")
     base = p.parent
-    default_lm = (base / data["landmarks"]).resolve() if isinstance(data.get("landmarks"),
-                                                                     str) else None
+    lm_default = data.get("landmarks")
+    if isinstance(lm_default, str) and "\0" in lm_default:
+        raise MeshIOError(f"the face manifest {p.name} holds a NUL character in a path")
+    default_lm = (base / lm_default).resolve() if isinstance(lm_default, str) else None
     neutral = _resolve(base, data["neutral"], default_lm, "neutral")
     shapes = {str(k): _resolve(base, v, default_lm, str(k)) for k, v in data["shapes"].items()}
     missing_files = sorted({str(f) for m, lm in [neutral, *shapes.values()] for f in (m, lm)
