@@ -113,3 +113,26 @@ def torus_with_hole() -> TriMesh:
     F = np.vstack([np.column_stack([p.ravel(), q.ravel(), r.ravel()]),
                    np.column_stack([p.ravel(), r.ravel(), s.ravel()])])
     return TriMesh(V, F[1:])
+
+
+@pytest.fixture
+def face_dir(tmp_path, monkeypatch):
+    """bemap's own visemes written as files with a manifest and a landmark file (the cache
+    in the test's own folder)."""
+    pytest.importorskip("pypinyin")
+    import json
+
+    from bemap.applications.broadcast import ARTICULATION, face_surface
+    from bemap.io import write_mesh
+
+    monkeypatch.setenv("BEMAP_CACHE", str(tmp_path / "cache"))
+    sets = {}
+    for k, name in enumerate(ARTICULATION):
+        f = face_surface(name, rings=12 + k, rng=k)
+        write_mesh(tmp_path / f"{name}.ply", f.mesh)
+        sets[name] = {"features": f.landmarks.tolist()}
+    (tmp_path / "lm.json").write_text(json.dumps(sets))
+    shapes = {name: f"{name}.ply" for name in ARTICULATION if name != "neutral"}
+    (tmp_path / "faces.json").write_text(json.dumps(
+        {"neutral": "neutral.ply", "landmarks": "lm.json", "shapes": shapes}))
+    return tmp_path

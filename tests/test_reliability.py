@@ -85,22 +85,11 @@ def test_stale_temporaries_of_dead_writers_are_removed_and_live_ones_kept(tmp_pa
 
 # -- 2. caches -------------------------------------------------------------------------------
 
-def test_a_broken_face_set_cache_is_rebuilt(tmp_path, monkeypatch):
-    pytest.importorskip("pypinyin")
-    from bemap.applications.broadcast import ARTICULATION, face_surface
+def test_a_broken_face_set_cache_is_rebuilt(face_dir):
     from bemap.applications.broadcast.manifest import load_manifest, manifest_surfaces
 
-    monkeypatch.setenv("BEMAP_CACHE", str(tmp_path / "cache"))
-    sets = {}
-    for k, name in enumerate(ARTICULATION):
-        f = face_surface(name, rings=10 + k, rng=k)
-        write_mesh(tmp_path / f"{name}.ply", f.mesh)
-        sets[name] = {"features": f.landmarks.tolist()}
-    (tmp_path / "lm.json").write_text(json.dumps(sets))
-    (tmp_path / "faces.json").write_text(json.dumps(
-        {"neutral": "neutral.ply", "landmarks": "lm.json",
-         "shapes": {n: f"{n}.ply" for n in ARTICULATION if n != "neutral"}}))
-    m = load_manifest(tmp_path)
+    tmp_path = face_dir
+    m = load_manifest(face_dir)
     F, S, hit = manifest_surfaces(m, n_vertices=200)
     assert not hit
     cache = next((tmp_path / "cache").glob("faces-*.npz"))

@@ -9,31 +9,14 @@ import pytest
 
 pytest.importorskip("pypinyin")
 
-from bemap.applications.broadcast import ARTICULATION, face_surface
+from bemap.applications.broadcast import ARTICULATION
 from bemap.applications.broadcast.manifest import (
     load_manifest,
     manifest_surfaces,
 )
 from bemap.cli import main
 from bemap.errors import MeshIOError
-from bemap.io import write_mesh
 from tests.conftest import shared_mesh
-
-
-@pytest.fixture
-def face_dir(tmp_path, monkeypatch):
-    """bemap's own visemes written as files with a manifest and a landmark file."""
-    monkeypatch.setenv("BEMAP_CACHE", str(tmp_path / "cache"))
-    sets = {}
-    for k, name in enumerate(ARTICULATION):
-        f = face_surface(name, rings=12 + k, rng=k)
-        write_mesh(tmp_path / f"{name}.ply", f.mesh)
-        sets[name] = {"features": f.landmarks.tolist()}
-    (tmp_path / "lm.json").write_text(json.dumps(sets))
-    shapes = {name: f"{name}.ply" for name in ARTICULATION if name != "neutral"}
-    (tmp_path / "faces.json").write_text(json.dumps(
-        {"neutral": "neutral.ply", "landmarks": "lm.json", "shapes": shapes}))
-    return tmp_path
 
 
 def test_manifest_covers_every_symbol_and_caches(face_dir):

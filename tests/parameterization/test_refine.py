@@ -156,7 +156,7 @@ def _folded_planar_map() -> tuple[TriMesh, np.ndarray, int]:
 
 
 def test_untangle_removes_folds_and_moves_only_the_vertices_near_them():
-    m, uv, v = _folded_planar_map()
+    m, uv, _ = _folded_planar_map()
     assert flipped_faces(uv, m.faces).size > 0
     z = uv[:, 0] + 1j * uv[:, 1]
     out, info = untangle(m, z, m.boundary_mask)

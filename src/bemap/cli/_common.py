@@ -55,38 +55,31 @@ GLB_MAX_FRAMES = 1000
 TEXT_MAX_CHARACTERS = 1000
 
 
-def int_arg(name: str) -> Callable[[str], int]:
-    """argparse type: an integer within ``LIMITS[name]`` (inclusive)."""
-    lo, hi = (int(x) for x in LIMITS[name])
+def _bounded(name: str, kind: type, noun: str) -> Callable[[str], Any]:
+    lo, hi = (kind(x) for x in LIMITS[name])
+    span = f"[{lo:,}, {hi:,}]" if kind is int else f"[{lo:g}, {hi:g}]"
 
-    def parse(text: str) -> int:
+    def parse(text: str) -> Any:
         try:
-            value = int(text)
+            value = kind(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer in [{lo}, {hi}], got "
-                                             f"{text!r}") from None
-        if not lo <= value <= hi:
-            raise argparse.ArgumentTypeError(f"expected an integer in [{lo}, {hi}] (the "
-                                             f"documented limit), got {value}")
+            raise argparse.ArgumentTypeError(f"expected {noun} in {span}, got {text!r}"
+                                             ) from None
+        if not (np.isfinite(value) and lo <= value <= hi):
+            raise argparse.ArgumentTypeError(f"expected {noun} in {span} (the documented "
+                                             f"limit), got {text!r}")
         return value
     return parse
+
+
+def int_arg(name: str) -> Callable[[str], int]:
+    """argparse type: an integer within ``LIMITS[name]`` (inclusive)."""
+    return _bounded(name, int, "an integer")
 
 
 def float_arg(name: str) -> Callable[[str], float]:
     """argparse type: a finite number within ``LIMITS[name]`` (inclusive)."""
-    lo, hi = LIMITS[name]
-
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a number in [{lo:g}, {hi:g}], got "
-                                             f"{text!r}") from None
-        if not (np.isfinite(value) and lo <= value <= hi):
-            raise argparse.ArgumentTypeError(f"expected a finite number in [{lo:g}, {hi:g}] "
-                                             f"(the documented limit), got {text!r}")
-        return value
-    return parse
+    return _bounded(name, float, "a finite number")
 
 
 def size_arg(text: str) -> tuple[int, int]:
