@@ -176,6 +176,13 @@ def test_out_of_range_options_are_refused_before_any_work(argv, tmp_path, capsys
     assert not list(tmp_path.iterdir()), "nothing may be written"
 
 
+@pytest.mark.parametrize("argv", [["nothing"], ["param"], ["morph", "a", "--frames", "x"],
+                                  ["fuse", "-o", "x.ply", "--margin", "-1"]])
+def test_usage_errors_are_one_line_too(argv, capsys):
+    rc, _, err = _run(argv, capsys)
+    assert rc == 2 and len(err.strip().splitlines()) == 1 and "usage error" in err
+
+
 def test_morph_and_demo_refuse_an_existing_file_as_their_folder(tmp_path, capsys):
     f = tmp_path / "afile"
     f.write_text("keep me")

@@ -314,7 +314,7 @@ def test_cli_fuses_files_with_a_plot(files, capsys):
     (["HEAD", "FACE", "--head-landmarks", "H", "--face-landmarks", "SHORT"], 1, "same number"),
     (["HEAD", "FACE", "--head-landmarks", "MISSING", "--face-landmarks", "F"], 1, "cannot read"),
     (["--margin", "-1"], 2, "margin"),
-    (["--iterations", "0"], 2, "positive"),
+    (["--iterations", "0"], 2, "--iterations"),
     (["HEAD", "FACE", "--head-landmarks", "H", "--face-landmarks", "F", "--region", "H"], 1,
      "empty"),
 ])

@@ -11,6 +11,7 @@ import argparse
 import errno
 import sys
 import warnings
+from typing import NoReturn
 
 from bemap.cli import _batch, _broadcast, _demo, _fuse, _metrics, _morph, _param, _register, _remesh
 from bemap.cli._common import UsageError
@@ -23,15 +24,23 @@ SUBCOMMANDS = {"param": _param, "metrics": _metrics, "remesh": _remesh,
                "batch": _batch, "demo": _demo}
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line usage errors: ``PROG: usage error: MESSAGE (see PROG --help)``."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: usage error: {message} (see {self.prog} --help)\n")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line with `argv` (default ``sys.argv[1:]``); return the exit code."""
     from bemap import __version__
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="bemap", description="Balanced energy minimization disk maps of triangle meshes.")
     parser.add_argument("--version", action="version", version=f"bemap {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                                parser_class=_Parser)
     for name, module in SUBCOMMANDS.items():
         p = sub.add_parser(name, help=module.HELP, description=module.HELP)
         p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
