@@ -11,7 +11,6 @@ from __future__ import annotations
 import contextlib
 import os
 import re
-import resource
 import signal
 import tempfile
 from pathlib import Path
@@ -114,8 +113,19 @@ def test_flipped_inserted_and_deleted_bytes_end_in_a_named_error(kind, data):
     outcome(bytes(raw), _suffix(kind))
 
 
-def _peak_mib() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+def _allocated_mib(fn):
+    """Run `fn`; return its result and the peak of memory it allocated (tracemalloc, which
+    numpy reports its arrays to). ``ru_maxrss`` could not tell: it is the process's peak so
+    far, which an earlier test may already have raised."""
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        result = fn()
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    return result, peak / 2**20
 
 
 @FUZZ
@@ -135,10 +145,9 @@ def test_headers_that_lie_are_refused_before_any_allocation(kind, count, element
         raw = b"\n".join(lines)
     else:
         raw = raw[:80] + (count % 2 ** 32).to_bytes(4, "little") + raw[84:]
-    before = _peak_mib()
-    result = outcome(raw, _suffix(kind))
+    result, peak = _allocated_mib(lambda: outcome(raw, _suffix(kind)))
     assert isinstance(result, MeshIOError) or (kind == "stl" and isinstance(result, TriMesh))
-    assert _peak_mib() - before < 100                       # no allocation for the lie
+    assert peak < 100                                       # no allocation for the lie
 
 
 def _ascii_mesh(values: list[str]) -> dict[str, bytes]:
@@ -178,6 +187,8 @@ def test_face_indices_out_of_range_are_named(idx):
 @given(st.integers(0, 12), st.integers(0, 16), st.integers(0, 2 ** 32 - 1),
        st.sampled_from(["plain", "nan", "repeat"]))
 def test_validators_name_every_bad_array(n, m, seed, flavour):
+    """The error names the offending elements, and every element it names is bad:
+    non-finite vertices, faces out of range or with a repeated vertex."""
     rng = np.random.default_rng(seed)
     V = rng.normal(size=(n, 3))
     F = rng.integers(-2, n + 2, size=(m, 3))
@@ -185,12 +196,31 @@ def test_validators_name_every_bad_array(n, m, seed, flavour):
         V[rng.integers(n)] = np.nan
     if flavour == "repeat" and m > 1:
         F[1] = F[0]
+    nonfinite = set(np.flatnonzero(~np.isfinite(V).all(axis=1)).tolist())
+    out_of_range = set(np.flatnonzero(((F < 0) | (F >= n)).any(axis=1)).tolist())
+    collapsed = set(np.flatnonzero((F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2])
+                                   | (F[:, 2] == F[:, 0])).tolist()) if m else set()
     with time_limit(10):
         try:
             mesh = TriMesh(V, F)
+        except InvalidMeshArrayError as exc:
+            named_v = set(np.asarray(exc.vertices).tolist())
+            named_f = set(np.asarray(exc.faces).tolist())
+            if n == 0 or m == 0:
+                assert "shape" in str(exc)
+                return
+            assert named_v or named_f, str(exc)
+            if named_v:
+                assert named_v == nonfinite       # every non-finite vertex, nothing else
+            else:
+                assert not nonfinite
+                assert named_f == (out_of_range if out_of_range else collapsed)
+            return
+        assert n and m and not (nonfinite or out_of_range or collapsed)
+        try:
             require_disk(mesh)
-        except BemapError:
-            pass
+        except BemapError as exc:
+            assert str(exc) and "\n" not in str(exc)  # a named, one-line reason
 
 
 @pytest.mark.parametrize("suffix", SUFFIXES)

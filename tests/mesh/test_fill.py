@@ -67,12 +67,29 @@ def test_closed_mesh_is_refused(tetrahedron):
         fill_holes(tetrahedron)
 
 
-def test_small_holes_of_three_to_eight_vertices():
-    disk = planar_disk(8)
-    for k in range(2, 9):  # punching around a vertex gives loops of its valence
-        v = 1 + k
-        ring = ~(disk.faces == v).any(axis=1)
-        holed = remove_unreferenced(TriMesh(disk.vertices, disk.faces[ring])).mesh
-        if len(boundary_loops(holed)) != 2:
-            continue
-        require_disk(fill_holes(holed).mesh)
+def _disk_with_polygon_hole(k: int) -> TriMesh:
+    """A planar disk (Delaunay) with a hole whose loop is the regular k-gon at radius 0.25."""
+    from bemap.shapes import _triangulate
+
+    inner = 0.25 * np.exp(2j * np.pi * np.arange(k) / k)
+    rings = [r * np.exp(2j * np.pi * (np.arange(m) + 0.5 * (i % 2)) / m)
+             for i, (r, m) in enumerate([(0.45, 10), (0.7, 16), (1.0, 24)])]
+    z = np.concatenate([inner, *rings])
+    P = np.column_stack([z.real, z.imag])
+    F = _triangulate(P)
+    centroid = np.abs(z[F].mean(axis=1))
+    keep = centroid > 0.25 * np.cos(np.pi / k) * 0.99
+    return remove_unreferenced(TriMesh(np.column_stack([P, np.zeros(len(P))]), F[keep])).mesh
+
+
+@pytest.mark.parametrize("k", range(3, 9))
+def test_small_holes_of_three_to_eight_vertices(k):
+    holed = _disk_with_polygon_hole(k)
+    loops = boundary_loops(holed)
+    assert len(loops) == 2 and sorted(len(lp) for lp in loops)[0] == k
+    filled = fill_holes(holed)
+    assert [len(lp) for lp in filled.filled_loops] == [k]
+    require_disk(filled.mesh)
+    assert np.array_equal(filled.mesh.faces[: holed.n_faces], holed.faces)
+    # a planar hole is filled in its plane
+    assert np.allclose(filled.mesh.vertices[:, 2], 0.0, atol=1e-9)
