@@ -13,12 +13,20 @@ from bemap.shapes import bumpy_cap, hemisphere, planar_disk
 SHARED_MESHES = Path(__file__).resolve().parents[1].parent / "shared" / "meshes"
 
 
+#: small permissively licensed real meshes shipped with the tests (credits in CREDITS.md)
+BUNDLED = Path(__file__).resolve().parent / "data"
+
+
 def shared_mesh(relpath: str) -> Path:
-    """Path of a real mesh in ../shared/meshes, or skip the test with the reason."""
+    """Path of a real mesh in ../shared/meshes (or its copy in tests/data), else skip the
+    test with the reason."""
     path = SHARED_MESHES / relpath
-    if not path.is_file():
-        pytest.skip(f"real mesh {relpath} not available ({SHARED_MESHES} is absent)")
-    return path
+    if path.is_file():
+        return path
+    bundled = BUNDLED / Path(relpath).name
+    if bundled.is_file():
+        return bundled
+    pytest.skip(f"real mesh {relpath} not available ({SHARED_MESHES} is absent)")
 
 
 @pytest.fixture
