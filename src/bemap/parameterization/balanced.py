@@ -321,6 +321,7 @@ class _Engine:
         self.cache: dict[float, tuple[np.ndarray, float, int, tuple[float, ...]]] = {}
         self.order: list[float] = []
         self.failures: list[str] = []
+        self.objective: tuple[float, ...] = ()  # the ratio mode's own energy per iteration
 
     def weights(self, beta: float, z: np.ndarray) -> tuple[np.ndarray, float]:
         """Edge weights of L_beta(f) and E_beta(f), both at the map `z`."""
@@ -354,6 +355,7 @@ class _Engine:
         w, E = measure(f)
         # DiskMap.energies is E_beta (2.3) per iteration, whatever drove the iteration
         energies = [self.weights(beta, f)[1] if ratio else E]
+        driven = [E]
         accepted = 0
         for _ in range(self.max_iter):
             try:
@@ -368,11 +370,13 @@ class _Engine:
             small = E - E_new <= self.energy_rtol * ((E_new - 1.0) if ratio else E)
             f, w, E = new, w_new, E_new
             energies.append(self.weights(beta, f)[1] if ratio else E)
+            driven.append(E)
             accepted += 1
             if small:
                 break
         if ratio:
             E = energies[-1]
+            self.objective = tuple(driven)
         out = (f, E, accepted, tuple(energies))
         self.cache[beta] = out
         self.order.append(beta)
@@ -537,6 +541,8 @@ def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol:
             raise ValueError(f"beta must be in [0, 1] or 'auto', got {beta!r}")
         engine.run(beta_v)
     z, E, iterations, energies = engine.run(beta_v)
+    if engine.objective:
+        info["objective"] = {"name": "E_S |M| / |f(M)|^2", "values": list(engine.objective)}
     if engine.failures:
         info["solver_recovered"] = engine.failures
         warnings.warn(f"a factorization of L_beta failed during the iteration "

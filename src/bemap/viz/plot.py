@@ -73,12 +73,28 @@ def plot_disk_maps(path: str | os.PathLike[str], maps: Sequence[DiskMap], *,
                          fontsize=10)
             fig.colorbar(pc, ax=ax, fraction=0.046, pad=0.04)
     ax = axes[2, 0]
-    for m in maps:
-        ax.plot(range(len(m.energies)), m.energies, "o-", label=f"{m.method} (beta={m.beta:.3f})")
+    driven = [k for k, m in enumerate(maps) if m.info.get("objective")]
+    for k, m in enumerate(maps):
+        if k in driven:  # its iteration minimised another energy: that one is plotted
+            continue
+        ax.plot(range(len(m.energies)), m.energies, "o-", color=f"C{k}",
+                label=f"{m.method} (beta={m.beta:.3f}): E_beta")
+    handles, labels = ax.get_legend_handles_labels()
+    if driven:
+        right = ax.twinx()
+        for k in driven:
+            m = maps[k]
+            obj = m.info["objective"]
+            (line,) = right.plot(range(len(obj["values"])), obj["values"], "s--",
+                                 color=f"C{k}", markersize=3,
+                                 label=f"{m.method}: {obj['name']} (right axis)")
+            handles.append(line)
+            labels.append(line.get_label())
+        right.set_ylabel("scale-free stretch energy (>= 1)")
     ax.set_xlabel("iteration")
     ax.set_ylabel("E_beta")
-    ax.set_title("balanced energy per iteration (Fig. 4.1)", fontsize=10)
-    ax.legend(fontsize=8)
+    ax.set_title("energy per iteration (Fig. 4.1)", fontsize=10)
+    ax.legend(handles, labels, fontsize=7)
     ax = axes[2, 1]
     searched = [m for m in maps if m.evaluations]
     if searched:
