@@ -460,3 +460,17 @@ def test_fuzz_the_face_manifest_and_batch_list_readers(tmp_path, value):
             read()
         except BemapError:
             pass
+
+
+def test_a_method_refuses_options_it_does_not_take(mesh_file, tmp_path, capsys):
+    from bemap.errors import MethodOptionError
+    from bemap.parameterization import method_options, parameterize_disk
+
+    with pytest.raises(MethodOptionError, match="conformal method takes no option beta"):
+        parameterize_disk(bumpy_cap(rings=5), "conformal", beta=0.3)
+    assert "beta" in method_options("balanced")
+    for cmd, out in (("param", "o.obj"), ("remesh", "o.ply")):
+        rc, _, err = _run([cmd, mesh_file, "-o", tmp_path / out, "-m", "conformal", "--beta",
+                           "0.3"], capsys)
+        assert rc == 2 and "takes no option beta" in err
+        assert not (tmp_path / out).exists()

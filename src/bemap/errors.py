@@ -19,6 +19,7 @@ __all__ = [
     "LandmarkError",
     "MeshError",
     "MeshIOError",
+    "MethodOptionError",
     "MultipleBoundariesError",
     "NonManifoldError",
     "NotADiskError",
@@ -139,6 +140,10 @@ class ConvergenceError(SolverError):
 
 class MeshIOError(BemapError, OSError):
     """Unknown format, unreadable or malformed file, or a failed write."""
+
+
+class MethodOptionError(BemapError, TypeError):
+    """An option that the chosen disk-map method does not take."""
 
 
 class ResourceLimitError(BemapError, ValueError):

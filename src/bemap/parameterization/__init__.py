@@ -4,6 +4,8 @@ from bemap.parameterization._registry import (
     METHODS,
     DiskMap,
     GEvaluation,
+    check_method_options,
+    method_options,
     parameterize_disk,
     register_method,
 )
@@ -22,10 +24,12 @@ __all__ = [
     "DiskMap",
     "GEvaluation",
     "balanced_disk_map",
+    "check_method_options",
     "conformal_disk_map",
     "count_folds",
     "equiareal_disk_map",
     "initial_disk_map",
+    "method_options",
     "parameterize_disk",
     "register_method",
 ]

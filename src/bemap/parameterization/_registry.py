@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -9,9 +10,11 @@ from typing import Any
 import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
+from bemap.errors import MethodOptionError
 from bemap.mesh.core import TriMesh
 
-__all__ = ["METHODS", "DiskMap", "GEvaluation", "parameterize_disk", "register_method"]
+__all__ = ["METHODS", "DiskMap", "GEvaluation", "check_method_options", "method_options",
+           "parameterize_disk", "register_method"]
 
 
 @dataclass(frozen=True)
@@ -88,6 +91,43 @@ def register_method(name: str) -> Callable[[DiskMethod], DiskMethod]:
     return decorator
 
 
+def method_options(method: str) -> tuple[str, ...]:
+    """The keyword options a registered method takes, in its signature's order.
+
+    Raises
+    ------
+    ValueError
+        If `method` is unknown (the message lists the valid ones).
+
+    Examples
+    --------
+    >>> "beta" in method_options("balanced"), "beta" in method_options("conformal")
+    (True, False)
+    """
+    try:
+        func = METHODS[method]
+    except KeyError:
+        raise ValueError(f"unknown method {method!r}; choose one of {sorted(METHODS)}") from None
+    params = inspect.signature(func).parameters.values()
+    return tuple(p.name for p in params if p.kind is inspect.Parameter.KEYWORD_ONLY)
+
+
+def check_method_options(method: str, options: dict[str, Any]) -> None:
+    """Refuse options that `method` does not take, naming the ones it does.
+
+    Raises
+    ------
+    MethodOptionError
+        For an option the method does not take (``bemap param -m conformal --beta 0.3``
+        would otherwise be silently beta = 0).
+    """
+    takes = method_options(method)
+    bad = sorted(set(options) - set(takes))
+    if bad:
+        raise MethodOptionError(f"the {method} method takes no option {', '.join(bad)}; it "
+                                f"takes: {', '.join(takes)}")
+
+
 def parameterize_disk(mesh: TriMesh, method: str = "balanced", **options: Any) -> DiskMap:
     """Dispatch to a registered method by name.
 
@@ -95,9 +135,8 @@ def parameterize_disk(mesh: TriMesh, method: str = "balanced", **options: Any) -
     ------
     ValueError
         If `method` is unknown (the message lists the valid ones).
+    MethodOptionError
+        If `options` holds one that the method does not take.
     """
-    try:
-        func = METHODS[method]
-    except KeyError:
-        raise ValueError(f"unknown method {method!r}; choose one of {sorted(METHODS)}") from None
-    return func(mesh, **options)
+    check_method_options(method, options)
+    return METHODS[method](mesh, **options)
