@@ -21,13 +21,17 @@ from typing import Any
 import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
-from bemap.applications.register import Landmarks, pull_back, register_landmarks
+from bemap.applications.register import (
+    Landmarks,
+    disk_map_passing_warnings,
+    pull_back,
+    register_landmarks,
+)
 from bemap.applications.remesh import remesh
 from bemap.errors import ResourceLimitError
 from bemap.io import atomic_path, write_mesh
 from bemap.mesh.core import TriMesh
 from bemap.parameterization._registry import DiskMap
-from bemap.parameterization.balanced import balanced_disk_map
 
 __all__ = ["Morph", "build_morph", "interpolate_frames", "render_mp4", "write_frames",
            "write_glb"]
@@ -97,11 +101,8 @@ def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
     T = np.arange(len(meshes), dtype=np.float64) if times is None else np.asarray(times, float)
     if T.shape != (len(meshes),) or (np.diff(T) <= 0).any():
         raise ValueError("times must be increasing, one per surface")
-    import warnings
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        g: DiskMap = balanced_disk_map(meshes[0])
+    g: DiskMap
+    g, _ = disk_map_passing_warnings(meshes[0], "reference surface")
     base = remesh(g, n_vertices=n_vertices)
     frames = [np.asarray(base.mesh.vertices)]
     infos = []

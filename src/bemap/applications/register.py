@@ -363,6 +363,23 @@ class _LeastSquares:
         return out
 
 
+def disk_map_passing_warnings(mesh: TriMesh, which: str, *, backend: str = "auto"
+                              ) -> tuple[DiskMap, list[str]]:
+    """`balanced_disk_map` whose warnings (beta at a bound, ill-conditioning, folds) are
+    passed on: re-issued with `which` named, and returned as lines for a report."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        m = balanced_disk_map(mesh, backend=backend)
+    notes = []
+    for w in caught:
+        text = f"the {which} disk map: {w.message}"
+        notes.append(text)
+        warnings.warn(text, w.category, stacklevel=3)
+    return m, notes
+
+
 def register_landmarks(source: TriMesh, target: TriMesh, landmarks: Landmarks, *,
                        f: DiskMap | None = None, g: DiskMap | None = None,
                        schedule: tuple[float, ...] = DEFAULT_SCHEDULE, tol: float = 1e-7,
@@ -404,17 +421,19 @@ def register_landmarks(source: TriMesh, target: TriMesh, landmarks: Landmarks, *
     >>> reg.info["folds"], reg.mesh.n_vertices == a.n_vertices
     (0, True)
     """
-    import warnings
 
     sb, tb = require_disk(source), require_disk(target)
     given = landmarks
     landmarks = _move_boundary_landmarks(landmarks, sb, tb)
     _check_landmarks(landmarks, source, target, sb, tb)
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        f = balanced_disk_map(source, backend=backend) if f is None else f
-        g = balanced_disk_map(target, backend=backend) if g is None else g
+    passed_on: list[str] = []
+    if f is None:
+        f, notes = disk_map_passing_warnings(source, "source", backend=backend)
+        passed_on += notes
+    if g is None:
+        g, notes = disk_map_passing_warnings(target, "target", backend=backend)
+        passed_on += notes
     fz, gz = to_complex(f.uv), to_complex(g.uv)
     if landmarks.boundary_source.size == 0 and landmarks.interior_source.size:
         # no boundary landmarks: first the best rotation of f onto g (a disk automorphism)
@@ -474,6 +493,7 @@ def register_landmarks(source: TriMesh, target: TriMesh, landmarks: Landmarks, *
     a0, a1 = face_areas(source.vertices, source.faces), face_areas(X, source.faces)
     logar = np.abs(np.log(np.maximum(a1 / a1.sum(), 1e-300) / (a0 / a0.sum())))
     info: dict[str, Any] = {
+        "warnings": passed_on,
         "lambdas": lambdas, "disk_residual": residual, "rejected_steps": rejected,
         "iterations": len(lambdas), "folds": int(folded_faces(source, to_uv(h)).size),
         "interior_residual_mean": float(res_i.mean()) if res_i.size else 0.0,
