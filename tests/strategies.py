@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import strategies as st
 
 from bemap.mesh import TriMesh
-from bemap.shapes import _triangulate, polar_disk_points
+from bemap.shapes import polar_disk_points, triangulate
 
 
 @st.composite
@@ -15,7 +15,7 @@ def disk_meshes(draw, min_rings: int = 3, max_rings: int = 6) -> TriMesh:
     rings = draw(st.integers(min_rings, max_rings))
     seed = draw(st.integers(0, 2**31 - 1))
     P = polar_disk_points(rings, jitter=0.3, rng=seed)
-    F = _triangulate(P)
+    F = triangulate(P)
     a, b, c = (draw(st.floats(-0.8, 0.8)) for _ in range(3))
     z = a * P[:, 0] ** 2 + b * P[:, 1] ** 2 + c * P[:, 0] * P[:, 1]
     return TriMesh(np.column_stack([P, z]), F)

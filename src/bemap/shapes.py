@@ -13,7 +13,8 @@ from scipy.spatial import Delaunay
 from bemap._typing import FloatArray
 from bemap.mesh.core import TriMesh
 
-__all__ = ["bumpy_cap", "hemisphere", "planar_disk", "polar_disk_points", "relief", "rough_disk"]
+__all__ = ["bumpy_cap", "hemisphere", "planar_disk", "polar_disk_points", "relief", "rough_disk",
+           "triangulate"]
 
 
 def polar_disk_points(rings: int, *, jitter: float = 0.0, rng: int | None = 0) -> FloatArray:
@@ -35,7 +36,14 @@ def polar_disk_points(rings: int, *, jitter: float = 0.0, rng: int | None = 0) -
     return P
 
 
-def _triangulate(P: FloatArray) -> np.ndarray:
+def triangulate(P: FloatArray) -> np.ndarray:
+    """(m, 3) Delaunay triangles of planar points `P` (k, 2), each counter-clockwise.
+
+    Examples
+    --------
+    >>> triangulate(np.array([[0., 0.], [1., 0.], [0., 1.]])).shape
+    (1, 3)
+    """
     F = Delaunay(P).simplices.astype(np.int64)
     a, b, c = P[F[:, 0]], P[F[:, 1]], P[F[:, 2]]
     cw = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]) < 0
@@ -52,13 +60,13 @@ def planar_disk(rings: int = 12, *, jitter: float = 0.0, rng: int | None = 0) ->
     61
     """
     P = polar_disk_points(rings, jitter=jitter, rng=rng)
-    return TriMesh(np.column_stack([P, np.zeros(len(P))]), _triangulate(P))
+    return TriMesh(np.column_stack([P, np.zeros(len(P))]), triangulate(P))
 
 
 def hemisphere(rings: int = 12, *, jitter: float = 0.0, rng: int | None = 0) -> TriMesh:
     """Upper unit hemisphere, vertices placed by the equal-area azimuthal projection."""
     P = polar_disk_points(rings, jitter=jitter, rng=rng)
-    F = _triangulate(P)
+    F = triangulate(P)
     r = np.linalg.norm(P, axis=1)
     # Lambert: planar radius r in [0, 1] -> polar angle phi with r = sqrt(2) sin(phi/2) scaled
     phi = 2.0 * np.arcsin(np.clip(r / np.sqrt(2.0), 0.0, 1.0))
@@ -77,7 +85,7 @@ def bumpy_cap(rings: int = 12, *, height: float = 0.6, jitter: float = 0.2,
     1
     """
     P = polar_disk_points(rings, jitter=jitter, rng=rng)
-    F = _triangulate(P)
+    F = triangulate(P)
     x, y = P[:, 0], P[:, 1]
     z = height * np.exp(-((x - 0.25) ** 2 + (y + 0.1) ** 2) / 0.08) + 0.2 * (1 - x * x - y * y)
     return TriMesh(np.column_stack([P, z]), F)
@@ -90,7 +98,7 @@ def relief(rings: int = 40, *, rng: int | None = 0) -> TriMesh:
     map has strong area distortion at the nose and a balanced map is worth having.
     """
     P = polar_disk_points(rings, jitter=0.25, rng=rng)
-    F = _triangulate(P)
+    F = triangulate(P)
     x, y = P[:, 0] * 0.8, P[:, 1]
 
     def g(cx: float, cy: float, sx: float, sy: float) -> FloatArray:
@@ -122,4 +130,4 @@ def rough_disk(rings: int = 8, *, roughness: float = 0.2, rng: int | None = 0) -
     """
     P = polar_disk_points(rings, jitter=0.45, rng=rng)
     z = roughness * np.random.default_rng(rng).normal(size=len(P))
-    return TriMesh(np.column_stack([P, z]), _triangulate(P))
+    return TriMesh(np.column_stack([P, z]), triangulate(P))

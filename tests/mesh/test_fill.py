@@ -69,14 +69,14 @@ def test_closed_mesh_is_refused(tetrahedron):
 
 def _disk_with_polygon_hole(k: int) -> TriMesh:
     """A planar disk (Delaunay) with a hole whose loop is the regular k-gon at radius 0.25."""
-    from bemap.shapes import _triangulate
+    from bemap.shapes import triangulate
 
     inner = 0.25 * np.exp(2j * np.pi * np.arange(k) / k)
     rings = [r * np.exp(2j * np.pi * (np.arange(m) + 0.5 * (i % 2)) / m)
              for i, (r, m) in enumerate([(0.45, 10), (0.7, 16), (1.0, 24)])]
     z = np.concatenate([inner, *rings])
     P = np.column_stack([z.real, z.imag])
-    F = _triangulate(P)
+    F = triangulate(P)
     centroid = np.abs(z[F].mean(axis=1))
     keep = centroid > 0.25 * np.cos(np.pi / k) * 0.99
     return remove_unreferenced(TriMesh(np.column_stack([P, np.zeros(len(P))]), F[keep])).mesh

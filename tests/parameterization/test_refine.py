@@ -21,7 +21,7 @@ from bemap.parameterization import (
 )
 from bemap.parameterization._refine import _LSCMInterior, conformal_correction, untangle
 from bemap.parameterization._system import DiskSystem, to_uv
-from bemap.shapes import _triangulate, bumpy_cap, hemisphere, planar_disk, polar_disk_points
+from bemap.shapes import bumpy_cap, hemisphere, planar_disk, polar_disk_points, triangulate
 from tests.conftest import shared_mesh
 
 
@@ -52,7 +52,7 @@ def deep_pit(depth: float, rings: int = 40) -> TriMesh:
     r = np.linalg.norm(P, axis=1)
     rr = r ** 2.5  # rings concentrated where the pit is
     Q = P * np.divide(rr, r, out=np.zeros_like(r), where=r > 0)[:, None]
-    return TriMesh(np.column_stack([Q, -depth * np.exp(-(rr / 0.05) ** 2)]), _triangulate(P))
+    return TriMesh(np.column_stack([Q, -depth * np.exp(-(rr / 0.05) ** 2)]), triangulate(P))
 
 
 # -- Beltrami coefficients ---------------------------------------------------------------

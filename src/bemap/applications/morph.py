@@ -31,7 +31,7 @@ from bemap.applications.remesh import remesh
 from bemap.errors import ResourceLimitError
 from bemap.io import atomic_path, write_mesh
 from bemap.mesh.core import TriMesh
-from bemap.parameterization._registry import DiskMap
+from bemap.parameterization import DiskMap
 
 __all__ = ["Morph", "build_morph", "interpolate_frames", "render_mp4", "write_frames",
            "write_glb"]

@@ -32,8 +32,7 @@ from bemap.mesh.core import TriMesh
 from bemap.metrics.distortion import folded_faces
 from bemap.operators.geometry import corner_angles, face_areas
 from bemap.operators.laplacian import assemble_laplacian, cotangent_weights
-from bemap.parameterization._registry import DiskMap
-from bemap.parameterization._system import DiskSystem, to_complex, to_uv
+from bemap.parameterization import DiskMap, DiskSystem, to_complex, to_uv
 from bemap.parameterization.balanced import balanced_disk_map
 from bemap.solvers.sparse import SPDPattern
 

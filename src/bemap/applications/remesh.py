@@ -18,7 +18,7 @@ from bemap.errors import InvalidMeshArrayError, MeshError
 from bemap.mesh.core import TriMesh
 from bemap.metrics.distortion import triangle_quality
 from bemap.operators.geometry import corner_angles, face_areas, flipped_faces
-from bemap.parameterization._registry import DiskMap
+from bemap.parameterization import DiskMap
 
 __all__ = ["Remesh", "disk_lattice", "locate_points", "remesh", "remesh_quality"]
 

@@ -19,8 +19,7 @@ from bemap.errors import MethodOptionError
 from bemap.io import read_mesh, write_map
 from bemap.mesh.core import TriMesh
 from bemap.metrics.distortion import distortion_summary
-from bemap.parameterization import METHODS, check_method_options
-from bemap.parameterization._registry import DiskMap, GEvaluation
+from bemap.parameterization import METHODS, DiskMap, GEvaluation, check_method_options
 from bemap.solvers.sparse import BACKENDS
 
 HELP = "disk map (balanced, conformal or equiareal) of a simply connected open mesh"

@@ -9,6 +9,7 @@ from bemap.parameterization._registry import (
     parameterize_disk,
     register_method,
 )
+from bemap.parameterization._system import DiskSystem, to_complex, to_uv
 from bemap.parameterization.balanced import (
     BetaAtBoundWarning,
     balanced_disk_map,
@@ -22,6 +23,7 @@ __all__ = [
     "METHODS",
     "BetaAtBoundWarning",
     "DiskMap",
+    "DiskSystem",
     "GEvaluation",
     "balanced_disk_map",
     "check_method_options",
@@ -32,4 +34,6 @@ __all__ = [
     "method_options",
     "parameterize_disk",
     "register_method",
+    "to_complex",
+    "to_uv",
 ]

@@ -11,7 +11,7 @@ import numpy as np
 from bemap.io import atomic_path
 from bemap.mesh.core import TriMesh
 from bemap.metrics.distortion import angle_distortion, area_ratios
-from bemap.parameterization._registry import DiskMap
+from bemap.parameterization import DiskMap
 
 __all__ = ["plot_disk_maps", "plot_registration", "plot_remesh_histograms"]
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
 from bemap.mesh.core import TriMesh
-from bemap.shapes import _triangulate, polar_disk_points
+from bemap.shapes import polar_disk_points, triangulate
 
 __all__ = ["ARTICULATION", "FEATURES", "FaceShape", "builtin_face_set", "face_surface",
            "head_surface"]
@@ -101,7 +101,7 @@ def face_surface(viseme: str = "neutral", *, rings: int = 36, rng: int = 0) -> F
     if viseme not in ARTICULATION:
         raise ValueError(f"unknown viseme {viseme!r}; choose one of {sorted(ARTICULATION)}")
     P = polar_disk_points(rings, jitter=0.3, rng=rng)
-    F = _triangulate(P)
+    F = triangulate(P)
     X = _articulate(P, ARTICULATION[viseme])
     return FaceShape(viseme, TriMesh(X, F), _distinct_nearest(P, FEATURES))
 
