@@ -140,3 +140,21 @@ def test_missing_output_folder_fails_before_any_work(tmp_path, cap_file, capsys)
     assert "does not exist" in capsys.readouterr().err
     assert main(["param", str(tmp_path), "-o", str(tmp_path / "x.obj")]) == 1
     assert "is a folder" in capsys.readouterr().err
+
+
+def test_shared_option_names_are_the_same_in_every_command():
+    """One solver option name, method choices from the registry, -o/--output everywhere."""
+    import argparse
+
+    from bemap.cli import SUBCOMMANDS
+    from bemap.parameterization import METHODS
+
+    for name, module in SUBCOMMANDS.items():
+        p = argparse.ArgumentParser()
+        module.add_args(p)
+        opts = {s: a for a in p._actions for s in a.option_strings}
+        if "--backend" in opts:
+            assert opts["--backend"].option_strings[0] == "--solver", name
+        if "--method" in opts:
+            assert sorted(opts["--method"].choices) == sorted(METHODS), name
+        assert "--output" in opts or name == "metrics", name

@@ -7,6 +7,7 @@ import re
 import sys
 
 from bemap.cli._common import UsageError, emit_json, float_arg, int_arg
+from bemap.parameterization import METHODS
 
 HELP = "run param, remesh or register over many meshes on a Dask cluster, resumably"
 
@@ -20,8 +21,7 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--template", help="register: the mesh every input is registered onto")
     p.add_argument("--landmarks", metavar="LM.json",
                    help="register: landmark sets keyed by file stem (format in the README)")
-    p.add_argument("--method", choices=("balanced", "conformal", "equiareal"),
-                   default="balanced")
+    p.add_argument("-m", "--method", choices=sorted(METHODS), default="balanced")
     p.add_argument("--vertices", type=int_arg("vertices"), default=None,
                    help="remesh: lattice vertices")
     p.add_argument("--fill-holes", action="store_true", help="fill holes before mapping")

@@ -17,6 +17,7 @@ from bemap.cli._common import (
     emit_json,
     float_arg,
     int_arg,
+    plural,
     size_arg,
 )
 from bemap.errors import MeshIOError
@@ -111,6 +112,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         emit_json(report)
     elif not args.quiet:
-        print(f"broadcast of {len(b.timeline.cues)} syllables: {len(b.frames)} frames "
+        print(f"broadcast of {plural(len(b.timeline.cues), 'syllable')}: "
+              f"{plural(len(b.frames), 'frame')} "
               f"({report['seconds_of_video']:.1f} s) -> {args.output}")
     return 0

@@ -129,7 +129,8 @@ def apply_repairs(mesh: TriMesh, args: argparse.Namespace, log: Progress
         info["filled_loops"] = [len(lp) for lp in filled.filled_loops]
         info["added_vertices"] = int(filled.added_vertices.size)
         info["added_faces"] = int(filled.added_faces.size)
-        log(f"filled {len(filled.filled_loops)} holes with {info['added_vertices']} vertices")
+        log(f"filled {plural(len(filled.filled_loops), 'hole')} with "
+            f"{plural(info['added_vertices'], 'vertex', 'vertices')}")
         mesh = filled.mesh
     elif args.outer_vertex is not None or args.keep_filled:
         raise UsageError("--outer-vertex and --keep-filled need --fill-holes")
@@ -152,6 +153,17 @@ class Progress:
         if self.on:
             print(f"[{time.perf_counter() - self.t0:7.2f}s] {message}", file=sys.stderr,
                   flush=True)
+
+
+def plural(n: int, word: str, many: str | None = None) -> str:
+    """``"1 syllable"``, ``"3 syllables"``.
+
+    Examples
+    --------
+    >>> plural(1, "syllable"), plural(2, "fold"), plural(0, "vertex", "vertices")
+    ('1 syllable', '2 folds', '0 vertices')
+    """
+    return f"{n} {word if n == 1 else (many or word + 's')}"
 
 
 def emit_json(obj: dict[str, Any]) -> None:

@@ -16,7 +16,7 @@ HELP = "run bemap on its own face-like relief surface (no data needed)"
 
 
 def add_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("-o", "--output-dir", default="bemap-demo",
+    p.add_argument("-o", "--output", "--output-dir", dest="output_dir", default="bemap-demo",
                    help="folder for the outputs (default: ./bemap-demo)")
     p.add_argument("--rings", type=int, default=60,
                    help="resolution of the generated surface (default 60: 21,961 vertices)")

@@ -41,7 +41,7 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
     p.add_argument("--plot", metavar="PNG",
                    help="PNG of conformal, balanced and equiareal maps with their distortion")
-    p.add_argument("--backend", "--solver", dest="backend", default="auto",
+    p.add_argument("--solver", "--backend", dest="backend", default="auto",
                    choices=("auto", *BACKENDS), help="sparse Cholesky backend")
     add_repair_args(p)
 

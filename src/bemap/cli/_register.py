@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from bemap.applications.register import read_landmarks, register_landmarks
-from bemap.cli._common import Progress, check_output_suffix, emit_json
+from bemap.cli._common import Progress, check_output_suffix, emit_json, plural
 from bemap.io import MESH_SUFFIXES, read_mesh, write_mesh
 from bemap.mesh.core import TriMesh
 from bemap.mesh.fill import fill_holes
@@ -44,7 +44,8 @@ def run(args: argparse.Namespace) -> int:
                         target_name=Path(args.target).stem)
     log(f"{lm.interior_source.size} interior and {lm.boundary_source.size} boundary landmarks")
     reg = register_landmarks(source, target, lm, backend=args.backend)
-    log(f"registered in {reg.info['iterations']} steps, {reg.info['folds']} folds")
+    log(f"registered in {plural(reg.info['iterations'], 'step')}, "
+        f"{plural(reg.info['folds'], 'fold')}")
     out_mesh = reg.mesh
     if args.fill_holes:  # the source's own vertices and faces, placed on the target
         out_mesh = TriMesh(reg.mesh.vertices[:n0], reg.mesh.faces[:m0])
