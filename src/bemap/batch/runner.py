@@ -126,9 +126,13 @@ def _names(inputs: list[Path]) -> list[str]:
     counts: dict[str, int] = {}
     for s in stems:
         counts[s] = counts.get(s, 0) + 1
-    return [s if counts[s] == 1 else
-            f"{s}-{hashlib.sha1(str(p.resolve()).encode()).hexdigest()[:8]}"
+    return [s if counts[s] == 1 else _hashed(s, str(p.resolve()))
             for s, p in zip(stems, inputs, strict=True)]
+
+
+def _hashed(name: str, key: str) -> str:
+    """`name` made unique by a hash of the input's resolved path `key`."""
+    return f"{name}-{hashlib.sha1(key.encode()).hexdigest()[:8]}"
 
 
 def load_results(manifest: str | os.PathLike[str]) -> dict[str, dict[str, Any]]:
@@ -260,7 +264,7 @@ def run_batch(inputs: Sequence[str | os.PathLike[str]], task: str,
     for f, name in zip(files, _names(files), strict=True):  # over inputs (cheap checks)
         key = str(f.resolve())
         if taken.get(name, key) != key:
-            name = f"{name}-{hashlib.sha1(key.encode()).hexdigest()[:8]}"
+            name = _hashed(name, key)
         try:
             sha = file_sha256(f)
         except OSError as exc:

@@ -12,11 +12,12 @@ from typing import Any
 
 import numpy as np
 
-from bemap.errors import MeshIOError
+from bemap.errors import MeshIOError, MethodOptionError
 from bemap.io import strict_json
 from bemap.mesh.core import TriMesh
 from bemap.mesh.fill import FilledMesh, fill_holes
 from bemap.mesh.repair import remove_ears, remove_unreferenced
+from bemap.parameterization import check_method_options
 
 
 def beta_arg(text: str) -> float | str:
@@ -93,6 +94,16 @@ def size_arg(text: str) -> tuple[int, int]:
         raise argparse.ArgumentTypeError(f"expected each side of the frame in [{lo}, {hi}] "
                                          f"pixels (the documented limit), got {text!r}")
     return w, h
+
+
+def check_beta_option(args: argparse.Namespace) -> None:
+    """``--beta VALUE`` only for the methods that take beta (a usage error otherwise)."""
+    if args.beta == "auto":
+        return
+    try:
+        check_method_options(args.method, {"beta": args.beta})
+    except MethodOptionError as exc:
+        raise UsageError(f"{exc} (drop --beta, or use -m balanced)") from None
 
 
 def add_repair_args(p: argparse.ArgumentParser) -> None:

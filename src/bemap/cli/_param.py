@@ -8,18 +8,17 @@ from typing import Any
 
 from bemap.cli._common import (
     Progress,
-    UsageError,
     add_repair_args,
     apply_repairs,
     beta_arg,
+    check_beta_option,
     check_output_suffix,
     emit_json,
 )
-from bemap.errors import MethodOptionError
 from bemap.io import read_mesh, write_map
 from bemap.mesh.core import TriMesh
 from bemap.metrics.distortion import distortion_summary
-from bemap.parameterization import METHODS, DiskMap, GEvaluation, check_method_options
+from bemap.parameterization import METHODS, DiskMap, GEvaluation
 from bemap.solvers.sparse import BACKENDS
 
 HELP = "disk map (balanced, conformal or equiareal) of a simply connected open mesh"
@@ -88,11 +87,7 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     log = Progress(args)
     check_output_suffix(args.output, OUTPUTS, inputs=(args.input,))
-    if args.beta != "auto":  # only the methods that take beta may be given one
-        try:
-            check_method_options(args.method, {"beta": args.beta})
-        except MethodOptionError as exc:
-            raise UsageError(f"{exc} (drop --beta, or use -m balanced)") from None
+    check_beta_option(args)
     if args.plot:
         check_output_suffix(args.plot, (".png",), inputs=(args.input, args.output))
     mesh = read_mesh(args.input)

@@ -12,13 +12,13 @@ from bemap.cli._common import (
     add_repair_args,
     apply_repairs,
     beta_arg,
+    check_beta_option,
     check_output_suffix,
     emit_json,
     int_arg,
 )
-from bemap.errors import MethodOptionError
 from bemap.io import MESH_SUFFIXES, read_mesh, write_mesh
-from bemap.parameterization import METHODS, check_method_options
+from bemap.parameterization import METHODS
 from bemap.solvers.sparse import BACKENDS
 
 HELP = "remesh a disk-like surface with near-equilateral triangles through its disk map"
@@ -45,11 +45,7 @@ def add_args(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     log = Progress(args)
     check_output_suffix(args.output, MESH_SUFFIXES, inputs=(args.input,))
-    if args.beta != "auto":  # only the methods that take beta may be given one
-        try:
-            check_method_options(args.method, {"beta": args.beta})
-        except MethodOptionError as exc:
-            raise UsageError(f"{exc} (drop --beta, or use -m balanced)") from None
+    check_beta_option(args)
     if args.report:
         check_output_suffix(args.report, (".png",), inputs=(args.input, args.output))
     if args.vertices is not None and args.vertices < 7:

@@ -41,7 +41,8 @@ from bemap.operators.geometry import (
 from bemap.parameterization._system import DiskSystem, to_uv
 from bemap.solvers.sparse import SPDPattern
 
-__all__ = ["conformal_correction", "map_measures", "optimise_conformal_boundary", "untangle"]
+__all__ = ["conformal_correction", "map_measures", "near_folds", "optimise_conformal_boundary",
+           "untangle"]
 
 
 def map_measures(mesh: TriMesh, z: np.ndarray) -> dict[str, float]:
@@ -131,7 +132,6 @@ class _LSCMInterior:
         E = mesh.edges
         pos = np.full(n, -1, dtype=np.int64)
         pos[system.I] = np.arange(system.I.size)
-        self.pos = pos
         F = mesh.faces
         H = mesh.halfedges
         self.h_edge = mesh.halfedge_edges
@@ -305,8 +305,7 @@ def _barrier_energy(P: np.ndarray, Rinv: np.ndarray, area: np.ndarray, theta: fl
 
 
 def _untangle_region(mesh: TriMesh, uv: np.ndarray, free: np.ndarray, theta: float,
-                     Rinv_all: np.ndarray, max_rounds: int = 40, local_scale: bool = False
-                     ) -> np.ndarray:
+                     Rinv_all: np.ndarray, max_rounds: int = 40) -> np.ndarray:
     """Move the `free` vertices of `uv` to remove folds; everything else is fixed.
 
     Projected Newton on the barrier energy (sparse Hessian, per-face PSD projection,
@@ -321,19 +320,10 @@ def _untangle_region(mesh: TriMesh, uv: np.ndarray, free: np.ndarray, theta: flo
     area3 = 0.5 * mesh.double_areas[faces]
     Pall = np.stack([uv[Ff[:, 1]] - uv[Ff[:, 0]], uv[Ff[:, 2]] - uv[Ff[:, 0]]], axis=-1)
     det_img = np.abs(Pall[:, 0, 0] * Pall[:, 1, 1] - Pall[:, 0, 1] * Pall[:, 1, 0])
-    # the map's own local scale (a conformal map's varies by orders of magnitude):
-    # each face's reference is scaled to the mean area ratio of its vertices' rings
+    # the references are scaled to the region's mean area ratio, so det J ~ 1 there
+    scale = float(det_img.sum() / (2.0 * area3.sum()))
     nv = mesh.n_vertices
-    num = np.bincount(Ff.ravel(), np.repeat(det_img, 3), nv)
-    den = np.bincount(Ff.ravel(), np.repeat(2.0 * area3, 3), nv)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        local = (num / den)[Ff].mean(axis=1)
-    med = float(np.median(det_img / (2.0 * area3)))
-    local = np.where(np.isfinite(local) & (local > 0), local, med)
-    local = np.clip(local, 1e-12 * med, None)
-    if not local_scale:
-        local = np.full(faces.size, float(det_img.sum() / (2.0 * area3.sum())))
-    R = Rinv_all[faces] / np.sqrt(local)[:, None, None]
+    R = Rinv_all[faces] / np.sqrt(scale)
     weight = area3 / area3.sum()
     idx = np.flatnonzero(free)
     where = np.full(nv, -1)
@@ -409,6 +399,18 @@ def _untangle_region(mesh: TriMesh, uv: np.ndarray, free: np.ndarray, theta: flo
     return X.copy()
 
 
+def near_folds(mesh: TriMesh, uv: np.ndarray, rings: int) -> np.ndarray:
+    """(n,) bool: the vertices of the folded faces of `uv` and those within `rings` rings
+    of them (grown one ring per pass, vectorised over the edges)."""
+    F, E = mesh.faces, mesh.edges
+    region = np.zeros(mesh.n_vertices, dtype=bool)
+    region[F[flipped_faces(uv, F)].ravel()] = True
+    for _ in range(rings):
+        hit = region[E[:, 0]] | region[E[:, 1]]
+        region[E[hit].ravel()] = True
+    return region
+
+
 def untangle(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, theta: float = 0.0,
              rings: int = 2, rounds: int = 2) -> tuple[np.ndarray, dict[str, Any]]:
     """Remove the folds of `z` by moving only vertices near them.
@@ -432,21 +434,15 @@ def untangle(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, theta: float = 
     info : dict
         ``moved_vertices``, ``rings``, ``rounds``, ``folds_after``.
     """
-    F, E = mesh.faces, mesh.edges
+    F = mesh.faces
     uv = to_uv(z)
     Rinv_all = _reference_inverse(mesh)
     info: dict[str, Any] = {}
     k = rings
     for r in range(rounds):
-        bad = flipped_faces(uv, F)
-        if bad.size == 0:
+        if flipped_faces(uv, F).size == 0:
             break
-        region = np.zeros(mesh.n_vertices, dtype=bool)
-        region[F[bad].ravel()] = True
-        for _ in range(k):
-            hit = region[E[:, 0]] | region[E[:, 1]]
-            region[E[hit].ravel()] = True
-        free = region & ~fixed
+        free = near_folds(mesh, uv, k) & ~fixed
         uv = _untangle_region(mesh, uv, free, theta, Rinv_all)
         info = {"moved_vertices": int(free.sum()), "rings": k, "rounds": r + 1}
         k *= 2

@@ -39,6 +39,7 @@ from bemap.operators.laplacian import balanced_weights
 from bemap.parameterization._refine import (
     conformal_correction,
     map_measures,
+    near_folds,
     optimise_conformal_boundary,
     untangle,
 )
@@ -104,6 +105,11 @@ def _dipole_rhs(mesh: TriMesh, face: int) -> FloatArray:
     return rhs
 
 
+def _loop_area(zb: np.ndarray) -> float:
+    """Signed area enclosed by the closed polygon `zb` (shoelace)."""
+    return 0.5 * float(np.sum((np.conj(zb) * np.roll(zb, -1)).imag))
+
+
 def _normalise_boundary(zb: np.ndarray) -> np.ndarray:
     """Centralise, then project each boundary point radially onto the unit circle."""
     zb = zb - zb.mean()
@@ -145,7 +151,7 @@ def _initial(mesh: TriMesh, system: DiskSystem, *, mass_centre: str,
     # the faces' signed areas sum to the area the boundary loop (in face orientation)
     # encloses (Green), so the loop's shoelace sum decides the orientation in O(b)
     zb = z[B]
-    if float(np.sum((np.conj(zb) * np.roll(zb, -1)).imag)) < 0:
+    if _loop_area(zb) < 0:
         z = np.conj(z)
     return z
 
@@ -341,8 +347,7 @@ class _Engine:
         s = self.sys
         sq = s.edge_sq(z)
         ws = s.stretch_weights(z, sq)
-        zb = z[s.B]
-        area = 0.5 * float(np.sum((np.conj(zb) * np.roll(zb, -1)).imag))
+        area = _loop_area(z[s.B])
         return ws, 0.5 * float(np.einsum("e,e->", ws, sq)) * self.surface_area / area ** 2
 
     def run(self, beta: float) -> tuple[np.ndarray, float, int, tuple[float, ...]]:
@@ -434,13 +439,8 @@ def _tutte_clamp(system: DiskSystem, z: np.ndarray, w: np.ndarray) -> tuple[np.n
     folds = count_folds(to_uv(z), F)
     rounds, clamped = 0, 0
     rings = 1
-    n = mesh.n_vertices
     while folds:
-        bad_v = np.zeros(n, dtype=bool)
-        bad_v[F[flipped_faces(to_uv(z), F)].ravel()] = True
-        for _ in range(rings):  # grow by one ring per pass (vectorised over edges)
-            hit = bad_v[E[:, 0]] | bad_v[E[:, 1]]
-            bad_v[E[hit].ravel()] = True
+        bad_v = near_folds(mesh, to_uv(z), rings)
         hit = bad_v[E[:, 0]] | bad_v[E[:, 1]]
         if rounds >= 6:
             hit[:] = True
@@ -515,6 +515,7 @@ def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol:
     t1 = time.perf_counter()
     engine = _Engine(system, f0, max_iter=max_iter, energy_rtol=energy_rtol,
                      ratio=refine and beta == 1.0, callback=callback)
+    near = max(_BOUND_TOL, 2.0 * xatol)  # fminbnd stops about xatol short of a bound
     info: dict[str, Any] = {"mode": "paper" if paper else "default",
                             "backend": system.backend, "ears": wc.ears.tolist()}
     if beta == "auto":
@@ -524,11 +525,10 @@ def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol:
             beta_v = float(res.x)
         else:
             beta_v, _ = maximise_scalar(lambda b: engine.run(b)[1], xatol=xatol)
-            near_v = max(_BOUND_TOL, 2.0 * xatol)
-            if beta_v < near_v or beta_v > 1.0 - near_v:
+            if beta_v < near or beta_v > 1.0 - near:
                 # g looks monotone: walk on towards the bound with fminbnd's tolerance,
                 # as --paper does (a few more evaluations, only in this case)
-                lo, hi = (0.0, 2.0 * near_v) if beta_v < 0.5 else (1.0 - 2.0 * near_v, 1.0)
+                lo, hi = (0.0, 2.0 * near) if beta_v < 0.5 else (1.0 - 2.0 * near, 1.0)
                 res = minimize_scalar(lambda b: -engine.run(float(b))[1], bounds=(lo, hi),
                                       method="bounded", options={"xatol": 1e-4})
                 if -float(res.fun) > engine.run(beta_v)[1]:
@@ -558,7 +558,6 @@ def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol:
         info["conformal_refinement"] = corr
         E = engine.weights(0.0, z)[1]
     t2 = time.perf_counter()
-    near = max(_BOUND_TOL, 2.0 * xatol)  # fminbnd stops about xatol short of a bound
     if beta == "auto" and (beta_v < near or beta_v > 1.0 - near):
         stops = [ev.iterations for ev in engine.evaluations()]
         info["beta_at_bound"] = True
