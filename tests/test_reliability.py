@@ -155,7 +155,7 @@ def test_a_fifo_is_not_reported_as_missing(tmp_path, capsys):
     ["morph", "A", "B", "--landmarks", "L", "-o", "D", "--vertices", "-5"],
     ["morph", "A", "B", "--landmarks", "L", "-o", "D", "--fps", "0"],
     ["morph", "A", "B", "--landmarks", "L", "-o", "D", "--frames", "10000000"],
-    ["morph", "A", "B", "--landmarks", "L", "-o", "D", "--frames", "2000", "--glb"],
+    ["morph", "A", "B", "--landmarks", "L", "-o", "D", "--frames", "2000", "--glb", "m.glb"],
     ["broadcast", "你好", "-o", "x.mp4", "--vertices", "3"],
     ["broadcast", "你好", "-o", "x.mp4", "--syllable-seconds", "nan"],
     ["broadcast", "你好", "-o", "x.mp4", "--syllable-seconds", "inf"],

@@ -110,7 +110,8 @@ def test_morph_cli(tmp_path, capsys):
     (tmp_path / "lm.json").write_text(json.dumps({"s0": {"centre": [0]}, "s1": {"centre": [0]}}))
     out = tmp_path / "out"
     assert main(["morph", *names, "--landmarks", str(tmp_path / "lm.json"), "-o", str(out),
-                 "--frames", "5", "--vertices", "300", "--glb", "--json"]) == 0
+                 "--frames", "5", "--vertices", "300", "--glb", str(out / "morph.glb"),
+                 "--json"]) == 0
     rep = json.loads(capsys.readouterr().out)
     assert rep["frames"] == 5 and rep["registrations"][0]["folds"] == 0
     assert len(list(out.glob("frame_*.ply"))) == 5 and (out / "morph.glb").is_file()

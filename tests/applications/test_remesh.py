@@ -82,10 +82,14 @@ def test_remesh_cli(tmp_path, capsys):
     path = tmp_path / "cap.ply"
     write_mesh(path, bumpy_cap(10))
     out, png = tmp_path / "re.obj", tmp_path / "hist.png"
-    assert main(["remesh", str(path), "-o", str(out), "--vertices", "400", "--report", str(png),
+    assert main(["remesh", str(path), "-o", str(out), "--vertices", "400", "--plot", str(png),
                  "--json"]) == 0
     rep = json.loads(capsys.readouterr().out)
-    assert {"raw", "conformal (beta 0)", "equiareal (beta 1)"} <= set(rep)
+    assert {"raw", "remesh", "compare", "method", "beta"} <= set(rep)
+    assert set(rep["compare"]) == {"conformal", "equiareal"} and rep["method"] == "balanced"
+    assert rep["compare"]["conformal"]["beta"] == 0.0 and rep["compare"]["equiareal"]["beta"] == 1
+    assert main(["remesh", str(path), "-o", str(out), "--vertices", "400", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["compare"] == {}  # the same keys every run
     assert png.read_bytes()[:4] == b"\x89PNG"
     assert 300 < read_mesh(out).n_vertices < 450
     assert main(["remesh", str(path), "-o", str(tmp_path / "x.txt")]) == 1

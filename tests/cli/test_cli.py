@@ -143,18 +143,33 @@ def test_missing_output_folder_fails_before_any_work(tmp_path, cap_file, capsys)
 
 
 def test_shared_option_names_are_the_same_in_every_command():
-    """One solver option name, method choices from the registry, -o/--output everywhere."""
+    """Shared options come from one family each (argparse parents), never redefined."""
     import argparse
 
-    from bemap.cli import SUBCOMMANDS
+    from bemap.cli import SUBCOMMANDS, build_parser
+    from bemap.cli._common import OPTION_FAMILIES
     from bemap.parameterization import METHODS
 
+    shared = {s: a for fam in OPTION_FAMILIES.values() for a in fam._actions
+              for s in a.option_strings if s not in ("-h", "--help")}
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
     for name, module in SUBCOMMANDS.items():
-        p = argparse.ArgumentParser()
-        module.add_args(p)
-        opts = {s: a for a in p._actions for s in a.option_strings}
+        own = argparse.ArgumentParser()
+        module.add_args(own)
+        redefined = {s for a in own._actions for s in a.option_strings} & set(shared)
+        assert not redefined, (name, redefined)  # a command defines no shared option itself
+        opts = {s: a for a in sub.choices[name]._actions for s in a.option_strings}
+        for s, action in opts.items():
+            if s in shared:
+                assert action is shared[s], (name, s)  # the one family's action object
         if "--backend" in opts:
             assert opts["--backend"].option_strings[0] == "--solver", name
         if "--method" in opts:
             assert sorted(opts["--method"].choices) == sorted(METHODS), name
+        if "--plot" in opts:
+            assert module.PLOT, name  # the help says what the picture shows
         assert "--output" in opts or name == "metrics", name
+    # --json on every command that reports, --glb the same kind (a path) wherever it is
+    with_json = {n for n in SUBCOMMANDS if "json" in SUBCOMMANDS[n].OPTIONS}
+    assert with_json == set(SUBCOMMANDS) - {"demo"}
+    assert OPTION_FAMILIES["glb"]._actions[0].metavar == "OUT.glb"

@@ -495,7 +495,7 @@ def _region_from_faces(head: TriMesh, faces: IndexArray, margin: float | None) -
                             "own seam (a face region holds only small holes: eyes, mouth); give "
                             "a smaller margin or another region")
     filled = fill_holes(S, outer_vertex=int(cut[0][0])) if len(loops) > 1 else \
-        FilledMesh(S, cut[0], [], S.n_vertices, S.n_faces)
+        FilledMesh.unfilled(S, cut[0])
     try:
         require_disk(filled.mesh)
     except TopologyError as exc:

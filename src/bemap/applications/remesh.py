@@ -39,8 +39,8 @@ class Remesh:
         Its barycentric coordinates in that face.
     method : str
         The disk map's method.
-    beta : float
-        The disk map's beta.
+    beta : float or None
+        The disk map's beta (None for a method that has none).
     """
 
     mesh: TriMesh
@@ -48,7 +48,7 @@ class Remesh:
     source_faces: IndexArray
     barycentric: FloatArray
     method: str
-    beta: float
+    beta: float | None
 
 
 def disk_lattice(n_vertices: int) -> tuple[FloatArray, IndexArray]:

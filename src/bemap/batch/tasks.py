@@ -112,9 +112,9 @@ def _param(spec: TaskSpec, mesh, out: Path) -> tuple[list[Path], dict[str, Any]]
     from bemap.io import write_map
     from bemap.metrics.distortion import distortion_summary
 
-    target, _ = _prepared(spec, mesh)
-    r = _disk_map(spec, target)
-    uv = r.uv[: mesh.n_vertices]   # the input's own vertices (hole patches come after them)
+    filled = _prepared(spec, mesh)
+    r = _disk_map(spec, mesh if filled is None else filled.mesh)
+    uv = filled.trim(r.uv) if filled is not None else r.uv  # the input's own vertices
     summary = distortion_summary(mesh, uv)
     path = _inside(out, f"{spec.name}.obj")
     write_map(path, mesh, uv)
@@ -125,24 +125,26 @@ def _disk_map(spec: TaskSpec, mesh):
     from bemap.parameterization import parameterize_disk
 
     method = spec.options.get("method", "balanced")
-    opts = {"beta": spec.options["beta"]} if method == "balanced" and "beta" in spec.options \
-        else {}
+    # the method options the batch carries; parameterize_disk refuses one the method lacks
+    opts = {k: spec.options[k] for k in ("beta", "paper", "backend") if k in spec.options}
     return parameterize_disk(mesh, method, **opts)
 
 
 def _prepared(spec: TaskSpec, mesh):
+    """The hole filling (a FilledMesh) when the batch fills holes, else None."""
     if not spec.options.get("fill_holes"):
-        return mesh, False
+        return None
     from bemap.mesh.fill import fill_holes
 
-    return fill_holes(mesh).mesh, True
+    return fill_holes(mesh)
 
 
 def _remesh(spec: TaskSpec, mesh, out: Path) -> tuple[list[Path], dict[str, Any]]:
     from bemap.applications.remesh import remesh, remesh_quality
     from bemap.io import write_mesh
 
-    target, _ = _prepared(spec, mesh)
+    filled = _prepared(spec, mesh)
+    target = mesh if filled is None else filled.mesh
     r = remesh(_disk_map(spec, target), n_vertices=spec.options.get("vertices"))
     path = _inside(out, f"{spec.name}_remesh.ply")
     write_mesh(path, r.mesh)
@@ -171,12 +173,14 @@ def _register(spec: TaskSpec, mesh, out: Path) -> tuple[list[Path], dict[str, An
     from bemap.mesh.core import TriMesh
 
     template = Path(spec.options["template"])
-    source, filled = _prepared(spec, mesh)
-    target, g = _template(str(template), file_sha256(template), filled)
+    filled = _prepared(spec, mesh)
+    source = mesh if filled is None else filled.mesh
+    target, g = _template(str(template), file_sha256(template), filled is not None)
     lm = read_landmarks(spec.options["landmarks"], source, target,
                         source_name=Path(spec.input).stem, target_name=template.stem)
     reg = register_landmarks(source, target, lm, g=g)
-    moved = TriMesh(reg.mesh.vertices[: mesh.n_vertices], reg.mesh.faces[: mesh.n_faces])
+    moved = reg.mesh if filled is None else \
+        TriMesh(filled.trim(reg.mesh.vertices), filled.original_mesh.faces)
     path = _inside(out, f"{spec.name}_on_{safe_name(template)}.ply")
     write_mesh(path, moved)
     keep = ("folds", "iterations", "interior_residual_max", "interior_residual_mean",

@@ -14,10 +14,10 @@ import warnings
 from typing import NoReturn
 
 from bemap.cli import _batch, _broadcast, _demo, _fuse, _metrics, _morph, _param, _register, _remesh
-from bemap.cli._common import UsageError
+from bemap.cli._common import OPTION_FAMILIES, UsageError
 from bemap.errors import BemapError
 
-__all__ = ["describe_failure", "main"]
+__all__ = ["build_parser", "describe_failure", "main"]
 
 SUBCOMMANDS = {"param": _param, "metrics": _metrics, "remesh": _remesh,
                "register": _register, "morph": _morph, "broadcast": _broadcast, "fuse": _fuse,
@@ -31,8 +31,8 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: usage error: {message} (see {self.prog} --help)\n")
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the command line with `argv` (default ``sys.argv[1:]``); return the exit code."""
+def build_parser() -> argparse.ArgumentParser:
+    """The ``bemap`` parser: every subcommand with the shared option families it names."""
     from bemap import __version__
 
     parser = _Parser(
@@ -42,12 +42,18 @@ def main(argv: list[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
                                 parser_class=_Parser)
     for name, module in SUBCOMMANDS.items():
-        p = sub.add_parser(name, help=module.HELP, description=module.HELP)
-        p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
-                       help="show tracebacks on errors")
-        p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+        families = ("common", *module.OPTIONS)
+        epilog = f"--plot PNG draws {module.PLOT}." if "plot" in families else None
+        p = sub.add_parser(name, help=module.HELP, description=module.HELP, epilog=epilog,
+                           parents=[OPTION_FAMILIES[f] for f in families])  # type: ignore[misc]
         module.add_args(p)
         p.set_defaults(run=module.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line with `argv` (default ``sys.argv[1:]``); return the exit code."""
+    parser = build_parser()
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: 2 on usage errors, 0 on --help

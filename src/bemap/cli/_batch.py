@@ -6,10 +6,13 @@ import argparse
 import re
 import sys
 
-from bemap.cli._common import UsageError, emit_json, float_arg, int_arg
-from bemap.parameterization import METHODS
+from bemap.cli._common import UsageError, check_beta_option, emit_json, float_arg, int_arg
 
 HELP = "run param, remesh or register over many meshes on a Dask cluster, resumably"
+
+
+OPTIONS = ("method", "solver", "json", "fill")
+PLOT = ""
 
 
 def add_args(p: argparse.ArgumentParser) -> None:
@@ -21,10 +24,8 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--template", help="register: the mesh every input is registered onto")
     p.add_argument("--landmarks", metavar="LM.json",
                    help="register: landmark sets keyed by file stem (format in the README)")
-    p.add_argument("-m", "--method", choices=sorted(METHODS), default="balanced")
     p.add_argument("--vertices", type=int_arg("vertices"), default=None,
                    help="remesh: lattice vertices")
-    p.add_argument("--fill-holes", action="store_true", help="fill holes before mapping")
     p.add_argument("--workers", type=int_arg("workers"), default=2,
                    help="worker processes of the local cluster (default 2)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
@@ -42,7 +43,6 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dashboard", nargs="?", const="127.0.0.1:8787", default=None,
                    metavar="ADDR", help="serve the local cluster's dashboard (default address "
                    "127.0.0.1:8787; none unless asked)")
-    p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
 
 
 class _Bar:
@@ -84,7 +84,14 @@ def run(args: argparse.Namespace) -> int:
     if not 0 < limit <= 2**50:
         raise UsageError(f"--memory-limit must be positive and at most 1 PiB, got "
                          f"{args.memory_limit!r}")
+    check_beta_option(args)
     options = {"method": args.method}
+    if args.beta != "auto":
+        options["beta"] = args.beta
+    if args.paper:
+        options["paper"] = True
+    if args.backend != "auto":
+        options["backend"] = args.backend
     if args.vertices is not None:
         options["vertices"] = args.vertices
     if args.fill_holes:

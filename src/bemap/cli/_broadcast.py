@@ -25,6 +25,10 @@ from bemap.errors import MeshIOError
 HELP = "Chinese text to a talking-face video (Zhuyin, registered mouth shapes, pchip morph)"
 
 
+OPTIONS = ("json", "glb")
+PLOT = ""
+
+
 def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("text", nargs="?", help="the Chinese text ('-' or nothing: standard input)")
     p.add_argument("--text-file", metavar="FILE", help="read the text from a UTF-8 file")
@@ -39,7 +43,6 @@ def add_args(p: argparse.ArgumentParser) -> None:
                    help="vertices of the face mesh")
     p.add_argument("--faces", metavar="DIR", help="a scanned face set: a folder with faces.json, "
                    "or the manifest itself (format in the README)")
-    p.add_argument("--glb", metavar="OUT.glb", help="also write the animation as glTF")
     p.add_argument("--no-srt", action="store_true", help="no subtitle file")
     p.add_argument("--audio", action="store_true",
                    help="speak the text with espeak-ng's Mandarin voice and mux it in (silent, "
@@ -49,7 +52,6 @@ def add_args(p: argparse.ArgumentParser) -> None:
                         "head, which pairs with the built-in face set")
     p.add_argument("--head-landmarks", metavar="A.json",
                    help="the head's landmarks, in the order of the face set's (FILE or FILE#key)")
-    p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
 
 
 def _text(args: argparse.Namespace) -> str:

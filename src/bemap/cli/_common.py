@@ -17,7 +17,14 @@ from bemap.io import strict_json
 from bemap.mesh.core import TriMesh
 from bemap.mesh.fill import FilledMesh, fill_holes
 from bemap.mesh.repair import remove_ears, remove_unreferenced
-from bemap.parameterization import check_method_options
+from bemap.parameterization import (
+    METHODS,
+    DiskMap,
+    GEvaluation,
+    check_method_options,
+    method_options,
+)
+from bemap.solvers.sparse import BACKENDS
 
 
 def beta_arg(text: str) -> float | str:
@@ -106,18 +113,79 @@ def check_beta_option(args: argparse.Namespace) -> None:
         raise UsageError(f"{exc} (drop --beta, or use -m balanced)") from None
 
 
-def add_repair_args(p: argparse.ArgumentParser) -> None:
+def method_call_options(args: argparse.Namespace, log: Progress | None = None
+                        ) -> dict[str, Any]:
+    """The keyword options for ``METHODS[args.method]`` from the shared method options.
+
+    Every method takes ``backend`` and ``paper``; ``--beta`` goes to a method that
+    takes ``beta`` (any other method refuses it: a usage error), and a progress
+    callback to a method that takes ``callback``.
+    """
+    check_beta_option(args)
+    takes = method_options(args.method)
+    opts: dict[str, Any] = {"backend": args.backend, "paper": getattr(args, "paper", False)}
+    if "beta" in takes:
+        opts["beta"] = args.beta
+    if log is not None and "callback" in takes:
+        def progress(ev: GEvaluation) -> None:
+            log(f"g(beta = {ev.beta:.4f}) = {ev.energy:.6g} after {ev.iterations} iterations")
+        opts["callback"] = progress
+    return opts
+
+
+def describe_map(result: DiskMap) -> str:
+    """``balanced map, beta = 0.4215, E_beta = 3.21`` (BEM numbers where the method has them)."""
+    if result.bem is None:
+        return f"{result.method} map"
+    return (f"{result.method} map, beta = {result.bem.beta:.4f}, "
+            f"E_beta = {result.bem.energy:.6g}")
+
+
+def _parent() -> argparse.ArgumentParser:
+    return argparse.ArgumentParser(add_help=False)
+
+
+def _option_families() -> dict[str, argparse.ArgumentParser]:
+    """The option families shared by the subcommands, each built once (argparse parents)."""
+    out = {}
+    out["common"] = p = _parent()
+    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                   help="show tracebacks on errors")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    out["json"] = p = _parent()
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON report on stdout (the same keys every run)")
+    out["solver"] = p = _parent()
+    p.add_argument("--solver", "--backend", dest="backend", default="auto",
+                   choices=("auto", *BACKENDS),
+                   help="sparse Cholesky backend (default: the fastest installed)")
+    out["method"] = p = _parent()
+    p.add_argument("-m", "--method", default="balanced", choices=sorted(METHODS),
+                   help="the disk map (default: balanced)")
+    p.add_argument("--beta", type=beta_arg, default="auto",
+                   help="balanced only: the balancing coefficient in [0, 1], or 'auto' "
+                        "(beta*, the default)")
+    p.add_argument("--paper", action="store_true",
+                   help="the published algorithm exactly (no refinement, no fold repair)")
+    out["plot"] = p = _parent()
+    p.add_argument("--plot", metavar="PNG", help="also draw a picture (what it shows: below)")
+    out["glb"] = p = _parent()
+    p.add_argument("--glb", metavar="OUT.glb",
+                   help="also write the animation as glTF (morph targets, one per frame)")
+    out["fill"] = p = _parent()
     p.add_argument("--fill-holes", action="store_true",
-                   help="close every boundary loop but the outer one with faired patches")
+                   help="close every boundary loop but the longest with faired patches first; "
+                        "outputs keep the input's own vertices and faces")
+    out["repair"] = p = _parent()
     p.add_argument("--outer-vertex", type=int, metavar="V",
                    help="with --fill-holes: keep the loop through vertex V (default: longest)")
     p.add_argument("--keep-filled", action="store_true",
-                   help="with --fill-holes: write the patches too (default: the input's "
-                        "vertices and faces only)")
+                   help="with --fill-holes: write the patches too")
     p.add_argument("--remove-unreferenced", action="store_true",
                    help="drop vertices that belong to no face (else they are an error)")
     p.add_argument("--remove-ears", action="store_true",
                    help="drop leaf faces whose tip vertex has no interior neighbour")
+    return out
 
 
 def apply_repairs(mesh: TriMesh, args: argparse.Namespace, log: Progress
@@ -125,25 +193,25 @@ def apply_repairs(mesh: TriMesh, args: argparse.Namespace, log: Progress
     """Run the repairs the user asked for; return the mesh, a report and the hole filling."""
     info: dict[str, Any] = {}
     filled = None
-    if args.remove_unreferenced:
+    if getattr(args, "remove_unreferenced", False):
         r = remove_unreferenced(mesh)
         info["removed_unreferenced"] = mesh.n_vertices - r.mesh.n_vertices
         log(f"removed {info['removed_unreferenced']} unreferenced vertices")
         mesh = r.mesh
-    if args.remove_ears:
+    if getattr(args, "remove_ears", False):
         r = remove_ears(mesh)
         info["removed_ear_faces"] = mesh.n_faces - r.mesh.n_faces
         log(f"removed {info['removed_ear_faces']} ear faces")
         mesh = r.mesh
     if args.fill_holes:
-        filled = fill_holes(mesh, outer_vertex=args.outer_vertex)
+        filled = fill_holes(mesh, outer_vertex=getattr(args, "outer_vertex", None))
         info["filled_loops"] = [len(lp) for lp in filled.filled_loops]
         info["added_vertices"] = int(filled.added_vertices.size)
         info["added_faces"] = int(filled.added_faces.size)
         log(f"filled {plural(len(filled.filled_loops), 'hole')} with "
             f"{plural(info['added_vertices'], 'vertex', 'vertices')}")
         mesh = filled.mesh
-    elif args.outer_vertex is not None or args.keep_filled:
+    elif getattr(args, "outer_vertex", None) is not None or getattr(args, "keep_filled", False):
         raise UsageError("--outer-vertex and --keep-filled need --fill-holes")
     return mesh, info, filled
 
@@ -211,3 +279,7 @@ def _same_file(a: Path, b: Path) -> bool:
         return a.exists() and b.exists() and a.samefile(b)
     except OSError:
         return a.resolve() == b.resolve()
+
+
+#: the shared option families; a subcommand lists the ones it takes in its ``OPTIONS``
+OPTION_FAMILIES = _option_families()

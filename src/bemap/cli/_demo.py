@@ -15,6 +15,10 @@ from bemap.shapes import relief
 HELP = "run bemap on its own face-like relief surface (no data needed)"
 
 
+OPTIONS = ()
+PLOT = ""
+
+
 def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", "--output-dir", dest="output_dir", default="bemap-demo",
                    help="folder for the outputs (default: ./bemap-demo)")

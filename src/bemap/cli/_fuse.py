@@ -18,9 +18,13 @@ from bemap.cli._common import (
 from bemap.errors import MeshIOError
 from bemap.io import MESH_SUFFIXES, read_mesh, write_mesh
 from bemap.mesh.core import TriMesh
-from bemap.solvers.sparse import BACKENDS
 
 HELP = "fuse a scanned face into a head model (alignment, deformation, registration, blend)"
+
+
+OPTIONS = ("solver", "json", "plot", "fill")
+PLOT = ("the head before and after the fusion, seen from the face, and the blending weight w "
+        "on the face region")
 
 
 def add_args(p: argparse.ArgumentParser) -> None:
@@ -41,12 +45,6 @@ def add_args(p: argparse.ArgumentParser) -> None:
                    help="lambda^2 of (5.4) (default 0.03)")
     p.add_argument("--iterations", type=int_arg("iterations"), default=30,
                    help="steps of (5.4) at most")
-    p.add_argument("--fill-holes", action="store_true",
-                   help="fill the face's holes (eyes, mouth) first, for a face that is not a disk")
-    p.add_argument("--plot", metavar="PNG", help="before / after renders and the weight w on S")
-    p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
-    p.add_argument("--solver", "--backend", dest="backend", default="auto",
-                   choices=("auto", *BACKENDS))
 
 
 def _region(path: str, head: TriMesh, stem: str) -> np.ndarray:

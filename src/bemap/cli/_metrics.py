@@ -12,11 +12,14 @@ from bemap.metrics.distortion import distortion_summary
 HELP = "angle / area distortion, folds and quality of a map (.npy, .csv, .obj vt, .ply u,v)"
 
 
+OPTIONS = ("json",)
+PLOT = ""
+
+
 def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("mesh", help="the surface mesh")
     p.add_argument("--uv", required=True,
                    help="the map: .npy / .csv (n, 2), or an .obj with vt or a .ply with u, v")
-    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -15,10 +15,22 @@ from bemap.applications.morph import (
     write_glb,
 )
 from bemap.applications.register import read_landmarks
-from bemap.cli._common import GLB_MAX_FRAMES, Progress, UsageError, emit_json, int_arg, size_arg
+from bemap.cli._common import (
+    GLB_MAX_FRAMES,
+    Progress,
+    UsageError,
+    check_output_suffix,
+    emit_json,
+    int_arg,
+    size_arg,
+)
 from bemap.io import read_mesh
 
 HELP = "morph through surfaces registered by landmarks (linear for 2, pchip for 3 or more)"
+
+
+OPTIONS = ("json", "glb")
+PLOT = ""
 
 
 def add_args(p: argparse.ArgumentParser) -> None:
@@ -33,12 +45,10 @@ def add_args(p: argparse.ArgumentParser) -> None:
                    help="vertices of the common remesh (default: the first surface's)")
     p.add_argument("--format", choices=("ply", "obj"), default="ply", help="frame files")
     p.add_argument("--no-frames", action="store_true", help="skip the per-frame mesh files")
-    p.add_argument("--glb", action="store_true", help="also write morph.glb (morph targets)")
     p.add_argument("--mp4", action="store_true", help="also render morph.mp4 off screen")
     p.add_argument("--fps", type=int_arg("fps"), default=25)
     p.add_argument("--size", type=size_arg, default=(640, 480),
                    help="video size WxH (default 640x480)")
-    p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -52,6 +62,12 @@ def run(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise UsageError(f"-o {out} is an existing file; morph writes a folder of frames: "
                          "name a folder (it is created if missing)")
+    if args.glb:
+        glb = Path(args.glb)
+        if glb.parent.resolve() != out.resolve():  # the output folder is created below
+            check_output_suffix(args.glb, (".glb",), inputs=tuple(args.meshes))
+        elif glb.suffix.lower() != ".glb":
+            check_output_suffix(args.glb, (".glb",))
     w, h = args.size
     meshes = [read_mesh(p) for p in args.meshes]
     stems = [Path(p).stem for p in args.meshes]
@@ -66,8 +82,8 @@ def run(args: argparse.Namespace) -> int:
         written += [str(p) for p in write_frames(out, morph.faces, frames,
                                                  suffix=f".{args.format}")]
     if args.glb:
-        write_glb(out / "morph.glb", morph.faces, frames, np.arange(len(t)) / args.fps)
-        written.append(str(out / "morph.glb"))
+        write_glb(args.glb, morph.faces, frames, np.arange(len(t)) / args.fps)
+        written.append(str(args.glb))
     if args.mp4:
         render_mp4(out / "morph.mp4", morph.faces, frames, fps=args.fps, size=(w, h),
                    progress=lambda i, n: log(f"rendered frame {i}/{n}") if i % 10 == 0 or i == n

@@ -10,9 +10,13 @@ from bemap.cli._common import Progress, check_output_suffix, emit_json, plural
 from bemap.io import MESH_SUFFIXES, read_mesh, write_mesh
 from bemap.mesh.core import TriMesh
 from bemap.mesh.fill import fill_holes
-from bemap.solvers.sparse import BACKENDS
 
 HELP = "register a source surface onto a target through their disk maps and landmarks"
+
+
+OPTIONS = ("solver", "json", "plot", "fill")
+PLOT = ("the two disk maps with the landmarks before and after the registration (the paper's "
+        "Fig. 5.3)")
 
 
 def add_args(p: argparse.ArgumentParser) -> None:
@@ -22,13 +26,6 @@ def add_args(p: argparse.ArgumentParser) -> None:
                    help="corresponding landmarks (format in the README)")
     p.add_argument("-o", "--output", required=True,
                    help="the source's connectivity placed on the target (.obj .ply .off .stl)")
-    p.add_argument("--plot", metavar="PNG", help="the disk registration as in the paper's Fig. 5.3")
-    p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
-    p.add_argument("--solver", "--backend", dest="backend", default="auto",
-                   choices=("auto", *BACKENDS))
-    p.add_argument("--fill-holes", action="store_true",
-                   help="fill the holes of both surfaces first (the output keeps the source's "
-                        "own vertices and faces)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -37,9 +34,10 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         check_output_suffix(args.plot, (".png",), inputs=(args.source, args.target, args.output))
     source, target = read_mesh(args.source), read_mesh(args.target)
-    n0, m0 = source.n_vertices, source.n_faces
+    filled = None
     if args.fill_holes:
-        source, target = fill_holes(source).mesh, fill_holes(target).mesh
+        filled = fill_holes(source)
+        source, target = filled.mesh, fill_holes(target).mesh
     lm = read_landmarks(args.landmarks, source, target, source_name=Path(args.source).stem,
                         target_name=Path(args.target).stem)
     log(f"{lm.interior_source.size} interior and {lm.boundary_source.size} boundary landmarks")
@@ -47,8 +45,8 @@ def run(args: argparse.Namespace) -> int:
     log(f"registered in {plural(reg.info['iterations'], 'step')}, "
         f"{plural(reg.info['folds'], 'fold')}")
     out_mesh = reg.mesh
-    if args.fill_holes:  # the source's own vertices and faces, placed on the target
-        out_mesh = TriMesh(reg.mesh.vertices[:n0], reg.mesh.faces[:m0])
+    if filled is not None:  # the source's own vertices and faces, placed on the target
+        out_mesh = TriMesh(filled.trim(reg.mesh.vertices), filled.original_mesh.faces)
     if args.plot:  # first: a failed picture leaves no output behind
         from bemap.viz import plot_registration
 

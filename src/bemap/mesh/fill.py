@@ -54,6 +54,40 @@ class FilledMesh:
     def added_faces(self) -> IndexArray:
         return np.arange(self.n_original_faces, self.mesh.n_faces, dtype=np.int64)
 
+    @property
+    def original_mesh(self) -> TriMesh:
+        """The input's own vertices and faces (the patches dropped)."""
+        return TriMesh(self.mesh.vertices[: self.n_original_vertices],
+                       self.mesh.faces[: self.n_original_faces])
+
+    def trim(self, per_vertex: np.ndarray) -> np.ndarray:
+        """The rows of a per-vertex array of the filled mesh that belong to the input.
+
+        Parameters
+        ----------
+        per_vertex : (n_filled, ...) array
+            Values on the filled mesh's vertices (a map's uv, registered positions).
+
+        Returns
+        -------
+        (n_original_vertices, ...) array
+
+        Raises
+        ------
+        ValueError
+            If `per_vertex` does not have one row per vertex of the filled mesh.
+        """
+        a = np.asarray(per_vertex)
+        if a.shape[:1] != (self.mesh.n_vertices,):
+            raise ValueError(f"expected one row per filled vertex ({self.mesh.n_vertices}), "
+                             f"got shape {a.shape}")
+        return a[: self.n_original_vertices]
+
+    @classmethod
+    def unfilled(cls, mesh: TriMesh, outer_loop: IndexArray) -> FilledMesh:
+        """A mesh with nothing to fill (one loop): the same interface, no patches."""
+        return cls(mesh, np.asarray(outer_loop), [], mesh.n_vertices, mesh.n_faces)
+
 
 def loop_lengths(vertices: FloatArray, loops: list[IndexArray]) -> FloatArray:
     """(k,) 3D length of each closed loop."""

@@ -1,7 +1,9 @@
 """Disk parameterizations: conformal, equiareal and balanced (BEM)."""
 
 from bemap.parameterization._registry import (
+    COMMON_OPTIONS,
     METHODS,
+    BEMReport,
     DiskMap,
     GEvaluation,
     check_method_options,
@@ -20,7 +22,9 @@ from bemap.parameterization.balanced import (
 )
 
 __all__ = [
+    "COMMON_OPTIONS",
     "METHODS",
+    "BEMReport",
     "BetaAtBoundWarning",
     "DiskMap",
     "DiskSystem",

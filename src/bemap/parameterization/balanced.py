@@ -43,7 +43,7 @@ from bemap.parameterization._refine import (
     optimise_conformal_boundary,
     untangle,
 )
-from bemap.parameterization._registry import DiskMap, GEvaluation, register_method
+from bemap.parameterization._registry import BEMReport, DiskMap, GEvaluation, register_method
 from bemap.parameterization._system import DiskSystem, to_uv
 
 __all__ = [
@@ -588,9 +588,9 @@ def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol:
     t3 = time.perf_counter()
     info["factorizations"] = system.factorizations
     info["folds"] = folds
-    return DiskMap(mesh=mesh, uv=to_uv(z), boundary=boundary, method=method, beta=beta_v,
-                   energy=float(E), iterations=iterations, energies=energies,
-                   evaluations=engine.evaluations() if beta == "auto" else (),
+    bem = BEMReport(beta=beta_v, energy=float(E), iterations=iterations, energies=energies,
+                    evaluations=engine.evaluations() if beta == "auto" else ())
+    return DiskMap(mesh=mesh, uv=to_uv(z), boundary=boundary, method=method, bem=bem,
                    seconds={"initial": t1 - t0, "search": t2 - t1, "fold_repair": t3 - t2,
                             "total": t3 - t0},
                    info=info)
