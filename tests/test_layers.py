@@ -1,5 +1,5 @@
-"""Import direction: mesh -> operators -> solvers -> parameterization -> metrics -> applications
--> batch -> cli."""
+"""Import direction: solvers -> mesh -> operators -> parameterization -> metrics -> applications
+-> batch -> cli (sparse linear algebra knows nothing of meshes)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "bemap"
-ORDER = ["mesh", "operators", "solvers", "parameterization", "metrics", "applications", "batch",
+ORDER = ["solvers", "mesh", "operators", "parameterization", "metrics", "applications", "batch",
          "cli"]
 
 

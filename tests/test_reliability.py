@@ -278,8 +278,8 @@ SUPPRESS = [HealthCheck.too_slow, HealthCheck.function_scoped_fixture]
 @settings(max_examples=150, deadline=None, suppress_health_check=SUPPRESS)
 @given(json_values | valid_like)
 def test_fuzz_every_landmark_reader_gives_a_named_error_or_landmarks(tmp_path, value):
-    from bemap.applications.fuse import read_landmark_list
     from bemap.applications.register import read_landmarks
+    from bemap.io import read_landmark_list
 
     m = bumpy_cap(rings=4)
     p = tmp_path / "fuzz.json"
@@ -474,3 +474,23 @@ def test_a_method_refuses_options_it_does_not_take(mesh_file, tmp_path, capsys):
                            "0.3"], capsys)
         assert rc == 2 and "takes no option beta" in err
         assert not (tmp_path / out).exists()
+
+
+@pytest.mark.parametrize("module, argv, extra", [
+    ("potpourri3d", ["fuse", "-o", "{tmp}/fused.ply"], "fuse"),
+    ("distributed", ["batch", "{tmp}/x.ply", "--task", "param", "-o", "{tmp}/out"], "batch"),
+])
+def test_a_missing_extra_names_the_install_command(tmp_path, monkeypatch, capsys, module, argv,
+                                                   extra):
+    """Without an optional dependency the command says which extra installs it (exit 1)."""
+    import sys
+
+    from bemap.cli import main
+
+    write_mesh(tmp_path / "x.ply", bumpy_cap(rings=4))
+    monkeypatch.setitem(sys.modules, module, None)  # import now raises ImportError
+    rc = main([a.replace("{tmp}", str(tmp_path)) for a in argv])
+    err = capsys.readouterr().err
+    assert rc == 1, err
+    assert f"pip install 'bemap[{extra}]'" in err and module in err, err
+    assert not (tmp_path / "fused.ply").exists() and not (tmp_path / "out").exists()

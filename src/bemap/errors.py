@@ -20,6 +20,7 @@ __all__ = [
     "MeshError",
     "MeshIOError",
     "MethodOptionError",
+    "MissingExtraError",
     "MultipleBoundariesError",
     "NonManifoldError",
     "NotADiskError",
@@ -30,6 +31,7 @@ __all__ = [
     "SolverError",
     "TopologyError",
     "UnreferencedVerticesError",
+    "require_extra",
 ]
 
 
@@ -144,6 +146,31 @@ class MeshIOError(BemapError, OSError):
 
 class MethodOptionError(BemapError, TypeError):
     """An option that the chosen disk-map method does not take."""
+
+
+class MissingExtraError(BemapError, ImportError):
+    """A feature needs an optional dependency that is not installed (``pip install bemap[...]``)."""
+
+
+def require_extra(module: str, extra: str, feature: str) -> None:
+    """Import `module` or raise `MissingExtraError` naming the extra that installs it.
+
+    Examples
+    --------
+    >>> require_extra("numpy", "core", "arrays")
+    >>> try:
+    ...     require_extra("no_such_module_xyz", "fuse", "fusion")
+    ... except MissingExtraError as exc:
+    ...     print(str(exc).split("; ")[1])
+    install it with: pip install 'bemap[fuse]'
+    """
+    import importlib
+
+    try:
+        importlib.import_module(module)
+    except ImportError:
+        raise MissingExtraError(f"{feature} needs {module}, which is not installed; install it "
+                                f"with: pip install 'bemap[{extra}]'") from None
 
 
 class ResourceLimitError(BemapError, ValueError):

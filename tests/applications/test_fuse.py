@@ -18,15 +18,14 @@ from bemap.applications.fuse import (
     face_region,
     fuse,
     fuse_frames,
-    geodesic_distance,
     pair_landmarks,
-    read_landmark_list,
     similarity_transform,
 )
 from bemap.cli import main
 from bemap.errors import LandmarkError, MeshIOError, TopologyError
-from bemap.io import read_mesh, write_mesh
+from bemap.io import read_landmark_list, read_mesh, write_mesh
 from bemap.mesh import TriMesh, require_disk
+from bemap.operators import geodesic_distance
 from bemap.shapes import bumpy_cap, planar_disk
 from tests.conftest import shared_mesh
 

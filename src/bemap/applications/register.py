@@ -26,9 +26,10 @@ import scipy.sparse as sp
 from bemap._typing import FloatArray, IndexArray
 from bemap.applications.remesh import locate_points
 from bemap.errors import LandmarkError, SolverError
-from bemap.io import landmark_vertices, read_json
+from bemap.io import landmark_vertices, read_landmark_sets
 from bemap.mesh.checks import require_disk
 from bemap.mesh.core import TriMesh
+from bemap.mesh.topology import uniform_laplacian
 from bemap.metrics.distortion import folded_faces
 from bemap.operators.geometry import corner_angles, face_areas
 from bemap.operators.laplacian import assemble_laplacian, cotangent_weights
@@ -82,89 +83,53 @@ class Registration:
     info: dict[str, Any]
 
 
-def _indices(values: Any, mesh: TriMesh, what: str, *, boundary: IndexArray | None) -> IndexArray:
-    """Vertex indices from a list of ints, or of 3D points snapped to the nearest vertex."""
-    return landmark_vertices(values, mesh.vertices, what, pool=boundary)
-
-
-def _pairs(entry: Any, source: TriMesh, target: TriMesh, kind: str,
-           sb: IndexArray | None, tb: IndexArray | None) -> tuple[IndexArray, IndexArray]:
-    if isinstance(entry, dict):
-        s = _indices(entry.get("source", []), source, f"{kind} source landmarks", boundary=sb)
-        t = _indices(entry.get("target", []), target, f"{kind} target landmarks", boundary=tb)
-    elif isinstance(entry, list) and all(isinstance(x, list) and len(x) == 2 for x in entry):
-        s = _indices([x[0] for x in entry], source, f"{kind} source landmarks", boundary=sb)
-        t = _indices([x[1] for x in entry], target, f"{kind} target landmarks", boundary=tb)
-    else:
-        raise LandmarkError(f"expected the {kind} landmarks as [[source, target], ...] pairs "
-                            "or {\"source\": [...], \"target\": [...]}")
-    if s.size != t.size:
-        raise LandmarkError(f"expected as many {kind} target landmarks as source ones, found "
-                            f"{s.size} source and {t.size} target; pair them one to one")
-    return s, t
-
-
 def read_landmarks(path: str | os.PathLike[str], source: TriMesh, target: TriMesh, *,
                    source_name: str | None = None, target_name: str | None = None) -> Landmarks:
-    """Read corresponding landmarks from JSON (format documented in the README).
+    """Corresponding landmarks of two meshes from a landmark file (``docs/formats.md``).
 
-    Two layouts are accepted:
-
-    * pairs: ``{"interior": [[s, t], ...], "boundary": [[s, t], ...]}``, or with
-      ``{"source": [...], "target": [...]}`` per kind, whose entries are vertex
-      indices or ``[x, y, z]`` points snapped to the nearest (boundary) vertex;
-    * per-mesh sets: ``{"<source stem>": {"name": [i, ...], ...}, "<target stem>": {...}}``,
-      pairing the lists of the same name; names starting with ``boundary`` are
-      boundary landmarks (the layout of ``shared/meshes/faces_scans``).
+    The two meshes' sets are read by `bemap.io.read_landmark_sets` (keyed by
+    `source_name` and `target_name`, the file stems, or the pairs layout); lists of
+    the same name are paired entry by entry, and lists whose name starts with
+    ``boundary`` are boundary landmarks (points snap to the nearest boundary vertex).
 
     Raises
     ------
     MeshIOError
         Missing or malformed file.
     LandmarkError
-        Out-of-range indices, unequal counts, missing mesh names.
+        Out-of-range indices, unequal counts, no list name in common.
     """
     p = Path(path)
-    data = read_json(p, "landmark file")
-    if not isinstance(data, dict):
-        raise LandmarkError(f"expected a JSON object in {p.name}, got {type(data).__name__}")
+    S, T = read_landmark_sets(path, (source_name, target_name))
     sb, tb = require_disk(source), require_disk(target)
-    if "interior" in data or "boundary" in data:
-        si, ti = _pairs(data.get("interior", []), source, target, "interior", None, None)
-        sbd, tbd = _pairs(data.get("boundary", []), source, target, "boundary", sb, tb)
-        if si.size + sbd.size == 0:
-            raise LandmarkError(f"{p.name} holds no landmark pair; give at least one")
-        return Landmarks(si, ti, sbd, tbd)
-    if source_name not in data or target_name not in data:
-        names = sorted(k for k in data if not k.startswith("_"))
-        raise LandmarkError(f"expected landmark sets for {source_name!r} and {target_name!r} in "
-                            f"{p.name}, found sets for {names[:10]}")
-    S, T = data[source_name], data[target_name]
-    if not isinstance(S, dict) or not isinstance(T, dict):
-        raise LandmarkError(f"expected an object of named landmark lists for {source_name!r} "
-                            f"and {target_name!r} in {p.name}")
-    shared = [k for k in S if k in T and not k.startswith("_")]
+    shared = [k for k in S if k in T]
     if not shared:
-        raise LandmarkError(f"{source_name!r} and {target_name!r} share no landmark list name")
-    src_parts: dict[str, list[np.ndarray]] = {"interior": [], "boundary": []}
-    tgt_parts: dict[str, list[np.ndarray]] = {"interior": [], "boundary": []}
+        raise LandmarkError(f"the landmark sets of {source_name!r} and {target_name!r} in "
+                            f"{p.name} share no list name (lists: {sorted(S)[:5]} and "
+                            f"{sorted(T)[:5]})")
+    parts: dict[str, tuple[list[np.ndarray], list[np.ndarray]]] = {
+        "interior": ([], []), "boundary": ([], [])}
     for name in shared:
         kind = "boundary" if name.startswith("boundary") else "interior"
-        s = _indices(S[name], source, f"{name} source landmarks",
-                     boundary=sb if kind == "boundary" else None)
-        t = _indices(T[name], target, f"{name} target landmarks",
-                     boundary=tb if kind == "boundary" else None)
+        s = landmark_vertices(S[name], source.vertices, f"{name} source landmarks",
+                              pool=sb if kind == "boundary" else None)
+        t = landmark_vertices(T[name], target.vertices, f"{name} target landmarks",
+                              pool=tb if kind == "boundary" else None)
         if s.size != t.size:
-            raise LandmarkError(f"expected equal counts in list {name!r}, found {s.size} for "
-                                f"{source_name!r} and {t.size} for {target_name!r}")
-        src_parts[kind].append(s)
-        tgt_parts[kind].append(t)
+            raise LandmarkError(f"expected as many target landmarks as source ones in list "
+                                f"{name!r}, found {s.size} for {source_name!r} and {t.size} "
+                                f"for {target_name!r}; pair them one to one")
+        parts[kind][0].append(s)
+        parts[kind][1].append(t)
 
     def cat(xs: list[np.ndarray]) -> IndexArray:
         return np.concatenate(xs).astype(np.int64) if xs else np.zeros(0, dtype=np.int64)
 
-    return Landmarks(cat(src_parts["interior"]), cat(tgt_parts["interior"]),
-                     cat(src_parts["boundary"]), cat(tgt_parts["boundary"]))
+    lm = Landmarks(cat(parts["interior"][0]), cat(parts["interior"][1]),
+                   cat(parts["boundary"][0]), cat(parts["boundary"][1]))
+    if lm.interior_source.size + lm.boundary_source.size == 0:
+        raise LandmarkError(f"{p.name} holds no landmark pair; give at least one")
+    return lm
 
 
 def _check_landmarks(lm: Landmarks, source: TriMesh, target: TriMesh, sb: IndexArray,
@@ -313,7 +278,7 @@ class _LeastSquares:
 
     def __init__(self, mesh: TriMesh, interior: IndexArray, backend: str) -> None:
         n = mesh.n_vertices
-        L = assemble_laplacian(mesh, np.ones(len(mesh.edges)))
+        L = uniform_laplacian(mesh)  # the pattern of every L_H(h) below
         A = sp.csr_array(L[interior][:, interior])
         M = sp.coo_array(A.T @ A)
         M.sum_duplicates()

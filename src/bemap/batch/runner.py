@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from bemap.batch.tasks import TASKS, TaskSpec, execute, file_sha256, safe_name
-from bemap.errors import BatchError, MeshIOError
+from bemap.errors import BatchError, MeshIOError, require_extra
 from bemap.io import MESH_SUFFIXES, read_json, strict_json
 
 __all__ = ["MANIFEST", "BatchSummary", "collect_inputs", "load_results", "run_batch"]
@@ -308,6 +308,7 @@ def _run(specs: list[TaskSpec], function: Callable[[TaskSpec], dict[str, Any]],
          write: Callable[[dict[str, Any]], None], summary: BatchSummary, *, workers: int,
          scheduler: str | None, client: Any, memory_limit: str | int, retries: int,
          dashboard: str | None, progress: Callable[[BatchSummary, int], None] | None) -> None:
+    require_extra("distributed", "batch", "bemap batch (Dask distributed)")
     import dask
     from distributed import Client, as_completed
     from distributed.scheduler import KilledWorker

@@ -7,6 +7,7 @@ import re
 import sys
 
 from bemap.cli._common import UsageError, check_beta_option, emit_json, float_arg, int_arg
+from bemap.errors import require_extra
 
 HELP = "run param, remesh or register over many meshes on a Dask cluster, resumably"
 
@@ -74,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--task register needs --template and --landmarks")
     if args.scheduler and not re.fullmatch(r"(tcp|tls)://[^\s:/]+:\d{1,5}", args.scheduler):
         raise UsageError(f"--scheduler must look like tcp://HOST:PORT, got {args.scheduler!r}")
+    require_extra("distributed", "batch", "bemap batch (Dask distributed)")
     try:
         from dask.utils import parse_bytes
 

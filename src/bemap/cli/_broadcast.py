@@ -20,7 +20,7 @@ from bemap.cli._common import (
     plural,
     size_arg,
 )
-from bemap.errors import MeshIOError
+from bemap.errors import MeshIOError, require_extra
 
 HELP = "Chinese text to a talking-face video (Zhuyin, registered mouth shapes, pchip morph)"
 
@@ -87,6 +87,8 @@ def run(args: argparse.Namespace) -> int:
                              f"{GLB_MAX_FRAMES} (the documented limit): shorten the text or "
                              "lower --fps")
     head = head_lm = None
+    if args.head is not None:
+        require_extra("potpourri3d", "fuse", "broadcast --head (the face fused into a head)")
     if args.head == "builtin":
         if args.head_landmarks:
             raise UsageError("--head-landmarks goes with a HEAD file; the built-in head has "
@@ -98,8 +100,7 @@ def run(args: argparse.Namespace) -> int:
     elif args.head is not None:
         if not args.head_landmarks:
             raise UsageError("--head HEAD needs --head-landmarks")
-        from bemap.applications.fuse import read_landmark_list
-        from bemap.io import read_mesh
+        from bemap.io import read_landmark_list, read_mesh
 
         head = read_mesh(args.head)
         head_lm = read_landmark_list(args.head_landmarks, head, name=Path(args.head).stem)

@@ -15,7 +15,7 @@ from bemap.cli._common import (
     float_arg,
     int_arg,
 )
-from bemap.errors import MeshIOError
+from bemap.errors import MeshIOError, require_extra
 from bemap.io import MESH_SUFFIXES, read_mesh, write_mesh
 from bemap.mesh.core import TriMesh
 
@@ -48,7 +48,7 @@ def add_args(p: argparse.ArgumentParser) -> None:
 
 
 def _region(path: str, head: TriMesh, stem: str) -> np.ndarray:
-    from bemap.applications.fuse import read_landmark_list
+    from bemap.io import read_landmark_list
 
     if path.lower().endswith(".json"):
         return read_landmark_list(path, head, name=stem)
@@ -63,8 +63,10 @@ def _region(path: str, head: TriMesh, stem: str) -> np.ndarray:
 
 
 def run(args: argparse.Namespace) -> int:
-    from bemap.applications.fuse import fuse, pair_landmarks, read_landmark_list
+    from bemap.applications.fuse import fuse, pair_landmarks
+    from bemap.io import read_landmark_list
 
+    require_extra("potpourri3d", "fuse", "bemap fuse (geodesic distances)")
     log = Progress(args)
     check_output_suffix(args.output, MESH_SUFFIXES, inputs=_inputs(args))
     if args.plot:

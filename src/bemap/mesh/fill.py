@@ -13,13 +13,13 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from bemap._typing import FloatArray, IndexArray
 from bemap.errors import NotADiskError, SolverError
 from bemap.mesh.checks import require_manifold
 from bemap.mesh.core import TriMesh
-from bemap.mesh.topology import boundary_loops
+from bemap.mesh.topology import boundary_loops, uniform_laplacian
+from bemap.solvers.sparse import factor_spd
 
 __all__ = ["FilledMesh", "fill_holes", "loop_lengths"]
 
@@ -212,24 +212,17 @@ def fill_holes(mesh: TriMesh, *, outer_vertex: int | None = None) -> FilledMesh:
 def _fair(V: FloatArray, F: np.ndarray, n_fixed: int) -> FloatArray:
     """Biharmonic fairing (uniform Laplacian squared) of vertices >= n_fixed."""
     n = len(V)
-    E = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
-    E = np.unique(E, axis=0)
-    A = sp.coo_array((np.ones(2 * len(E)), (np.r_[E[:, 0], E[:, 1]], np.r_[E[:, 1], E[:, 0]])),
-                     shape=(n, n)).tocsr()
-    L = sp.diags_array(np.asarray(A.sum(axis=1)).ravel()) - A
+    L = uniform_laplacian(TriMesh(V, F))
     # rows of L that touch a new vertex are enough: (L^T L)_{NN} x_N = -(L^T L)_{NO} x_O
     free = np.arange(n_fixed, n)
-    touched = np.unique(np.concatenate([free, A[free].indices]))
+    touched = np.unique(np.concatenate([free, L[free].indices]))
     Lt = L[touched]
-    M = (Lt.T @ Lt).tocsc()
-    MNN = M[free][:, free]
+    M = sp.csr_array(Lt.T @ Lt)
     rhs = -(M[free][:, :n_fixed] @ V[:n_fixed])
     try:
-        X = spla.splu(sp.csc_array(MNN)).solve(np.asarray(rhs))
-    except RuntimeError as exc:
+        X = factor_spd(M[free][:, free]).solve(np.asarray(rhs))
+    except SolverError as exc:
         raise SolverError(f"hole fairing solve failed: {exc}") from exc
-    if not np.isfinite(X).all():
-        raise SolverError("hole fairing produced non-finite positions")
     out = V.copy()
     out[free] = X
     return out

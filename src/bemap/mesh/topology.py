@@ -13,6 +13,10 @@ from bemap.mesh.core import TriMesh
 __all__ = [
     "boundary_loops",
     "connected_components",
+    "edge_graph",
+    "face_adjacency",
+    "submesh",
+    "uniform_laplacian",
     "vertex_adjacency",
     "vertex_fan_counts",
 ]
@@ -188,3 +192,81 @@ def boundary_loops(mesh: TriMesh) -> list[IndexArray]:
         loops.append(np.asarray(loop, dtype=np.int64))
     loops.sort(key=lambda lp: (-len(lp), int(lp[0])))
     return loops
+
+
+def edge_graph(mesh: TriMesh) -> sp.csr_array:
+    """(n, n) symmetric graph of the mesh edges weighted by their 3D length.
+
+    For shortest edge paths (``scipy.sparse.csgraph.dijkstra``).
+
+    Examples
+    --------
+    >>> m = TriMesh([[0, 0, 0], [3, 0, 0], [0, 4, 0]], [[0, 1, 2]])
+    >>> edge_graph(m).toarray()[1].tolist()
+    [3.0, 0.0, 5.0]
+    """
+    E = mesh.edges
+    w = np.linalg.norm(mesh.vertices[E[:, 0]] - mesh.vertices[E[:, 1]], axis=1)
+    n = mesh.n_vertices
+    G = sp.coo_array((np.concatenate([w, w]), (np.concatenate([E[:, 0], E[:, 1]]),
+                                               np.concatenate([E[:, 1], E[:, 0]]))), shape=(n, n))
+    return sp.csr_array(G)
+
+
+def face_adjacency(mesh: TriMesh, faces: IndexArray | None = None) -> sp.csr_array:
+    """(m, m) 0/1 matrix of faces that share an edge, among `faces` (default: all).
+
+    Row and column i stand for ``faces[i]``; the diagonal is zero.
+
+    Examples
+    --------
+    >>> m = TriMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], [[0, 1, 2], [1, 3, 2]])
+    >>> face_adjacency(m).toarray().tolist()
+    [[0.0, 1.0], [1.0, 0.0]]
+    """
+    sel = np.arange(mesh.n_faces) if faces is None else np.asarray(faces, dtype=np.int64)
+    he = mesh.halfedge_edges.reshape(-1, 3)[sel]
+    m = sel.size
+    rows = np.repeat(np.arange(m), 3)
+    inc = sp.csr_array((np.ones(3 * m), (rows, he.ravel())), shape=(m, len(mesh.edges)))
+    A = sp.coo_array(inc @ inc.T)
+    off = A.row != A.col
+    return sp.csr_array((np.ones(int(off.sum())), (A.row[off], A.col[off])), shape=(m, m))
+
+
+def submesh(mesh: TriMesh, faces: IndexArray) -> tuple[TriMesh, IndexArray]:
+    """The faces `faces` as a mesh of their own, vertices renumbered in increasing order.
+
+    Returns
+    -------
+    sub : TriMesh
+        Local vertex i is ``mesh`` vertex ``vertices[i]``.
+    vertices : (k,) int array
+        The used vertices, increasing.
+
+    Examples
+    --------
+    >>> m = TriMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], [[0, 1, 2], [1, 3, 2]])
+    >>> sub, verts = submesh(m, np.array([1]))
+    >>> verts.tolist(), sub.faces.tolist()
+    ([1, 2, 3], [[0, 2, 1]])
+    """
+    F = mesh.faces[np.asarray(faces, dtype=np.int64)]
+    verts = np.unique(F)
+    local = np.searchsorted(verts, F)
+    return TriMesh(mesh.vertices[verts], local), verts
+
+
+def uniform_laplacian(mesh: TriMesh) -> sp.csr_array:
+    """(n, n) graph Laplacian of the mesh edges (every weight 1): degree minus adjacency.
+
+    Positive semi-definite, like `bemap.operators.cotangent_laplacian`.
+
+    Examples
+    --------
+    >>> m = TriMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])
+    >>> uniform_laplacian(m).toarray()[0].tolist()
+    [2.0, -1.0, -1.0]
+    """
+    A = vertex_adjacency(mesh).astype(np.float64)
+    return sp.csr_array(sp.diags_array(np.asarray(A.sum(axis=1)).ravel()) - A)

@@ -1,10 +1,14 @@
 """Discrete differential operators."""
 
+from bemap.mesh.topology import uniform_laplacian
+from bemap.operators.geodesic import geodesic_distance
 from bemap.operators.geometry import (
     beltrami_coefficients,
     corner_angles,
     corner_dots,
+    count_folds,
     face_areas,
+    face_normals,
     flipped_faces,
     signed_areas,
     vertex_area_ratios,
@@ -27,11 +31,15 @@ __all__ = [
     "corner_dots",
     "cotangent_laplacian",
     "cotangent_weights",
+    "count_folds",
     "dirichlet_energy",
     "face_areas",
+    "face_normals",
     "flipped_faces",
+    "geodesic_distance",
     "laplacian_frobenius_norm",
     "signed_areas",
     "stretch_weights",
+    "uniform_laplacian",
     "vertex_area_ratios",
 ]

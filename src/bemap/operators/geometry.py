@@ -6,8 +6,8 @@ import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
 
-__all__ = ["beltrami_coefficients", "corner_angles", "corner_dots", "face_areas", "flipped_faces",
-           "signed_areas", "vertex_area_ratios"]
+__all__ = ["beltrami_coefficients", "corner_angles", "corner_dots", "count_folds", "face_areas",
+           "face_normals", "flipped_faces", "signed_areas", "vertex_area_ratios"]
 
 
 def face_areas(vertices: FloatArray, faces: IndexArray) -> FloatArray:
@@ -25,6 +25,25 @@ def face_areas(vertices: FloatArray, faces: IndexArray) -> FloatArray:
     if V.shape[1] == 2:
         return 0.5 * np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
     return 0.5 * np.linalg.norm(np.cross(a, b), axis=1)
+
+
+def face_normals(vertices: FloatArray, faces: IndexArray, *, unit: bool = True) -> FloatArray:
+    """(m, 3) face normals of a 3D mesh, by the right-hand rule on each face's corners.
+
+    Unit length by default; with ``unit=False`` their length is twice the face's area
+    (their sum over a region is its area-weighted normal direction).
+
+    Examples
+    --------
+    >>> face_normals(np.array([[0., 0, 0], [2, 0, 0], [0, 2, 0]]), np.array([[0, 1, 2]])).tolist()
+    [[0.0, 0.0, 1.0]]
+    """
+    V = np.asarray(vertices, dtype=np.float64)
+    F = np.asarray(faces)
+    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    if unit:
+        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    return n
 
 
 def signed_areas(uv: FloatArray, faces: IndexArray) -> FloatArray:
@@ -87,6 +106,18 @@ def flipped_faces(uv: FloatArray, faces: IndexArray) -> IndexArray:
     """
     s = signed_areas(uv, faces)
     return np.flatnonzero(s * (1.0 if s.sum() >= 0 else -1.0) <= 0).astype(np.int64)
+
+
+def count_folds(uv: FloatArray, faces: IndexArray) -> int:
+    """Number of folded faces: ``flipped_faces(uv, faces).size``.
+
+    Examples
+    --------
+    >>> uv = np.array([[0., 0.], [1., 0.], [0., 1.], [1., 1.]])
+    >>> count_folds(uv, np.array([[0, 1, 2], [1, 3, 2], [1, 2, 3]]))
+    1
+    """
+    return int(flipped_faces(uv, faces).size)
 
 
 def beltrami_coefficients(vertices: FloatArray, faces: IndexArray, uv: FloatArray

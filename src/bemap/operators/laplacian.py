@@ -126,3 +126,4 @@ def cotangent_laplacian(mesh: TriMesh) -> sp.csr_array:
     True
     """
     return assemble_laplacian(mesh, cotangent_weights(mesh))
+

@@ -34,7 +34,7 @@ from bemap._typing import FloatArray, IndexArray
 from bemap.errors import FoldoverWarning, NotWellConditionedWarning, SolverError
 from bemap.mesh.checks import require_disk, require_well_conditioned
 from bemap.mesh.core import TriMesh
-from bemap.operators.geometry import flipped_faces
+from bemap.operators.geometry import count_folds
 from bemap.operators.laplacian import balanced_weights
 from bemap.parameterization._refine import (
     conformal_correction,
@@ -62,18 +62,6 @@ _BOUND_TOL = 1e-3
 
 class BetaAtBoundWarning(UserWarning):
     """g(beta) is monotone on [0, 1], so beta* is a bound and balances nothing."""
-
-
-def count_folds(uv: FloatArray, faces: IndexArray) -> int:
-    """Number of faces with signed area <= 0 relative to the orientation of the whole map.
-
-    Examples
-    --------
-    >>> uv = np.array([[0., 0.], [1., 0.], [0., 1.], [1., 1.]])
-    >>> count_folds(uv, np.array([[0, 1, 2], [1, 3, 2], [1, 2, 3]]))
-    1
-    """
-    return int(flipped_faces(uv, faces).size)
 
 
 def _mass_centre_face(mesh: TriMesh, mass_centre: str) -> int:

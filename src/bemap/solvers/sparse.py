@@ -30,7 +30,7 @@ import scipy.sparse.linalg as spla
 from bemap._typing import FloatArray, IndexArray
 from bemap.errors import SolverError
 
-__all__ = ["BACKENDS", "SPDPattern", "available_backends", "default_backend"]
+__all__ = ["BACKENDS", "SPDPattern", "available_backends", "default_backend", "factor_spd"]
 
 BACKENDS = ("pardiso", "cholmod", "scipy")
 
@@ -250,3 +250,28 @@ class SPDPattern:
         if not np.isfinite(X).all():
             raise SolverError(f"{self.backend} solve produced non-finite values")
         return X
+
+
+def factor_spd(A: sp.sparray | sp.spmatrix, *, backend: str = "auto") -> SPDPattern:
+    """Factor a symmetric positive definite sparse matrix once; solve with ``.solve(b)``.
+
+    Only the upper triangle of `A` is read.
+
+    Raises
+    ------
+    SolverError
+        If `A` is not positive definite (or has non-finite entries).
+
+    Examples
+    --------
+    >>> A = sp.csr_array(np.array([[2.0, -1.0], [-1.0, 2.0]]))
+    >>> factor_spd(A, backend="scipy").solve(np.array([1.0, 1.0])).round(6).tolist()
+    [1.0, 1.0]
+    """
+    C = sp.coo_array(A)
+    C.sum_duplicates()
+    up = C.row <= C.col
+    pattern = SPDPattern(C.shape[0], C.row[up].astype(np.int64), C.col[up].astype(np.int64),
+                         backend=backend)
+    pattern.factor(C.data[up])
+    return pattern

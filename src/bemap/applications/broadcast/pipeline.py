@@ -162,8 +162,7 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
 
 def _manifest_landmark_points(fm) -> FloatArray:
     """The neutral face's landmark positions from a manifest (its ordered list)."""
-    from bemap.applications.fuse import read_landmark_list
-    from bemap.io import read_mesh
+    from bemap.io import read_landmark_list, read_mesh
 
     mesh_path, lm_path = fm.neutral
     mesh = read_mesh(mesh_path)
