@@ -110,12 +110,15 @@ def run(args: argparse.Namespace) -> int:
                   manifest=args.faces, audio=args.audio, head=head, head_landmarks=head_lm)
     report = {"output": args.output, "frames": len(b.frames), "fps": b.fps,
               "seconds_of_video": len(b.frames) / b.fps, "syllables": len(b.timeline.cues),
-              "vertices": int(b.frames.shape[1]), "head": args.head,
-              "subtitles": None if args.no_srt else str(Path(args.output).with_suffix(".srt"))}
+              "vertices": int(b.frames.shape[1]), "head": args.head, "audio": b.audio,
+              "glb": args.glb,
+              "subtitles": None if args.no_srt else str(Path(args.output).with_suffix(".srt")),
+              "note": b.note}
     if args.json:
         emit_json(report)
     elif not args.quiet:
         print(f"broadcast of {plural(len(b.timeline.cues), 'syllable')}: "
               f"{plural(len(b.frames), 'frame')} "
-              f"({report['seconds_of_video']:.1f} s) -> {args.output}")
+              f"({report['seconds_of_video']:.1f} s of video, "
+              f"{'with speech' if b.audio else 'silent'}) -> {args.output}")
     return 0

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from bemap.cli._common import emit_json
+from bemap.cli._common import emit_json, plural
 from bemap.io import read_mesh, read_uv
 from bemap.mesh.checks import require_disk
 from bemap.metrics.distortion import distortion_summary
@@ -31,6 +31,9 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         emit_json(s)
     else:
-        for k, v in s.items():
-            print(f"{k:>22}: {v}")
+        print(f"angle distortion: mean {s['angle_mean']:.4f} / SD {s['angle_sd']:.4f} deg; "
+              f"area ratio: mean {s['area_mean']:.4f} / SD {s['area_sd']:.4f} "
+              f"(mean |log| {s['log_area_mean']:.4f}); {plural(s['folds'], 'fold')}; "
+              f"triangle quality Q/l: map {s['quality_rel_mean']:.4f}, "
+              f"mesh {s['mesh_quality_rel_mean']:.4f}")
     return 0

@@ -22,6 +22,7 @@ from bemap.cli._common import (
     check_output_suffix,
     emit_json,
     int_arg,
+    plural,
     size_arg,
 )
 from bemap.io import read_mesh
@@ -96,6 +97,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         emit_json(report)
     elif not args.quiet:
-        print(f"morph of {len(meshes)} surfaces: {args.frames} frames of "
-              f"{frames.shape[1]} vertices -> {out}")
+        worst = max(info["interior_residual_max"] for info in morph.info)
+        print(f"morph of {len(meshes)} surfaces: {plural(args.frames, 'frame')} of "
+              f"{frames.shape[1]} vertices, largest landmark residual {100 * worst:.3f} % of the "
+              f"diagonal, {plural(len(written), 'file')} -> {out}")
     return 0

@@ -59,5 +59,5 @@ def run(args: argparse.Namespace) -> int:
     elif not args.quiet:
         print(f"registered {args.source} onto {args.target}: landmark residual max "
               f"{100 * reg.info['interior_residual_max']:.3f} % of the target diagonal, "
-              f"{reg.info['folds']} folds -> {args.output}")
+              f"{plural(reg.info['folds'], 'fold')} -> {args.output}")
     return 0

@@ -156,7 +156,7 @@ def plot_remesh_histograms(path: str | os.PathLike[str], meshes: dict[str, TriMe
                    label=f"{label} (CV {a.std() / a.mean():.2f})")
         ax[2].hist(qr, bins=100, range=(0, 1.2), histtype="step", density=True,
                    label=f"{label} (mean {qr.mean():.3f})")
-    ax[0].axvline(60, color="k", lw=0.6)
+    ax[0].axvline(60, color="k", lw=0.6, label="60 deg (equilateral)")
     ax[0].set_xlabel("corner angle (degrees)")
     ax[1].set_xlabel("face area / mean face area")
     ax[2].set_xlabel("triangle quality Q / mean edge length (0 = equilateral)")
@@ -190,20 +190,25 @@ def plot_registration(path: str | os.PathLike[str], registration: Any, landmarks
 
     reg = registration
     F = reg.f.mesh.faces
-    fig, ax = plt.subplots(1, 2, figsize=(11, 5.5))
+    fig, ax = plt.subplots(1, 2, figsize=(11, 6.2))
     P, Q = landmarks.interior_source, landmarks.interior_target
     R, S = landmarks.boundary_source, landmarks.boundary_target
-    for a, uv, title in ((ax[0], reg.f.uv, "f(M): source landmarks (dots), targets g(Q) (circles)"),
-                         (ax[1], reg.h, "h(f(M)) after registration")):
+    for a, uv, title in ((ax[0], reg.f.uv, "before: the source's disk map f(M)"),
+                         (ax[1], reg.h, "after: h(f(M)), each landmark on its target")):
         tri = Triangulation(uv[:, 0], uv[:, 1], F)
         a.triplot(tri, lw=0.1, color="0.75")
-        a.plot(reg.g.uv[Q, 0], reg.g.uv[Q, 1], "o", mfc="none", mec="g", ms=7)
-        a.plot(uv[P, 0], uv[P, 1], ".", color="r", ms=5)
-        a.plot(reg.g.uv[S, 0], reg.g.uv[S, 1], "s", mfc="none", mec="b", ms=7)
-        a.plot(uv[R, 0], uv[R, 1], ".", color="b", ms=5)
+        a.plot(reg.g.uv[Q, 0], reg.g.uv[Q, 1], "o", mfc="none", mec="g", ms=7,
+               label="interior target g(q)")
+        a.plot(uv[P, 0], uv[P, 1], ".", color="r", ms=5, label="interior source landmark")
+        a.plot(reg.g.uv[S, 0], reg.g.uv[S, 1], "s", mfc="none", mec="b", ms=7,
+               label="boundary target g(q)")
+        a.plot(uv[R, 0], uv[R, 1], ".", color="b", ms=5, label="boundary source landmark")
         a.set_aspect("equal")
         a.set_axis_off()
         a.set_title(title, fontsize=10)
+    handles, labels = ax[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=9, frameon=False)
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=100, format="png")

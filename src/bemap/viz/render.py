@@ -68,7 +68,10 @@ def plot_fusion(path: str | os.PathLike[str], faces: IndexArray, before: FloatAr
             surf.point_data["w"] = wfull
             plotter.add_mesh(surf, scalars="w", cmap="viridis", nan_color="#dddddd",
                              smooth_shading=True, clim=(0.0, 1.0),
-                             scalar_bar_args={"title": "w", "color": "black"})
+                             scalar_bar_args={"title": "blend weight w\n", "color": "black",
+                                              "position_y": 0.04, "n_labels": 5,
+                                              "fmt": "%.2f", "label_font_size": 12,
+                                              "title_font_size": 12})
         plotter.add_text(title, font_size=11, color="black")
         plotter.camera_position = [tuple(centre + dist * d3 / np.linalg.norm(d3)),
                                    tuple(centre), (0, 1, 0)]

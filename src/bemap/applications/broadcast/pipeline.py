@@ -29,13 +29,19 @@ __all__ = ["Broadcast", "broadcast", "broadcast_frames", "viseme_surfaces"]
 
 @dataclass(frozen=True)
 class Broadcast:
-    """A rendered broadcast: its timeline, the common faces and the frames."""
+    """A rendered broadcast: its timeline, the common faces and the frames.
+
+    ``audio`` says whether speech was muxed into the video; ``note`` says why not when
+    it was asked for (no synthesizer), else None.
+    """
 
     timeline: Timeline
     faces: IndexArray
     frames: FloatArray
     fps: int
     registration: list[dict]
+    audio: bool = False
+    note: str | None = None
 
 
 def viseme_surfaces(face_set: dict[str, FaceShape], *, n_vertices: int | None = None,
@@ -98,6 +104,7 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
     units = text_to_units(text, latin=latin)
     timeline = make_timeline(units, syllable_seconds=syllable_seconds)
     wav = None
+    note = None
     if audio:
         from bemap.applications.broadcast.audio import find_synthesizer, scale_timeline, speak
 
@@ -105,8 +112,8 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
         if synth is None:
             import warnings
 
-            warnings.warn("no Mandarin speech synthesizer found (install espeak-ng); the video "
-                          "is silent", UserWarning, stacklevel=2)
+            note = "no Mandarin speech synthesizer found (install espeak-ng); the video is silent"
+            warnings.warn(note, UserWarning, stacklevel=2)
         else:
             import tempfile
 
@@ -157,7 +164,7 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
         write_srt(Path(output).with_suffix(".srt"), timeline)
     if glb is not None:
         write_glb(glb, F, frames, np.arange(len(frames)) / fps)
-    return Broadcast(timeline, F, frames, fps, infos)
+    return Broadcast(timeline, F, frames, fps, infos, audio=wav is not None, note=note)
 
 
 def _manifest_landmark_points(fm) -> FloatArray:
