@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 CHILD = r"""
@@ -32,3 +33,11 @@ def run_bemap(argv: list[str]) -> tuple[int, dict[str, Any], str, float]:
     lines = res.stdout.strip().splitlines()
     report = json.loads(lines[-1]) if lines else {}
     return res.returncode, report, res.stderr, wall
+
+
+def write_table(rows: list[str], out: Path) -> None:
+    """Write the Markdown table `rows` to `out` (its folder created) and print it."""
+    text = "\n".join(rows) + "\n"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text)
+    print(text)

@@ -21,11 +21,12 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+from _child import write_table
 from scipy.spatial import cKDTree
 
 from bemap import balanced_disk_map, fill_holes, read_mesh
 from bemap.applications import Landmarks, register_landmarks, surface_points
-from bemap.parameterization._system import to_complex, to_uv
+from bemap.parameterization import to_complex, to_uv
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "meshes"
 
@@ -85,10 +86,7 @@ def main() -> int:
             rows.append(f"| {label} | {tpath.stem} | {lm.size} | {a:.4f} | {b:.4f} | {c1:.4f} | "
                         f"{d1:.4f} | {e1:.4f} | {f1:.4f} | {reg.info['folds']} | {secs:.1f} |")
             print(rows[-1], file=sys.stderr, flush=True)
-    text = "\n".join(rows) + "\n"
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(text)
-    print(text)
+    write_table(rows, args.out)
     return 0
 
 

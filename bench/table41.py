@@ -16,6 +16,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from _child import write_table
+
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "meshes" / "disk"
 
 # name: (faces, beta*, E, angle mean, angle SD, area mean, area SD, seconds)
@@ -81,10 +83,7 @@ def main() -> int:
                 f"{r['area_sd']:.4f} | {r['folds']} | {r['evaluations']} | {r['seconds']:.2f} | "
                 f"{t:.2f} | {t / r['seconds']:.1f} | {r['peak_mib']:.0f} |")
             print(lines[-1], file=sys.stderr, flush=True)
-    text = "\n".join(lines) + "\n"
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(text)
-    print(text)
+    write_table(lines, args.out)
     return 0
 
 

@@ -16,6 +16,15 @@ from bemap.parameterization import DiskMap
 __all__ = ["plot_disk_maps", "plot_registration", "plot_remesh_histograms"]
 
 
+
+def _save(fig: Any, path: str | os.PathLike[str], *, dpi: int) -> None:
+    """Write `fig` as a PNG atomically, then free it."""
+    import matplotlib.pyplot as plt
+
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format="png")
+    plt.close(fig)
+
 def _face_log_area(result: DiskMap) -> np.ndarray:
     ar = area_ratios(result.mesh, result.uv)
     return np.abs(np.log(np.maximum(ar, 1e-12)))[result.mesh.faces].mean(axis=1)
@@ -115,9 +124,7 @@ def plot_disk_maps(path: str | os.PathLike[str], maps: Sequence[DiskMap], *,
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    _save(fig, path, dpi=110)
 
 
 def plot_remesh_histograms(path: str | os.PathLike[str], meshes: dict[str, TriMesh], *,
@@ -166,9 +173,7 @@ def plot_remesh_histograms(path: str | os.PathLike[str], meshes: dict[str, TriMe
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
-    plt.close(fig)
+    _save(fig, path, dpi=100)
 
 
 def plot_registration(path: str | os.PathLike[str], registration: Any, landmarks: Any) -> None:
@@ -209,7 +214,4 @@ def plot_registration(path: str | os.PathLike[str], registration: Any, landmarks
     handles, labels = ax[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=9, frameon=False)
     fig.tight_layout(rect=(0, 0.06, 1, 1))
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
-    plt.close(fig)
+    _save(fig, path, dpi=100)

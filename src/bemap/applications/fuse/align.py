@@ -35,6 +35,7 @@ class Similarity:
         return self.scale * np.asarray(points, dtype=np.float64) @ self.rotation.T \
             + self.translation
 
+
 def similarity_transform(source: FloatArray, target: FloatArray, *,
                          scaling: bool = True) -> Similarity:
     """The similarity that best carries `source` points onto `target` (least squares).
@@ -93,6 +94,7 @@ def similarity_transform(source: FloatArray, target: FloatArray, *,
     s = float((S * D).sum() / (A0 ** 2).sum()) if scaling else 1.0
     return Similarity(s, R, mb - s * ma @ R.T)
 
+
 def _check_indices(idx: Any, vertices: FloatArray, what: str, *, min_count: int = 3
                    ) -> IndexArray:
     """Validated, distinct vertex indices (by default at least three: a similarity
@@ -100,6 +102,7 @@ def _check_indices(idx: Any, vertices: FloatArray, what: str, *, min_count: int 
     if isinstance(idx, np.ndarray):
         idx = idx.tolist()
     return landmark_vertices(idx, vertices, what, unique=True, min_count=min_count)
+
 
 def pair_landmarks(head: IndexArray, face: IndexArray) -> tuple[IndexArray, IndexArray, str]:
     """Pair two ordered landmark lists; 68 (ibug / Multi-PIE) with 51 drops the 17 jaw points.

@@ -16,6 +16,7 @@ from bemap.solvers.sparse import factor_spd
 
 __all__ = ["DEFAULT_LAMBDA2", "Deformation", "LandmarkDeformer", "deform_to_landmarks"]
 
+
 #: the paper's lambda^2 of (5.4)
 DEFAULT_LAMBDA2 = 0.03
 
@@ -37,6 +38,7 @@ class Deformation:
     residuals: list[float]
     iterations: int
 
+
 def deform_to_landmarks(mesh: TriMesh, landmarks: IndexArray, targets: FloatArray, *,
                         lam2: float = DEFAULT_LAMBDA2, iterations: int = 30,
                         tol: float = 1e-5, backend: str = "auto") -> Deformation:
@@ -49,20 +51,12 @@ def deform_to_landmarks(mesh: TriMesh, landmarks: IndexArray, targets: FloatArra
 
     Parameters
     ----------
-    mesh : TriMesh
-        A manifold, connected surface.
-    landmarks : (k,) int array
-        Vertex indices P.
+    mesh, landmarks, lam2, backend
+        As for `LandmarkDeformer`.
     targets : (k, 3) float array
-        Their targets q.
-    lam2 : float, optional
-        lambda^2 (the paper: 0.03).
-    iterations : int, optional
-        At most this many steps.
-    tol : float, optional
-        Stop once every landmark is within `tol` times the bounding-box diagonal.
-    backend : str, optional
-        Sparse backend.
+        The landmarks' targets q.
+    iterations, tol
+        As for `LandmarkDeformer.deform`.
 
     Returns
     -------
@@ -85,6 +79,7 @@ def deform_to_landmarks(mesh: TriMesh, landmarks: IndexArray, targets: FloatArra
     """
     return LandmarkDeformer(mesh, landmarks, lam2=lam2, backend=backend).deform(
         targets, iterations=iterations, tol=tol)
+
 
 class LandmarkDeformer:
     """The iteration (5.4) for one mesh and landmark set: factored once, run for many targets.
@@ -142,7 +137,26 @@ class LandmarkDeformer:
 
     def deform(self, targets: FloatArray, *, iterations: int = 30, tol: float = 1e-5
                ) -> Deformation:
-        """Run (5.4) from the mesh's own vertices towards `targets` ((k, 3))."""
+        """Run (5.4) from the mesh's own vertices towards `targets`.
+
+        Parameters
+        ----------
+        targets : (k, 3) float array
+            The landmarks' targets q.
+        iterations : int, optional
+            At most this many steps.
+        tol : float, optional
+            Stop once every landmark is within `tol` times the bounding-box diagonal.
+
+        Returns
+        -------
+        Deformation
+
+        Raises
+        ------
+        LandmarkError
+            Targets of another shape, or not finite.
+        """
         P = self.P
         q = np.asarray(targets, dtype=np.float64)
         if q.shape != (P.size, 3) or not np.isfinite(q).all():

@@ -62,6 +62,7 @@ class Fusion:
     iterations: int = 30
     backend: str = "auto"
 
+
 def seam_report(head: TriMesh, before: FloatArray, after: FloatArray, region: FaceRegion
                 ) -> dict[str, float]:
     """Where the fused face meets the head: gaps and normal jumps.
@@ -108,6 +109,7 @@ def seam_report(head: TriMesh, before: FloatArray, after: FloatArray, region: Fa
     return {"seam_gap": gap / diag, "seam_ring_step": step / diag,
             "normal_jump_deg": jump(after), "normal_jump_before_deg": jump(before),
             "seam_vertices": int(seam.size), "head_diagonal": diag}
+
 
 def fuse(head: TriMesh, face: TriMesh, head_landmarks: IndexArray, face_landmarks: IndexArray,
          *, lam2: float = DEFAULT_LAMBDA2, iterations: int = 30, margin: float | None = None,
@@ -204,6 +206,7 @@ def fuse(head: TriMesh, face: TriMesh, head_landmarks: IndexArray, face_landmark
     return Fusion(fused, deformation.vertices, region, w, T, aligned, reg, P, Q, report,
                   lam2, iterations, backend)
 
+
 def _report(head: TriMesh, deformation: Deformation, fused: TriMesh, region: FaceRegion,
             P: IndexArray, q: FloatArray, rms: float, diag: float,
             reg: Registration) -> dict[str, Any]:
@@ -221,6 +224,7 @@ def _report(head: TriMesh, deformation: Deformation, fused: TriMesh, region: Fac
         "region_vertices": int(region.vertices.size), "region_faces": int(region.faces.size),
         "margin": region.margin,
     }
+
 
 def fuse_frames(fusion: Fusion, frames: FloatArray, *, redeform: bool = True) -> FloatArray:
     """(t, n, 3) heads: each frame of the face fused into the head as `fusion` was.

@@ -48,6 +48,7 @@ class FaceRegion:
     seam: IndexArray
     margin: float | None = None
 
+
 def _region_from_faces(head: TriMesh, faces: IndexArray, margin: float | None) -> FaceRegion:
     if faces.size == 0:
         raise TopologyError("the face region is empty; give a larger margin or a larger vertex set")
@@ -80,6 +81,7 @@ def _region_from_faces(head: TriMesh, faces: IndexArray, margin: float | None) -
                             "region") from None
     return FaceRegion(verts, faces, S, filled, cut[0], margin)
 
+
 def _outline(mesh: TriMesh, landmarks: IndexArray) -> IndexArray:
     """Indices into `landmarks` of their convex outline, in order around it."""
     from scipy.spatial import ConvexHull
@@ -93,6 +95,7 @@ def _outline(mesh: TriMesh, landmarks: IndexArray) -> IndexArray:
         raise LandmarkError(f"the face landmarks have no convex outline ({exc}); give at least "
                             "3 landmarks around the face") from None
     return np.asarray(hull.vertices, dtype=np.int64)
+
 
 def _closed_curve(mesh: TriMesh, corners: IndexArray) -> IndexArray:
     """Vertices of the shortest edge paths joining `corners` cyclically."""
@@ -110,6 +113,7 @@ def _closed_curve(mesh: TriMesh, corners: IndexArray) -> IndexArray:
             path.append(p)
         pieces.append(np.array(path))
     return np.unique(np.concatenate(pieces))
+
 
 def _inside(mesh: TriMesh, P: IndexArray) -> np.ndarray:
     """(n,) mask of the vertices on or inside the closed curve around the landmarks' outline."""
@@ -132,6 +136,7 @@ def _inside(mesh: TriMesh, P: IndexArray) -> np.ndarray:
                             "from the rest of the surface; check the landmarks")
     return inside | on
 
+
 def face_margin(face: TriMesh, landmarks: IndexArray, *, quantile: float = 0.5) -> float:
     """A margin that makes the head's face region about as large as the scanned face.
 
@@ -144,6 +149,7 @@ def face_margin(face: TriMesh, landmarks: IndexArray, *, quantile: float = 0.5) 
     d = geodesic_distance(face, np.flatnonzero(inside))
     b = np.flatnonzero(face.boundary_mask)
     return 0.9 * float(np.quantile(d[b], quantile))
+
 
 def face_region(head: TriMesh, landmarks: IndexArray, *, margin: float | None = None,
                 vertices: IndexArray | None = None) -> FaceRegion:
@@ -198,6 +204,7 @@ def face_region(head: TriMesh, landmarks: IndexArray, *, margin: float | None = 
     faces = _absorb_islands(head, faces)
     return _region_from_faces(head, faces, float(margin))
 
+
 def _absorb_islands(head: TriMesh, faces: IndexArray) -> IndexArray:
     """`faces` plus every component of the rest but the largest (the rest of the head)."""
     chosen = np.zeros(head.n_faces, dtype=bool)
@@ -214,6 +221,7 @@ def _absorb_islands(head: TriMesh, faces: IndexArray) -> IndexArray:
         biggest = np.bincount(cr).argmax()
         chosen[rest[cr != biggest]] = True
     return np.flatnonzero(chosen)
+
 
 def blend_weights(region: FaceRegion) -> FloatArray:
     r"""(k,) weights :math:`w = 1 - (d / \max d)^2` on S: 1 on the seam, 0 at the farthest point.
@@ -234,6 +242,7 @@ def blend_weights(region: FaceRegion) -> FloatArray:
     if not top > 0:
         raise TopologyError("the face region has no interior; give a larger margin")
     return 1.0 - (d / top) ** 2
+
 
 def face_direction(head: TriMesh, region: FaceRegion) -> FloatArray:
     """(3,) unit vector: the area-weighted mean normal of S, the way the face looks."""
