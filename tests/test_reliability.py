@@ -408,9 +408,13 @@ def test_ply_outputs_are_byte_identical_between_runs(tmp_path):
     time.sleep(0.01)
     write_map(tmp_path / "b.ply", m, uv)
     assert (tmp_path / "a.ply").read_bytes() == (tmp_path / "b.ply").read_bytes()
-    back = read_mesh(tmp_path / "a.ply")
-    assert np.array_equal(back.vertices, m.vertices) and np.array_equal(back.faces, m.faces)
-    assert np.array_equal(read_uv(tmp_path / "a.ply"), uv)
+    back = read_mesh(tmp_path / "a.ply")   # float32 by default: exactly the rounded values
+    assert np.array_equal(back.vertices, m.vertices.astype(np.float32))
+    assert np.array_equal(back.faces, m.faces)
+    st = ((uv + 1) / 2).astype(np.float32).astype(np.float64)
+    assert np.array_equal(read_uv(tmp_path / "a.ply"), 2 * st - 1)
+    write_map(tmp_path / "c.ply", m, uv, double=True)
+    assert np.array_equal(read_mesh(tmp_path / "c.ply").vertices, m.vertices)
 
 
 # -- 8. smaller ----------------------------------------------------------------------------------

@@ -13,13 +13,19 @@ def cap():
     return bumpy_cap(5)
 
 
-@pytest.mark.parametrize("suffix", [".obj", ".ply", ".off"])
-def test_round_trip_keeps_vertex_order(tmp_path, cap, suffix):
+@pytest.mark.parametrize("suffix, options, atol", [
+    (".obj", {}, 1e-12), (".off", {}, 1e-12),
+    (".ply", {"double": True}, 1e-12),
+    (".ply", {}, 1e-7),                      # float32 by default: what WebGL takes
+])
+def test_round_trip_keeps_vertex_order(tmp_path, cap, suffix, options, atol):
     path = tmp_path / f"m{suffix}"
-    write_mesh(path, cap)
+    write_mesh(path, cap, **options)
     back = read_mesh(path)
     assert np.array_equal(back.faces, cap.faces)
-    assert np.allclose(back.vertices, cap.vertices, rtol=0, atol=1e-12)
+    assert np.allclose(back.vertices, cap.vertices, rtol=0, atol=atol)
+    if suffix == ".ply" and not options:
+        assert not np.allclose(back.vertices, cap.vertices, rtol=0, atol=1e-12)  # float32
 
 
 def test_stl_round_trip_keeps_geometry(tmp_path, cap):
@@ -43,8 +49,9 @@ def test_ascii_ply_and_obj_with_slashes(tmp_path):
 def test_map_round_trip(tmp_path, cap, suffix):
     uv = np.random.default_rng(0).normal(size=(cap.n_vertices, 2))
     write_map(tmp_path / f"u{suffix}", cap, uv)
+    atol = 1e-6 if suffix == ".ply" else 1e-14      # PLY is float32 unless double=True
     assert np.allclose(read_uv(tmp_path / f"u{suffix}", n_vertices=cap.n_vertices), uv,
-                       rtol=0, atol=1e-14)
+                       rtol=0, atol=atol)
 
 
 def test_obj_references_vt_per_face_corner(tmp_path, cap):

@@ -31,10 +31,11 @@ from bemap.applications.remesh import remesh
 from bemap.errors import ResourceLimitError
 from bemap.io import atomic_path, write_mesh
 from bemap.mesh.core import TriMesh
+from bemap.operators.geometry import face_normals, vertex_normals
 from bemap.parameterization import DiskMap
 
-__all__ = ["Morph", "build_morph", "interpolate_frames", "render_mp4", "write_frames",
-           "write_glb"]
+__all__ = ["MATERIALS", "Morph", "build_morph", "facing_rotation", "interpolate_frames",
+           "render_mp4", "write_frames", "write_glb"]
 
 
 @dataclass(frozen=True)
@@ -158,75 +159,170 @@ def interpolate_frames(morph: Morph, t: FloatArray, *, method: str = "auto") -> 
 
 
 def write_frames(folder: str | os.PathLike[str], faces: IndexArray, frames: FloatArray, *,
-                 stem: str = "frame", suffix: str = ".ply") -> list[Path]:
-    """Write one mesh file per frame (``stem_0000.ply`` ...), each atomically."""
+                 stem: str = "frame", suffix: str = ".ply", double: bool = False) -> list[Path]:
+    """Write one mesh file per frame (``stem_0000.ply`` ...), each atomically.
+
+    PLY frames are float32 unless `double` (see `bemap.io.write_mesh`).
+    """
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
     for i, X in enumerate(frames):  # loop over frames, not elements
         p = out / f"{stem}_{i:04d}{suffix}"
-        write_mesh(p, TriMesh(X, faces))
+        write_mesh(p, TriMesh(X, faces), double=double)
         paths.append(p)
     return paths
 
 
+#: non-metal PBR materials (glTF ``pbrMetallicRoughness``) of the parts bemap writes
+MATERIALS: dict[str, dict[str, Any]] = {
+    "skin": {"baseColorFactor": [0.80, 0.62, 0.50, 1.0], "roughnessFactor": 0.55},
+    "teeth": {"baseColorFactor": [0.93, 0.90, 0.82, 1.0], "roughnessFactor": 0.35},
+    "gums": {"baseColorFactor": [0.72, 0.32, 0.35, 1.0], "roughnessFactor": 0.5},
+    "tongue": {"baseColorFactor": [0.75, 0.38, 0.40, 1.0], "roughnessFactor": 0.5},
+    "mouth": {"baseColorFactor": [0.15, 0.05, 0.05, 1.0], "roughnessFactor": 0.9},
+    "sclera": {"baseColorFactor": [0.95, 0.94, 0.92, 1.0], "roughnessFactor": 0.3},
+    "iris": {"baseColorFactor": [0.28, 0.18, 0.10, 1.0], "roughnessFactor": 0.3},
+    "lashes": {"baseColorFactor": [0.06, 0.05, 0.05, 1.0], "roughnessFactor": 0.8},
+}
+
+
+def facing_rotation(vertices: FloatArray, faces: IndexArray, *,
+                    view: FloatArray | None = None) -> FloatArray:
+    """(3, 3) rotation that turns a surface to face +z with +y up (glTF's default view).
+
+    `view` is the direction the surface looks (default: its area-weighted mean normal,
+    right for an open face); up is world +y made orthogonal to it (world +z where
+    +y is along the view).
+    """
+    d = np.asarray(view, dtype=np.float64) if view is not None else \
+        face_normals(vertices, faces, unit=False).sum(axis=0)
+    z = d / max(float(np.linalg.norm(d)), 1e-300)
+    up = np.array([0.0, 1.0, 0.0]) if abs(z[1]) < 0.9 else np.array([0.0, 0.0, 1.0])
+    y = up - (up @ z) * z
+    y /= np.linalg.norm(y)
+    return np.array([np.cross(y, z), y, z])
+
+
 def write_glb(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArray,
-              times: FloatArray) -> None:
+              times: FloatArray, *, parts: dict[str, IndexArray] | None = None,
+              view: FloatArray | None = None) -> None:
     """A glTF 2.0 binary with one morph target per frame and an animation through them.
 
-    The base mesh is frame 0; target i holds frame i minus frame 0; the animation
+    The base mesh is frame 0 with per-vertex normals; target i holds frame i minus
+    frame 0 in positions and normals (smooth shading in every frame); the animation
     drives the weights with one-hot keys at each frame time, interpolated linearly,
-    so it plays the sequence in a browser viewer or Blender.
+    from 0 to the last time (its frame count and rate in the animation's ``extras``).
+    Each part is a primitive with its own non-metal material (`MATERIALS`), all parts
+    sharing the vertices; the node turns the surface to face +z with +y up, centred
+    at the origin (`facing_rotation`), where viewers put their default camera.
+
+    Parameters
+    ----------
+    path : str or path
+    faces : (m, 3) int array
+    frames : (k, n, 3) float array
+    times : (k,) float array
+        Seconds, increasing.
+    parts : dict of str to (m_i,) int arrays, optional
+        Face indices per material name (default: every face ``"skin"``).
+    view : (3,) float array, optional
+        The direction the surface looks (default: frame 0's mean normal).
+
+    Raises
+    ------
+    ValueError
+        A part with an unknown material, or faces in no part.
     """
     F = np.ascontiguousarray(faces, dtype=np.uint32)
-    base = np.ascontiguousarray(frames[0], dtype=np.float32)
-    deltas = [np.ascontiguousarray(X - frames[0], dtype=np.float32) for X in frames[1:]]
+    F64 = np.asarray(faces, dtype=np.int64)
+    X = np.asarray(frames, dtype=np.float64)
+    parts = {"skin": np.arange(len(F))} if parts is None else parts
+    unknown = sorted(set(parts) - set(MATERIALS))
+    if unknown:
+        raise ValueError(f"no material for parts {unknown}; known: {sorted(MATERIALS)}")
+    covered = np.zeros(len(F), dtype=bool)
+    for idx in parts.values():
+        covered[np.asarray(idx, dtype=np.int64)] = True
+    if not covered.all():
+        raise ValueError(f"{int((~covered).sum())} faces belong to no part")
+    R = facing_rotation(X[0], F64, view=view)
+    centre = (X.min(axis=(0, 1)) + X.max(axis=(0, 1))) / 2
+    base = np.ascontiguousarray(X[0], dtype=np.float32)
+    n0 = vertex_normals(X[0], F64)
+    normals0 = np.ascontiguousarray(n0, dtype=np.float32)
     T = np.asarray(times, dtype=np.float32)
-    W = np.zeros((len(frames), max(len(deltas), 1)), dtype=np.float32)
-    for i in range(1, len(frames)):
+    W = np.zeros((len(X), max(len(X) - 1, 1)), dtype=np.float32)
+    for i in range(1, len(X)):
         W[i, i - 1] = 1.0
     blobs: list[bytes] = []
     views, accessors = [], []
 
     def add(arr: np.ndarray, target: int | None, acc: dict[str, Any]) -> int:
         offset = sum(len(b) for b in blobs)
-        data = arr.tobytes()
+        data = np.ascontiguousarray(arr).tobytes()
         blobs.append(data + b"\x00" * (-len(data) % 4))
-        view: dict[str, Any] = {"buffer": 0, "byteOffset": offset, "byteLength": len(data)}
+        view_: dict[str, Any] = {"buffer": 0, "byteOffset": offset, "byteLength": len(data)}
         if target is not None:
-            view["target"] = target
-        views.append(view)
+            view_["target"] = target
+        views.append(view_)
         acc["bufferView"] = len(views) - 1
         accessors.append(acc)
         return len(accessors) - 1
 
-    i_idx = add(F.ravel(), 34963, {"componentType": 5125, "count": int(F.size),
-                                   "type": "SCALAR"})
-    i_pos = add(base, 34962, {"componentType": 5126, "count": len(base), "type": "VEC3",
-                              "min": base.min(0).tolist(), "max": base.max(0).tolist()})
+    def vec3(a: np.ndarray, bounds: bool = True) -> int:
+        acc = {"componentType": 5126, "count": len(a), "type": "VEC3"}
+        if bounds:
+            acc.update(min=a.min(0).tolist(), max=a.max(0).tolist())
+        return add(a, 34962, acc)
+
+    i_pos = vec3(base)
+    i_nrm = vec3(normals0, bounds=False)
     targets = []
-    for d in deltas:
-        a = add(d, 34962, {"componentType": 5126, "count": len(d), "type": "VEC3",
-                           "min": d.min(0).tolist(), "max": d.max(0).tolist()})
-        targets.append({"POSITION": a})
-    i_t = add(T, None, {"componentType": 5126, "count": len(T), "type": "SCALAR",
-                        "min": [float(T.min())], "max": [float(T.max())]})
-    i_w = add(W.ravel(), None, {"componentType": 5126, "count": int(W.size), "type": "SCALAR"})
-    prim: dict[str, Any] = {"attributes": {"POSITION": i_pos}, "indices": i_idx, "mode": 4}
-    mesh: dict[str, Any] = {"primitives": [prim], "name": "bemap morph"}
+    for i in range(1, len(X)):  # over frames
+        dp = np.asarray(X[i] - X[0], dtype=np.float32)
+        dn = np.asarray(vertex_normals(X[i], F64) - n0, dtype=np.float32)
+        targets.append({"POSITION": vec3(dp), "NORMAL": vec3(dn, bounds=False)})
+    materials, prims = [], []
+    for name, idx in parts.items():
+        Fi = F[np.asarray(idx, dtype=np.int64)]
+        i_idx = add(Fi.ravel(), 34963, {"componentType": 5125, "count": int(Fi.size),
+                                        "type": "SCALAR"})
+        m = MATERIALS[name]
+        materials.append({"name": name, "doubleSided": True, "pbrMetallicRoughness": {
+            "baseColorFactor": m["baseColorFactor"], "metallicFactor": 0.0,
+            "roughnessFactor": m["roughnessFactor"]}})
+        prim: dict[str, Any] = {"attributes": {"POSITION": i_pos, "NORMAL": i_nrm},
+                                "indices": i_idx, "mode": 4, "material": len(materials) - 1}
+        if targets:
+            prim["targets"] = targets
+        prims.append(prim)
+    mesh: dict[str, Any] = {"primitives": prims, "name": "bemap morph"}
     if targets:
-        prim["targets"] = targets
         mesh["weights"] = [0.0] * len(targets)
+    from scipy.spatial.transform import Rotation
+
+    node = {"mesh": 0, "name": "bemap",
+            "rotation": [float(q) for q in Rotation.from_matrix(R).as_quat()],
+            "translation": [float(t) for t in -(R @ centre)]}
     gltf: dict[str, Any] = {
         "asset": {"version": "2.0", "generator": "bemap"},
-        "scene": 0, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}], "meshes": [mesh],
+        "scene": 0, "scenes": [{"nodes": [0]}], "nodes": [node], "meshes": [mesh],
+        "materials": materials,
         "buffers": [{"byteLength": sum(len(b) for b in blobs)}],
         "bufferViews": views, "accessors": accessors,
     }
     if targets:
+        i_t = add(T, None, {"componentType": 5126, "count": len(T), "type": "SCALAR",
+                            "min": [float(T.min())], "max": [float(T.max())]})
+        i_w = add(W.ravel(), None, {"componentType": 5126, "count": int(W.size),
+                                    "type": "SCALAR"})
+        gltf["buffers"] = [{"byteLength": sum(len(b) for b in blobs)}]
+        fps = (len(T) - 1) / float(T[-1] - T[0]) if len(T) > 1 and T[-1] > T[0] else None
         gltf["animations"] = [{"name": "morph", "samplers": [
             {"input": i_t, "output": i_w, "interpolation": "LINEAR"}],
-            "channels": [{"sampler": 0, "target": {"node": 0, "path": "weights"}}]}]
+            "channels": [{"sampler": 0, "target": {"node": 0, "path": "weights"}}],
+            "extras": {"frames": len(T), "fps": fps, "seconds": float(T[-1] - T[0])}}]
     js = json.dumps(gltf, separators=(",", ":")).encode()
     js += b" " * (-len(js) % 4)
     binary = b"".join(blobs)
@@ -271,8 +367,7 @@ def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArr
     centre = (lo + hi) / 2
     # fixed camera on the mean normal direction of the first frame, framing all frames
     if view is None:
-        P = frames[0][faces]
-        normal = np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]).sum(axis=0)
+        normal = face_normals(frames[0], faces, unit=False).sum(axis=0)
     else:
         normal = np.asarray(view, dtype=np.float64)
     normal = normal / np.linalg.norm(normal)
@@ -280,9 +375,11 @@ def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArr
     plotter.camera_position = [tuple(centre + dist * normal), tuple(centre), (0, 1, 0)]
     w, h = size
     with atomic_path(path) as tmp:
+        # the index (moov) first: players start before the whole file has arrived
         writer = imageio_ffmpeg.write_frames(os.fspath(tmp), (w, h), fps=fps, codec="libx264",
                                              pix_fmt_out="yuv420p", macro_block_size=8,
-                                             quality=7, output_params=["-y"])
+                                             quality=7,
+                                             output_params=["-y", "-movflags", "+faststart"])
         writer.send(None)
         try:
             for i, X in enumerate(frames):  # loop over frames

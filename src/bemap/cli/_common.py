@@ -172,6 +172,10 @@ def _option_families() -> dict[str, argparse.ArgumentParser]:
     out["glb"] = p = _parent()
     p.add_argument("--glb", metavar="OUT.glb",
                    help="also write the animation as glTF (morph targets, one per frame)")
+    out["ply"] = p = _parent()
+    p.add_argument("--double", action="store_true",
+                   help="PLY outputs in float64 (default float32, what WebGL viewers such as "
+                        "three.js take)")
     out["fill"] = p = _parent()
     p.add_argument("--fill-holes", action="store_true",
                    help="close every boundary loop but the longest with faired patches first; "

@@ -22,7 +22,7 @@ from bemap.mesh.core import TriMesh
 HELP = "fuse a scanned face into a head model (alignment, deformation, registration, blend)"
 
 
-OPTIONS = ("solver", "json", "plot", "fill")
+OPTIONS = ("solver", "json", "ply", "plot", "fill")
 PLOT = ("the head before and after the fusion, seen from the face, and the blending weight w "
         "on the face region")
 
@@ -105,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
 
         plot_fusion(args.plot, head.faces, head.vertices, fu.mesh.vertices, fu.region.vertices,
                     fu.weights, view=face_direction(head, fu.region))
-    write_mesh(args.output, fu.mesh)
+    write_mesh(args.output, fu.mesh, double=args.double)
     r = fu.report
     report = {"head": args.head or "builtin", "face": args.face or "builtin",
               "output": args.output, "landmarks": int(P.size), "pairing": note, **r}

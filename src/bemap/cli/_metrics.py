@@ -19,12 +19,16 @@ PLOT = ""
 def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("mesh", help="the surface mesh")
     p.add_argument("--uv", required=True,
-                   help="the map: .npy / .csv (n, 2), or an .obj with vt or a .ply with u, v")
+                   help="the map: .npy / .csv (n, 2), an .obj with vt, or a .ply with s, t "
+                        "(or u, v / texture_u, texture_v)")
+    p.add_argument("--uv-space", choices=("auto", "texture", "disk"), default="auto",
+                   help="where the file's UVs live: texture [0, 1]^2 or the unit disk (default: "
+                        "what a bemap file records, else texture when all lie in [0, 1])")
 
 
 def run(args: argparse.Namespace) -> int:
     mesh = read_mesh(args.mesh)
-    uv = read_uv(args.uv, n_vertices=mesh.n_vertices)
+    uv = read_uv(args.uv, n_vertices=mesh.n_vertices, uv_space=args.uv_space)
     boundary = require_disk(mesh)
     s = distortion_summary(mesh, uv, boundary=boundary)
     s.update(n_vertices=mesh.n_vertices, n_faces=mesh.n_faces, mesh=args.mesh, uv=args.uv)

@@ -30,7 +30,7 @@ from bemap.io import read_mesh
 HELP = "morph through surfaces registered by landmarks (linear for 2, pchip for 3 or more)"
 
 
-OPTIONS = ("json", "glb")
+OPTIONS = ("json", "glb", "ply")
 PLOT = ""
 
 
@@ -81,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
     written = []
     if not args.no_frames:
         written += [str(p) for p in write_frames(out, morph.faces, frames,
-                                                 suffix=f".{args.format}")]
+                                                 suffix=f".{args.format}", double=args.double)]
     if args.glb:
         write_glb(args.glb, morph.faces, frames, np.arange(len(t)) / args.fps)
         written.append(str(args.glb))

@@ -16,6 +16,7 @@ from bemap.cli._common import (
     method_call_options,
     plural,
 )
+from bemap.errors import require_extra
 from bemap.io import read_mesh, write_map
 from bemap.metrics.distortion import distortion_summary
 from bemap.parameterization import METHODS, DiskMap
@@ -25,15 +26,21 @@ OUTPUTS = (".obj", ".ply", ".npy", ".csv")
 
 
 #: the shared option families this command takes (``_common.OPTION_FAMILIES``)
-OPTIONS = ("method", "solver", "json", "plot", "fill", "repair")
+OPTIONS = ("method", "solver", "json", "plot", "ply", "fill", "repair")
 PLOT = "the conformal, balanced and equiareal maps with their angle and area distortion"
 
 
 def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("input", help="mesh file (.obj, .ply, .off, .stl)")
     p.add_argument("-o", "--output", required=True,
-                   help="output; the suffix picks the format: .obj (vt UVs), .ply (u, v), "
+                   help="output; the suffix picks the format: .obj (vt UVs), .ply (s, t UVs), "
                         ".npy or .csv (the (n, 2) map)")
+    p.add_argument("--uv-space", choices=("texture", "disk"), default=None,
+                   help="UVs in texture space [0, 1]^2, (x + 1) / 2 (default for .obj and "
+                        ".ply), or the unit disk itself (default for .npy and .csv)")
+    p.add_argument("--texture", metavar="PNG",
+                   help="also render the surface with a checkerboard through the map, the disk "
+                        "beside it (needs bemap[morph])")
     p.add_argument("--flat", action="store_true",
                    help="write the flattened disk itself as the mesh (z = 0)")
 
@@ -80,8 +87,11 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     log = Progress(args)
     check_output_suffix(args.output, OUTPUTS, inputs=(args.input,))
-    if args.plot:
-        check_output_suffix(args.plot, (".png",), inputs=(args.input, args.output))
+    for picture in (args.plot, args.texture):
+        if picture:
+            check_output_suffix(picture, (".png",), inputs=(args.input, args.output))
+    if args.texture:
+        require_extra("pyvista", "morph", "--texture (the checkerboard render)")
     mesh = read_mesh(args.input)
     log(f"read {args.input}: {mesh.n_vertices} vertices, {mesh.n_faces} faces")
     mesh, repairs, filled = apply_repairs(mesh, args, log)
@@ -103,7 +113,15 @@ def run(args: argparse.Namespace) -> int:
             maps.insert(1, result)
         plot_disk_maps(args.plot, maps, title=f"{Path(args.input).name}: {mesh.n_faces} faces")
         log(f"wrote {args.plot}")
-    write_map(args.output, out_mesh, out_uv, flat=args.flat)
+    if args.texture:  # first too
+        from bemap.viz import plot_checkerboard
+
+        label = result.method if result.beta is None else \
+            f"{result.method}, beta = {result.beta:.3f}"
+        plot_checkerboard(args.texture, out_mesh.vertices, out_mesh.faces, [(label, out_uv)])
+        log(f"wrote {args.texture}")
+    write_map(args.output, out_mesh, out_uv, flat=args.flat, uv_space=args.uv_space,
+              double=args.double)
     log(f"wrote {args.output}")
     out = report(result, summary)
     out["n_vertices"], out["n_faces"] = out_mesh.n_vertices, out_mesh.n_faces

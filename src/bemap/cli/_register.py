@@ -14,7 +14,7 @@ from bemap.mesh.fill import fill_holes
 HELP = "register a source surface onto a target through their disk maps and landmarks"
 
 
-OPTIONS = ("solver", "json", "plot", "fill")
+OPTIONS = ("solver", "json", "ply", "plot", "fill")
 PLOT = ("the two disk maps with the landmarks before and after the registration (the paper's "
         "Fig. 5.3)")
 
@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
         from bemap.viz import plot_registration
 
         plot_registration(args.plot, reg, lm)
-    write_mesh(args.output, out_mesh)
+    write_mesh(args.output, out_mesh, double=args.double)
     report = {"source": args.source, "target": args.target, "output": args.output,
               **{k: v for k, v in reg.info.items() if k not in ("disk_residual",)}}
     if args.json:

@@ -23,7 +23,7 @@ from bemap.parameterization import METHODS, DiskMap
 HELP = "remesh a disk-like surface with near-equilateral triangles through its disk map"
 
 
-OPTIONS = ("method", "solver", "json", "plot", "fill", "repair")
+OPTIONS = ("method", "solver", "json", "ply", "plot", "fill", "repair")
 PLOT = ("histograms of the triangles' angles, areas and quality for the raw mesh and the "
         "remeshes of the conformal, balanced and equiareal maps (implies --compare)")
 
@@ -74,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
 
         plot_remesh_histograms(args.plot, meshes, title=f"remeshing {Path(args.input).name}")
         log(f"wrote {args.plot}")
-    write_mesh(args.output, main_remesh.mesh)  # last: a failed picture leaves no output
+    # last: a failed picture leaves no output
+    write_mesh(args.output, main_remesh.mesh, double=args.double)
     log(f"wrote {args.output}: {main_remesh.mesh.n_vertices} vertices")
     report.update(repairs)
     if args.json:

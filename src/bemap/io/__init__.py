@@ -26,9 +26,12 @@ from bemap.mesh.core import TriMesh
 
 __all__ = [
     "MESH_SUFFIXES",
+    "PLY_UV_NAMES",
+    "UV_SPACES",
     "UV_SUFFIXES",
     "atomic_path",
     "check_header",
+    "from_texture_space",
     "landmark_vertices",
     "read_json",
     "read_landmark_list",
@@ -37,6 +40,7 @@ __all__ = [
     "read_uv",
     "remove_stale_temporaries",
     "strict_json",
+    "to_texture_space",
     "write_map",
     "write_mesh",
 ]
@@ -144,7 +148,11 @@ def _ply_elements(p: Path, data: bytes) -> tuple[str, list[tuple[str, int, int]]
             name, count, size = elements[-1]
             if len(words) >= 2 and words[1] == "list":
                 t = words[2] if len(words) > 2 else ""
-                add = 2 if fmt == "ascii" else _PLY_SIZES.get(t, 1)
+                item = words[3] if len(words) > 3 else ""
+                # a face lists at least 3 vertices; any other list may be empty
+                least = 3 if name == "face" else 0
+                add = 2 * (1 + least) if fmt == "ascii" else \
+                    _PLY_SIZES.get(t, 1) + least * _PLY_SIZES.get(item, 1)
             else:
                 t = words[1] if len(words) > 1 else ""
                 add = 2 if fmt == "ascii" else _PLY_SIZES.get(t, 1)
@@ -371,9 +379,37 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
         raise
 
 
-def _write_obj(path: Path, V: FloatArray, F: np.ndarray, uv: FloatArray | None) -> None:
+#: where UVs live in a file: ``"texture"``, the [0, 1]^2 square that texture lookups use
+#: (``(x + 1) / 2``, ``(y + 1) / 2`` of the unit disk), or ``"disk"``, the unit disk itself
+UV_SPACES = ("texture", "disk")
+
+
+def to_texture_space(uv: FloatArray) -> FloatArray:
+    """(n, 2) disk coordinates in [-1, 1]^2 -> texture coordinates in [0, 1]^2.
+
+    Examples
+    --------
+    >>> to_texture_space(np.array([[-1.0, 0.0], [1.0, 1.0]])).tolist()
+    [[0.0, 0.5], [1.0, 1.0]]
+    """
+    return (np.asarray(uv, dtype=np.float64) + 1.0) / 2.0
+
+
+def from_texture_space(st: FloatArray) -> FloatArray:
+    """(n, 2) texture coordinates in [0, 1]^2 -> the disk coordinates they encode."""
+    return 2.0 * np.asarray(st, dtype=np.float64) - 1.0
+
+
+def _uv_comment(uv_space: str | None) -> str:
+    return "" if uv_space is None else f"bemap uv-space {uv_space}"
+
+
+def _write_obj(path: Path, V: FloatArray, F: np.ndarray, uv: FloatArray | None,
+               uv_space: str | None = None, double: bool = True) -> None:
     with open(path, "w", encoding="ascii") as fh:
         fh.write("# written by bemap\n")
+        if uv is not None and uv_space is not None:
+            fh.write(f"# {_uv_comment(uv_space)}\n")
         np.savetxt(fh, V, fmt="v %.17g %.17g %.17g")
         if uv is not None:
             np.savetxt(fh, uv, fmt="vt %.17g %.17g")
@@ -383,30 +419,35 @@ def _write_obj(path: Path, V: FloatArray, F: np.ndarray, uv: FloatArray | None) 
             np.savetxt(fh, F + 1, fmt="f %d %d %d")
 
 
-def _write_meshio(path: Path, V: FloatArray, F: np.ndarray, uv: FloatArray | None,
-                  fmt: str) -> None:
+def _write_meshio(path: Path, V: FloatArray, F: np.ndarray, fmt: str) -> None:
     import meshio
 
-    point_data = {} if uv is None else {"u": np.ascontiguousarray(uv[:, 0]),
-                                        "v": np.ascontiguousarray(uv[:, 1])}
-    mesh = meshio.Mesh(V, [("triangle", F.astype(np.int32))], point_data=point_data)
+    mesh = meshio.Mesh(V, [("triangle", F.astype(np.int32))])
     with contextlib.redirect_stdout(None):
         meshio.write(str(path), mesh, file_format=fmt)
 
 
-def _write_ply(path: Path, V: FloatArray, F: np.ndarray, uv: FloatArray | None) -> None:
+def _write_ply(path: Path, V: FloatArray, F: np.ndarray, uv: FloatArray | None,
+               uv_space: str | None = None, double: bool = False) -> None:
     """Binary little-endian PLY with a header of bemap's own: the same bytes for the same
-    mesh on every run (meshio's writer adds a timestamp comment)."""
-    props = ["x", "y", "z"] + ([] if uv is None else ["u", "v"])
-    header = ("ply\nformat binary_little_endian 1.0\ncomment written by bemap\n"
-              f"element vertex {len(V)}\n"
-              + "".join(f"property double {n}\n" for n in props)
+    mesh on every run (meshio's writer adds a timestamp comment).
+
+    Positions and UVs are float32 unless `double` (WebGL, and so three.js, cannot take
+    64-bit attributes); UVs are the ``s, t`` properties, which Blender, three.js,
+    trimesh and meshio all read.
+    """
+    kind, code = ("double", "<f8") if double else ("float", "<f4")
+    props = ["x", "y", "z"] + ([] if uv is None else ["s", "t"])
+    comment = "" if uv is None or uv_space is None else f"comment {_uv_comment(uv_space)}\n"
+    header = ("ply\nformat binary_little_endian 1.0\ncomment written by bemap\n" + comment
+              + f"element vertex {len(V)}\n"
+              + "".join(f"property {kind} {n}\n" for n in props)
               + f"element face {len(F)}\nproperty list uchar int vertex_indices\nend_header\n")
-    verts = np.empty(len(V), dtype=[(n, "<f8") for n in props])
+    verts = np.empty(len(V), dtype=[(n, code) for n in props])
     for k, n in enumerate(("x", "y", "z")):
         verts[n] = V[:, k]
     if uv is not None:
-        verts["u"], verts["v"] = uv[:, 0], uv[:, 1]
+        verts["s"], verts["t"] = uv[:, 0], uv[:, 1]
     faces = np.empty(len(F), dtype=[("n", "u1"), ("i", "<i4", (3,))])
     faces["n"] = 3
     faces["i"] = F
@@ -419,14 +460,29 @@ def _write_ply(path: Path, V: FloatArray, F: np.ndarray, uv: FloatArray | None) 
 _WRITERS: dict[str, Callable[..., None]] = {
     ".obj": _write_obj,
     ".ply": _write_ply,
-    ".off": lambda p, V, F, uv: _write_meshio(p, V, F, None, "off"),
-    ".stl": lambda p, V, F, uv: _write_meshio(p, V, F, None, "stl"),
+    ".off": lambda p, V, F, uv, uv_space=None, double=True: _write_meshio(p, V, F, "off"),
+    ".stl": lambda p, V, F, uv, uv_space=None, double=True: _write_meshio(p, V, F, "stl"),
 }
 
 
 def write_mesh(path: str | os.PathLike[str], mesh: TriMesh, *,
-               uv: FloatArray | None = None) -> None:
-    """Write `mesh` atomically; OBJ gets per-vertex ``vt`` and PLY gets ``u, v`` properties.
+               uv: FloatArray | None = None, uv_space: str | None = None,
+               double: bool = False) -> None:
+    """Write `mesh` atomically; OBJ gets per-vertex ``vt`` and PLY ``s, t`` properties.
+
+    Parameters
+    ----------
+    path : str or path
+        ``.obj``, ``.ply`` (binary), ``.off`` or ``.stl``.
+    mesh : TriMesh
+    uv : (n, 2) float array, optional
+        Per-vertex texture coordinates, written as given.
+    uv_space : {"texture", "disk"}, optional
+        Recorded in the file's header comment (``bemap uv-space ...``) so that
+        `read_uv` knows what the UVs are.
+    double : bool, optional
+        PLY only: float64 positions and UVs (default float32, what WebGL viewers
+        take). OBJ is always written with 17 significant digits.
 
     Raises
     ------
@@ -438,40 +494,103 @@ def write_mesh(path: str | os.PathLike[str], mesh: TriMesh, *,
     if suffix not in _WRITERS:
         raise MeshIOError(f"cannot write {p.name}: unknown mesh suffix {p.suffix!r}; use one "
                           f"of {', '.join(_WRITERS)}")
+    if uv_space is not None and uv_space not in UV_SPACES:
+        raise ValueError(f"uv_space must be one of {UV_SPACES}, got {uv_space!r}")
     U = None if uv is None else np.asarray(uv, dtype=np.float64)
     with atomic_path(p) as tmp:
-        _WRITERS[suffix](tmp, mesh.vertices, mesh.faces, U)
+        _WRITERS[suffix](tmp, mesh.vertices, mesh.faces, U, uv_space=uv_space, double=double)
 
 
 def write_map(path: str | os.PathLike[str], mesh: TriMesh, uv: FloatArray, *,
-              flat: bool = False) -> None:
-    """Write a disk map: a mesh with UVs (``.obj``, ``.ply``) or the bare UVs (``.npy``, ``.csv``).
+              flat: bool = False, uv_space: str | None = None, double: bool = False) -> None:
+    """Write a disk map: a mesh with UVs (``.obj``, ``.ply``) or the bare map (``.npy``, ``.csv``).
 
-    With ``flat=True`` the mesh file holds the flattened disk itself (z = 0).
+    Parameters
+    ----------
+    path : str or path
+        The suffix picks the format.
+    mesh : TriMesh
+    uv : (n, 2) float array
+        The disk map (unit-disk coordinates, as `DiskMap.uv`).
+    flat : bool, optional
+        The mesh file holds the flattened disk itself (z = 0) as its geometry.
+    uv_space : {"texture", "disk"}, optional
+        Where the written UVs live. Default: ``"texture"`` for ``.obj`` / ``.ply``
+        (``(x + 1) / 2``: a texture applied to the file lands once on [0, 1]^2),
+        ``"disk"`` for ``.npy`` / ``.csv`` (the map itself). `read_uv` reads
+        either back as the disk map.
+    double : bool, optional
+        PLY only: float64 instead of float32.
 
     Raises
     ------
     MeshIOError
         Unknown suffix or unwritable folder.
+    ValueError
+        Unknown `uv_space`.
     """
     p = Path(path)
     suffix = p.suffix.lower()
     U = np.asarray(uv, dtype=np.float64)
+    space = uv_space or ("disk" if suffix in UV_SUFFIXES else "texture")
+    if space not in UV_SPACES:
+        raise ValueError(f"uv_space must be one of {UV_SPACES}, got {uv_space!r}")
+    W = to_texture_space(U) if space == "texture" else U
     if suffix == ".npy":
         with atomic_path(p) as tmp, open(tmp, "wb") as fh:
             # a file object: np.save would append ".npy" to a name ending in ".NPY"
-            np.save(fh, U, allow_pickle=False)
+            np.save(fh, W, allow_pickle=False)
     elif suffix == ".csv":
         with atomic_path(p) as tmp:
-            np.savetxt(tmp, U, delimiter=",", fmt="%.17g", header="u,v", comments="")
+            np.savetxt(tmp, W, delimiter=",", fmt="%.17g",
+                       header="s,t" if space == "texture" else "u,v", comments="")
     elif flat:
-        write_mesh(p, TriMesh(np.column_stack([U, np.zeros(len(U))]), mesh.faces), uv=U)
+        write_mesh(p, TriMesh(np.column_stack([U, np.zeros(len(U))]), mesh.faces), uv=W,
+                   uv_space=space, double=double)
     else:
-        write_mesh(p, mesh, uv=U)
+        write_mesh(p, mesh, uv=W, uv_space=space, double=double)
 
 
-def read_uv(path: str | os.PathLike[str], *, n_vertices: int | None = None) -> FloatArray:
-    """Read a map: ``.npy`` / ``.csv`` arrays, or the ``vt`` / ``u, v`` of an OBJ / PLY.
+#: the vertex properties read as a PLY's UVs, in this order
+PLY_UV_NAMES = (("s", "t"), ("u", "v"), ("texture_u", "texture_v"))
+
+
+def _file_uv_space(p: Path, suffix: str) -> str | None:
+    """The uv space a bemap-written file records in its header (None if it says nothing)."""
+    try:
+        with open(p, "rb") as fh:
+            head = fh.read(4096)
+    except OSError:
+        return None
+    if suffix == ".csv":
+        first = head.split(b"\n", 1)[0].strip().lower()
+        return {b"s,t": "texture", b"u,v": "disk"}.get(first)
+    for space in UV_SPACES:
+        if _uv_comment(space).encode() in head:
+            return space
+    return None
+
+
+def read_uv(path: str | os.PathLike[str], *, n_vertices: int | None = None,
+            uv_space: str = "auto") -> FloatArray:
+    """Read a map back as disk coordinates: ``.npy`` / ``.csv``, or an OBJ's ``vt`` / a PLY's UVs.
+
+    A PLY's UVs are its ``s, t``, ``u, v`` or ``texture_u, texture_v`` properties.
+
+    Parameters
+    ----------
+    path : str or path
+    n_vertices : int, optional
+        The row count the map must have.
+    uv_space : {"auto", "texture", "disk"}, optional
+        Where the file's UVs live. ``"auto"``: what a bemap-written file records;
+        otherwise texture space when every coordinate lies in [0, 1] (a disk map in
+        disk coordinates always has negative ones), else disk space.
+
+    Returns
+    -------
+    (n, 2) float array
+        The map in unit-disk coordinates.
 
     Raises
     ------
@@ -480,6 +599,8 @@ def read_uv(path: str | os.PathLike[str], *, n_vertices: int | None = None) -> F
     """
     p = Path(path)
     suffix = p.suffix.lower()
+    if uv_space not in ("auto", *UV_SPACES):
+        raise ValueError(f"uv_space must be 'auto' or one of {UV_SPACES}, got {uv_space!r}")
     if not p.is_file():
         raise MeshIOError(f"cannot read {p}: no such file")
     try:
@@ -495,12 +616,14 @@ def read_uv(path: str | os.PathLike[str], *, n_vertices: int | None = None) -> F
             with contextlib.redirect_stdout(None), warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 m = meshio.read(str(p))
+            names = [pair for pair in PLY_UV_NAMES if all(n in m.point_data for n in pair)]
             if "obj:vt" in m.point_data:
                 U = np.asarray(m.point_data["obj:vt"])[:, :2]
-            elif "u" in m.point_data and "v" in m.point_data:
-                U = np.column_stack([m.point_data["u"], m.point_data["v"]])
+            elif names:
+                U = np.column_stack([m.point_data[n] for n in names[0]])
             else:
-                raise MeshIOError(f"cannot read a map from {p.name}: it has no vt / u,v data")
+                raise MeshIOError(f"cannot read a map from {p.name}: it has no UVs (OBJ vt, "
+                                  "PLY s,t / u,v / texture_u,texture_v)")
         else:
             raise MeshIOError(f"cannot read a map from {p.name}: use .npy, .csv, .obj or .ply")
     except MeshIOError:
@@ -513,15 +636,21 @@ def read_uv(path: str | os.PathLike[str], *, n_vertices: int | None = None) -> F
         raise MeshIOError(f"expected a map of numbers in {p.name}, got an array of "
                           f"{U.dtype} values")
     U = U.astype(np.float64)
-    columns_ok = U.shape[1] >= 2 if suffix in (".obj", ".ply") else U.shape[1] == 2
-    if U.ndim != 2 or not columns_ok:
+    columns_ok = U.ndim == 2 and (U.shape[1] >= 2 if suffix in (".obj", ".ply")
+                                  else U.shape[1] == 2)
+    if not columns_ok:
         raise MeshIOError(f"expected an (n, 2) map in {p.name} (u, v per vertex), got shape "
                           f"{U.shape}")
     U = U[:, :2]
     if n_vertices is not None and len(U) != n_vertices:
         raise MeshIOError(f"expected {n_vertices} map rows in {p.name} (one per vertex), "
                           f"found {len(U)}")
-    return U
+    space = uv_space
+    if space == "auto":
+        space = _file_uv_space(p, suffix) or (
+            "texture" if U.size and np.isfinite(U).all() and U.min() >= 0.0 and U.max() <= 1.0
+            else "disk")
+    return from_texture_space(U) if space == "texture" else U
 
 
 def _csv_header_rows(p: Path) -> int:

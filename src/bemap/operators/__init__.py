@@ -12,6 +12,7 @@ from bemap.operators.geometry import (
     flipped_faces,
     signed_areas,
     vertex_area_ratios,
+    vertex_normals,
 )
 from bemap.operators.laplacian import (
     assemble_laplacian,
@@ -42,4 +43,5 @@ __all__ = [
     "stretch_weights",
     "uniform_laplacian",
     "vertex_area_ratios",
+    "vertex_normals",
 ]

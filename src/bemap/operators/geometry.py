@@ -7,7 +7,8 @@ import numpy as np
 from bemap._typing import FloatArray, IndexArray
 
 __all__ = ["beltrami_coefficients", "corner_angles", "corner_dots", "count_folds", "face_areas",
-           "face_normals", "flipped_faces", "signed_areas", "vertex_area_ratios"]
+           "face_normals", "flipped_faces", "signed_areas", "vertex_area_ratios",
+           "vertex_normals"]
 
 
 def face_areas(vertices: FloatArray, faces: IndexArray) -> FloatArray:
@@ -44,6 +45,27 @@ def face_normals(vertices: FloatArray, faces: IndexArray, *, unit: bool = True) 
     if unit:
         n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
     return n
+
+
+def vertex_normals(vertices: FloatArray, faces: IndexArray) -> FloatArray:
+    """(n, 3) unit vertex normals: the area-weighted mean of the incident face normals.
+
+    A vertex on no face (or whose faces cancel) gets (0, 0, 1).
+
+    Examples
+    --------
+    >>> V = np.array([[0., 0, 0], [1, 0, 0], [0, 1, 0]])
+    >>> vertex_normals(V, np.array([[0, 1, 2]])).tolist()
+    [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0]]
+    """
+    V = np.asarray(vertices, dtype=np.float64)
+    F = np.asarray(faces)
+    fn = face_normals(V, F, unit=False)
+    idx = F.ravel()
+    N = np.column_stack([np.bincount(idx, np.repeat(fn[:, d], 3), len(V)) for d in range(3)])
+    norm = np.linalg.norm(N, axis=1, keepdims=True)
+    out = np.where(norm > 0, N / np.maximum(norm, 1e-300), [0.0, 0.0, 1.0])
+    return out
 
 
 def signed_areas(uv: FloatArray, faces: IndexArray) -> FloatArray:

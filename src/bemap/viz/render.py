@@ -9,8 +9,108 @@ import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
 from bemap.io import atomic_path
+from bemap.operators.geometry import face_normals
 
-__all__ = ["plot_fusion"]
+__all__ = ["checkerboard", "plot_checkerboard", "plot_fusion"]
+
+
+def _pyvista():
+    try:
+        import pyvista as pv
+    except ImportError as exc:
+        raise ImportError("renders need pyvista: pip install 'bemap[morph]'") from exc
+    pv.OFF_SCREEN = True
+    with contextlib.suppress(Exception):
+        import vtk
+
+        vtk.vtkObject.GlobalWarningDisplayOff()
+    return pv
+
+
+def checkerboard(squares: int = 16, pixels: int = 64) -> np.ndarray:
+    """(squares * pixels, squares * pixels, 3) uint8 checkerboard, the standard UV test image.
+
+    Dark and light squares, with one edge row of squares tinted red and one edge column
+    blue, so that a mirrored or rotated map shows.
+
+    Examples
+    --------
+    >>> img = checkerboard(4, 2)
+    >>> img.shape, img[2, 2].tolist(), img[2, 4].tolist()   # a dark and a light square
+    ((8, 8, 3), [45, 45, 45], [235, 235, 235])
+    """
+    i = np.arange(squares * pixels) // pixels
+    odd = (i[:, None] + i[None, :]) % 2 == 1
+    img = np.where(odd[..., None], np.uint8(235), np.uint8(45)).repeat(3, axis=2)
+    img = img.astype(np.int16)
+    img[i == 0, :, 0] += 60       # the first row of squares: red tint
+    img[:, i == 0, 2] += 60       # the first column: blue tint
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+def plot_checkerboard(path: str | os.PathLike[str], vertices: FloatArray, faces: IndexArray,
+                      maps: list[tuple[str, FloatArray]], *, squares: int = 16,
+                      panel: int = 420) -> None:
+    """The standard check of a parameterization: a checkerboard through each map.
+
+    For each map, the surface textured through the map's texture coordinates
+    (``(uv + 1) / 2``), seen along its mean normal, and the disk itself with the same
+    texture: side by side for one map, else one column per map (surfaces above, disks
+    below). Squares that stay square on the surface mean little angle
+    distortion; squares of one size mean little area distortion.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        A PNG file (written atomically).
+    vertices : (n, 3) float array
+    faces : (m, 3) int array
+    maps : list of (title, (n, 2) float array)
+        Disk maps (unit-disk coordinates) with their titles.
+    squares : int, optional
+        Squares along each side of the texture.
+    panel : int, optional
+        Pixels per panel side.
+
+    Raises
+    ------
+    ImportError
+        Without pyvista (``pip install 'bemap[morph]'``).
+    """
+    pv = _pyvista()
+    V = np.asarray(vertices, dtype=np.float64)
+    F = np.asarray(faces, dtype=np.int64)
+    cells = np.hstack([np.full((len(F), 1), 3), F]).astype(np.int64).ravel()
+    texture = pv.Texture(checkerboard(squares))
+    k = len(maps)
+    shape = (1, 2) if k == 1 else (2, k)
+    plotter = pv.Plotter(off_screen=True, shape=shape,
+                         window_size=[panel * shape[1], panel * shape[0]], border=False)
+    d = face_normals(V, F, unit=False).sum(axis=0)
+    d = d / max(float(np.linalg.norm(d)), 1e-300)
+    lo, hi = V.min(0), V.max(0)
+    centre, dist = (lo + hi) / 2, 1.45 * float(np.linalg.norm(hi - lo))
+    up = (0.0, 1.0, 0.0) if abs(d[1]) < 0.9 else (0.0, 0.0, 1.0)
+    for r, (title, uv) in enumerate(maps):
+        st = (np.asarray(uv, dtype=np.float64) + 1.0) / 2.0
+        for c, (X, label) in enumerate(((V, f"{title}: the surface"),
+                                        (np.column_stack([uv, np.zeros(len(uv))]),
+                                         f"{title}: the disk"))):
+            plotter.subplot(*((0, c) if k == 1 else (c, r)))
+            plotter.set_background("white")
+            surf = pv.PolyData(np.asarray(X, dtype=np.float64), cells)
+            surf.active_texture_coordinates = np.ascontiguousarray(st)
+            plotter.add_mesh(surf, texture=texture, smooth_shading=c == 0,
+                             lighting=c == 0, specular=0.1 if c == 0 else 0.0)
+            plotter.add_text(label, font_size=10, color="black")
+            if c == 0:
+                plotter.camera_position = [tuple(centre + dist * d), tuple(centre), up]
+            else:
+                plotter.view_xy()
+                plotter.camera.zoom(1.0)
+    with atomic_path(path) as tmp:
+        plotter.screenshot(os.fspath(tmp))
+    plotter.close()
 
 
 def plot_fusion(path: str | os.PathLike[str], faces: IndexArray, before: FloatArray,
@@ -38,15 +138,7 @@ def plot_fusion(path: str | os.PathLike[str], faces: IndexArray, before: FloatAr
     ImportError
         Without pyvista (``pip install 'bemap[morph]'``).
     """
-    try:
-        import pyvista as pv
-    except ImportError as exc:
-        raise ImportError("renders need pyvista: pip install 'bemap[morph]'") from exc
-    pv.OFF_SCREEN = True
-    with contextlib.suppress(Exception):
-        import vtk
-
-        vtk.vtkObject.GlobalWarningDisplayOff()
+    pv = _pyvista()
     cells = np.hstack([np.full((len(faces), 1), 3), faces]).astype(np.int64).ravel()
     wfull = np.full(len(after), np.nan)
     wfull[region] = weights
@@ -60,7 +152,7 @@ def plot_fusion(path: str | os.PathLike[str], faces: IndexArray, before: FloatAr
     for j, (X, title) in enumerate([(before, "head"), (after, "fused"),
                                     (after, "blend weight w on S")]):
         plotter.subplot(0, j)
-        plotter.set_background("white")  # type: ignore[arg-type]
+        plotter.set_background("white")
         surf = pv.PolyData(np.asarray(X, dtype=np.float64), cells)
         if j < 2:
             plotter.add_mesh(surf, color="#d9b38c", smooth_shading=True, specular=0.3)

@@ -54,6 +54,7 @@ def mux_audio(video: str | os.PathLike[str], wav: str | os.PathLike[str]) -> Non
     with atomic_path(video) as tmp:
         res = subprocess.run([exe, "-y", "-loglevel", "error", "-i", os.fspath(video), "-i",
                               os.fspath(wav), "-c:v", "copy", "-c:a", "aac",
-                              os.fspath(tmp)], capture_output=True, text=True, timeout=300)
+                              "-movflags", "+faststart", "-f", "mp4", os.fspath(tmp)],
+                             capture_output=True, text=True, timeout=300)
         if res.returncode != 0:
             raise BemapError(f"muxing the speech into the video failed: {res.stderr.strip()[:200]}")

@@ -163,7 +163,7 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
     if srt:
         write_srt(Path(output).with_suffix(".srt"), timeline)
     if glb is not None:
-        write_glb(glb, F, frames, np.arange(len(frames)) / fps)
+        write_glb(glb, F, frames, np.arange(len(frames)) / fps, view=view)
     return Broadcast(timeline, F, frames, fps, infos, audio=wav is not None, note=note)
 
 
