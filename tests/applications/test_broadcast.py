@@ -86,10 +86,12 @@ def test_broadcast_cli_errors_leave_no_video(tmp_path, capsys):
 def test_broadcast_cli_writes_video_and_subtitles(tmp_path, capsys):
     out = tmp_path / "hao.mp4"
     assert main(["broadcast", "好", "-o", str(out), "--fps", "8", "--size", "96x96",
-                 "--vertices", "800", "--json"]) == 0
+                 "--json"]) == 0
     rep = json.loads(capsys.readouterr().out)
     assert rep["syllables"] == 1 and out.stat().st_size > 1000
-    assert out.with_suffix(".srt").is_file()
+    assert rep["subtitles"] == "srt" and out.with_suffix(".srt").is_file()
+    # the built-in head's mesh is fixed: --vertices belongs to a scanned face set
+    assert main(["broadcast", "好", "-o", str(out), "--vertices", "800"]) == 2
 
 
 def _streams(path):
@@ -105,7 +107,7 @@ def test_audio_is_spoken_and_muxed_where_a_synthesizer_exists(tmp_path, capsys):
 
     out = tmp_path / "a.mp4"
     argv = ["broadcast", "你好。", "-o", str(out), "--audio", "--fps", "8", "--size", "96x96",
-            "--vertices", "800", "-q"]
+            "-q"]
     if find_synthesizer() is None:
         assert main(argv) == 0
         assert "silent" in capsys.readouterr().err

@@ -70,13 +70,27 @@ def test_timeline_keyframes_and_durations():
     times = [k.time for k in tl.keyframes]
     assert times == sorted(times) and times[0] == 0.0 and tl.duration > times[-1]
     assert tl.keyframes[0].viseme == "neutral" and tl.keyframes[-1].viseme == "neutral"
-    n_symbols = sum(len(u.symbols) for u in units if isinstance(u, Syllable))
-    assert sum(k.viseme != "neutral" for k in tl.keyframes) == n_symbols
+    syllables = [u for u in units if isinstance(u, Syllable)]
+    n_symbols = sum(len(u.symbols) for u in syllables)
+    # one key per symbol, plus the last symbol held to 3/4 of its syllable
+    assert sum(k.viseme != "neutral" for k in tl.keyframes) == n_symbols + len(syllables)
+    for (start, end, _), u in zip(tl.cues, syllables, strict=True):
+        inside = [k for k in tl.keyframes if start <= k.time < end and k.symbol]
+        assert inside[0].time - start == pytest.approx(0.03)   # at the sound's onset
+        assert [k.symbol for k in inside] == [*u.symbols, u.symbols[-1]]
     spans = [b - a for a, b, _ in tl.cues]
     assert spans[0] == pytest.approx(0.3) and spans[1] == pytest.approx(0.42)  # before a pause
     # during a pause the mouth stays neutral: every keyframe between the cues of 好 and 世 is
     gap = [k for k in tl.keyframes if tl.cues[1][1] <= k.time < tl.cues[2][0]]
     assert gap and all(k.viseme == "neutral" for k in gap)
+
+
+def test_timeline_takes_the_synthesizer_durations():
+    units = text_to_units("你好，世界")
+    tl = make_timeline(units, durations=[0.2, 0.35, 0.25, 0.3])
+    assert [round(b - a, 6) for a, b, _ in tl.cues] == [0.2, 0.35, 0.25, 0.3]
+    with pytest.raises(ValueError, match="expected 4 positive syllable durations"):
+        make_timeline(units, durations=[0.2, 0.3])
 
 
 def test_srt(tmp_path):

@@ -167,9 +167,11 @@ def test_the_broadcast_glbs_validate_face_and_head(tmp_path, capsys):
     for extra, name in (([], "face"), (["--head"], "head")):
         glb = tmp_path / f"{name}.glb"
         assert main(["broadcast", "你好", "-o", str(tmp_path / f"{name}.mp4"), "--glb", str(glb),
-                     "--size", "160x160", "--no-srt", "--json", *extra]) == 0
+                     "--size", "160x160", "--subtitles", "none", "--json", *extra]) == 0
         report = json.loads(capsys.readouterr().out)
         _check_glb(glb, report["frames"])
+        boxes = _top_boxes(tmp_path / f"{name}.mp4")
+        assert boxes.index("moov") < boxes.index("mdat"), boxes   # the broadcast streams too
 
 
 # ---- MP4 ------------------------------------------------------------------------------------

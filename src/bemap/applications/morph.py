@@ -178,12 +178,13 @@ def write_frames(folder: str | os.PathLike[str], faces: IndexArray, frames: Floa
 MATERIALS: dict[str, dict[str, Any]] = {
     "skin": {"baseColorFactor": [0.80, 0.62, 0.50, 1.0], "roughnessFactor": 0.55},
     "teeth": {"baseColorFactor": [0.93, 0.90, 0.82, 1.0], "roughnessFactor": 0.35},
-    "gums": {"baseColorFactor": [0.72, 0.32, 0.35, 1.0], "roughnessFactor": 0.5},
-    "tongue": {"baseColorFactor": [0.75, 0.38, 0.40, 1.0], "roughnessFactor": 0.5},
+    "gums": {"baseColorFactor": [0.45, 0.19, 0.20, 1.0], "roughnessFactor": 0.5},
+    "tongue": {"baseColorFactor": [0.60, 0.30, 0.31, 1.0], "roughnessFactor": 0.5},
     "mouth": {"baseColorFactor": [0.15, 0.05, 0.05, 1.0], "roughnessFactor": 0.9},
     "sclera": {"baseColorFactor": [0.95, 0.94, 0.92, 1.0], "roughnessFactor": 0.3},
-    "iris": {"baseColorFactor": [0.28, 0.18, 0.10, 1.0], "roughnessFactor": 0.3},
-    "lashes": {"baseColorFactor": [0.06, 0.05, 0.05, 1.0], "roughnessFactor": 0.8},
+    "iris": {"baseColorFactor": [0.30, 0.19, 0.11, 1.0], "roughnessFactor": 0.3},
+    "pupil": {"baseColorFactor": [0.02, 0.02, 0.02, 1.0], "roughnessFactor": 0.2},
+    "lashes": {"baseColorFactor": [0.20, 0.14, 0.11, 0.25], "roughnessFactor": 0.8},
 }
 
 
@@ -289,9 +290,12 @@ def write_glb(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArra
         i_idx = add(Fi.ravel(), 34963, {"componentType": 5125, "count": int(Fi.size),
                                         "type": "SCALAR"})
         m = MATERIALS[name]
-        materials.append({"name": name, "doubleSided": True, "pbrMetallicRoughness": {
+        material = {"name": name, "doubleSided": True, "pbrMetallicRoughness": {
             "baseColorFactor": m["baseColorFactor"], "metallicFactor": 0.0,
-            "roughnessFactor": m["roughnessFactor"]}})
+            "roughnessFactor": m["roughnessFactor"]}}
+        if m["baseColorFactor"][3] < 1.0:
+            material["alphaMode"] = "BLEND"
+        materials.append(material)
         prim: dict[str, Any] = {"attributes": {"POSITION": i_pos, "NORMAL": i_nrm},
                                 "indices": i_idx, "mode": 4, "material": len(materials) - 1}
         if targets:
@@ -335,12 +339,31 @@ def write_glb(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArra
 
 def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArray, *,
                fps: int = 25, size: tuple[int, int] = (640, 480),
-               view: FloatArray | None = None,
+               view: FloatArray | None = None, parts: dict[str, IndexArray] | None = None,
+               frame_vertices: IndexArray | None = None, zoom: float = 1.0,
                progress: Callable[[int, int], None] | None = None) -> None:
-    """Render frames off screen (lit, shaded, fixed camera) into an H.264 MP4.
+    """Render frames off screen (lit, smooth-shaded, fixed camera) into an H.264 MP4.
 
-    The camera looks along -`view` (a (3,) direction; default: the first frame's
-    area-weighted mean normal, right for an open face, not for a whole head).
+    Parameters
+    ----------
+    path : str or path
+    faces : (m, 3) int array
+    frames : (k, n, 3) float array
+    fps : int, optional
+    size : (int, int), optional
+        Width and height in pixels.
+    view : (3,) float array, optional
+        The direction the surface looks; the camera sits there, +y up (default: the
+        first frame's area-weighted mean normal, right for an open face).
+    parts : dict of str to (m_i,) int arrays, optional
+        Face indices per material of `MATERIALS` (default: every face skin), each drawn
+        in its own colour.
+    frame_vertices : (j,) int array, optional
+        The vertices the camera frames over all frames (default: all).
+    zoom : float, optional
+        > 1 moves the camera closer.
+    progress : callable, optional
+        Called with (frames done, frames).
 
     Raises
     ------
@@ -358,20 +381,34 @@ def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArr
         import vtk
 
         vtk.vtkObject.GlobalWarningDisplayOff()
-    cells = np.hstack([np.full((len(faces), 1), 3), faces]).astype(np.int64).ravel()
-    surf = pv.PolyData(np.asarray(frames[0], dtype=np.float64), cells)
+    F = np.asarray(faces, dtype=np.int64)
+    parts = {"skin": np.arange(len(F))} if parts is None else parts
     plotter = pv.Plotter(off_screen=True, window_size=list(size))
     plotter.set_background("white")  # type: ignore[arg-type]
-    plotter.add_mesh(surf, color="#d9b38c", smooth_shading=True, specular=0.3)
-    lo, hi = frames.min(axis=(0, 1)), frames.max(axis=(0, 1))
+    surfaces = []   # one surface per part, on its own vertices: (surface, vertices, faces)
+    for name, idx in parts.items():
+        Fi = F[np.asarray(idx, dtype=np.int64)]
+        vi = np.unique(Fi)
+        local = np.searchsorted(vi, Fi)
+        cells = np.hstack([np.full((len(local), 1), 3), local]).astype(np.int64).ravel()
+        surf = pv.PolyData(np.asarray(frames[0][vi], dtype=np.float64), cells)
+        surf.point_data["Normals"] = vertex_normals(frames[0][vi], local)
+        rgb = MATERIALS[name]["baseColorFactor"][:3]
+        rough = MATERIALS[name]["roughnessFactor"]
+        plotter.add_mesh(surf, color=rgb, smooth_shading=True, specular=0.5 * (1.0 - rough),
+                         specular_power=20.0,
+                         opacity=float(MATERIALS[name]["baseColorFactor"][3]))
+        surfaces.append((surf, vi, local))
+    used = np.unique(F) if frame_vertices is None else np.asarray(frame_vertices, dtype=np.int64)
+    lo, hi = frames[:, used].min(axis=(0, 1)), frames[:, used].max(axis=(0, 1))
     centre = (lo + hi) / 2
-    # fixed camera on the mean normal direction of the first frame, framing all frames
+    # fixed camera on the view direction, framing the chosen faces in all frames
     if view is None:
-        normal = face_normals(frames[0], faces, unit=False).sum(axis=0)
+        normal = face_normals(frames[0], F, unit=False).sum(axis=0)
     else:
         normal = np.asarray(view, dtype=np.float64)
     normal = normal / np.linalg.norm(normal)
-    dist = 1.7 * float(np.linalg.norm(hi - lo))
+    dist = 1.7 * float(np.linalg.norm(hi - lo)) / zoom
     plotter.camera_position = [tuple(centre + dist * normal), tuple(centre), (0, 1, 0)]
     w, h = size
     with atomic_path(path) as tmp:
@@ -383,8 +420,10 @@ def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArr
         writer.send(None)
         try:
             for i, X in enumerate(frames):  # loop over frames
-                surf.points = np.asarray(X, dtype=np.float64)
-                surf.compute_normals(inplace=True)
+                for surf, vi, local in surfaces:
+                    P = np.asarray(X[vi], dtype=np.float64)
+                    surf.points = P
+                    surf.point_data["Normals"] = vertex_normals(P, local)
                 plotter.render()
                 img = np.asarray(plotter.screenshot(return_img=True))
                 writer.send(np.ascontiguousarray(img[:h, :w, :3]))

@@ -40,16 +40,22 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--latin", choices=("refuse", "skip"), default="refuse",
                    help="what to do with Latin letters (default: refuse)")
     p.add_argument("--vertices", type=int_arg("vertices"), default=None,
-                   help="vertices of the face mesh")
+                   help="with --faces: vertices of the common face mesh (the built-in head's "
+                        "mesh is fixed)")
     p.add_argument("--faces", metavar="DIR", help="a scanned face set: a folder with faces.json, "
                    "or the manifest itself (format in the README)")
-    p.add_argument("--no-srt", action="store_true", help="no subtitle file")
+    p.add_argument("--subtitles", choices=("srt", "embed", "none"), default="srt",
+                   help="an .srt beside the video (default), a text track inside the MP4, or "
+                        "none")
+    p.add_argument("--no-srt", action="store_true", help=argparse.SUPPRESS)  # = --subtitles none
     p.add_argument("--audio", action="store_true",
-                   help="speak the text with espeak-ng's Mandarin voice and mux it in (silent, "
-                        "with a warning, where no synthesizer is installed)")
+                   help="speak the text with espeak-ng's Mandarin voice, each syllable timed by "
+                        "the synthesizer, and mux it in (silent, with a warning, where no "
+                        "synthesizer is installed)")
     p.add_argument("--head", nargs="?", const="builtin", metavar="HEAD",
-                   help="fuse every frame into a head model (Section 5.4); alone: bemap's own "
-                        "head, which pairs with the built-in face set")
+                   help="alone: frame the built-in talking head whole (with --faces: fuse the "
+                        "scanned faces into bemap's own head); with HEAD: fuse every frame "
+                        "into that head model (Section 5.4)")
     p.add_argument("--head-landmarks", metavar="A.json",
                    help="the head's landmarks, in the order of the face set's (FILE or FILE#key)")
 
@@ -86,17 +92,24 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(f"--glb would hold about {est} frames; one glTF takes at most "
                              f"{GLB_MAX_FRAMES} (the documented limit): shorten the text or "
                              "lower --fps")
+    subtitles = "none" if args.no_srt else args.subtitles
+    builtin_set = args.faces is None and args.head in (None, "builtin")
+    if builtin_set and args.vertices is not None:
+        raise UsageError("--vertices sets the mesh of a scanned face set (--faces DIR); the "
+                         "built-in head's mesh is fixed: drop --vertices")
     head = head_lm = None
-    if args.head is not None:
+    fusing = args.head not in (None, "builtin") or (args.head == "builtin" and args.faces)
+    if fusing:
         require_extra("potpourri3d", "fuse", "broadcast --head (the face fused into a head)")
     if args.head == "builtin":
         if args.head_landmarks:
             raise UsageError("--head-landmarks goes with a HEAD file; the built-in head has "
                              "its own")
-        from bemap.applications.broadcast.faces import head_surface
+        if args.faces:
+            from bemap.applications.broadcast.faces import head_surface
 
-        hs = head_surface()
-        head, head_lm = hs.mesh, hs.landmarks
+            hs = head_surface()
+            head, head_lm = hs.mesh, hs.landmarks
     elif args.head is not None:
         if not args.head_landmarks:
             raise UsageError("--head HEAD needs --head-landmarks")
@@ -106,13 +119,15 @@ def run(args: argparse.Namespace) -> int:
         head_lm = read_landmark_list(args.head_landmarks, head, name=Path(args.head).stem)
     b = broadcast(text, args.output, fps=args.fps, size=(w, h),
                   syllable_seconds=args.syllable_seconds, latin=args.latin,
-                  n_vertices=args.vertices, srt=not args.no_srt, glb=args.glb, progress=log,
-                  manifest=args.faces, audio=args.audio, head=head, head_landmarks=head_lm)
+                  n_vertices=args.vertices, subtitles=subtitles, glb=args.glb, progress=log,
+                  manifest=args.faces, audio=args.audio, head=head, head_landmarks=head_lm,
+                  framing="head" if args.head == "builtin" and not args.faces else "face")
     report = {"output": args.output, "frames": len(b.frames), "fps": b.fps,
               "seconds_of_video": len(b.frames) / b.fps, "syllables": len(b.timeline.cues),
               "vertices": int(b.frames.shape[1]), "head": args.head, "audio": b.audio,
               "glb": args.glb,
-              "subtitles": None if args.no_srt else str(Path(args.output).with_suffix(".srt")),
+              "subtitles": subtitles,
+              "srt": str(Path(args.output).with_suffix(".srt")) if subtitles == "srt" else None,
               "note": b.note}
     if args.json:
         emit_json(report)

@@ -87,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     b = broadcast(line, out / "broadcast.mp4", progress=log)
     print(f"broadcast of {line}: {len(b.frames)} frames ({len(b.frames) / b.fps:.1f} s) -> "
           f"{out}/broadcast.mp4 and broadcast.srt")
-    b = broadcast(line, out / "talking_head.mp4", head=head.mesh, head_landmarks=head.landmarks,
-                  srt=False, progress=log)
-    print(f"the same line as a talking head -> {out}/talking_head.mp4")
+    b = broadcast(line, out / "talking_head.mp4", framing="head", subtitles="none",
+                  progress=log)
+    print(f"the same line, the whole head -> {out}/talking_head.mp4")
     return 0

@@ -2,18 +2,20 @@
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import shutil
 import subprocess
 import wave
 from pathlib import Path
 
+import numpy as np
+
 from bemap.applications.broadcast.text import Timeline
 from bemap.errors import BemapError
 from bemap.io import atomic_path
 
-__all__ = ["find_synthesizer", "mux_audio", "scale_timeline", "speak"]
+__all__ = ["find_synthesizer", "mux", "speak", "speak_syllables", "syllable_durations",
+           "write_speech"]
 
 
 def find_synthesizer() -> str | None:
@@ -38,23 +40,90 @@ def speak(text: str, wav: str | os.PathLike[str], *, synthesizer: str) -> float:
         raise BemapError(f"speech synthesis with {Path(synthesizer).name} failed: {exc}") from None
 
 
-def scale_timeline(timeline: Timeline, duration: float) -> Timeline:
-    """Stretch the timeline uniformly to `duration` seconds (syllables follow the speech)."""
-    f = duration / timeline.duration
-    keys = [dataclasses.replace(k, time=k.time * f) for k in timeline.keyframes]
-    cues = [(a * f, b * f, t) for a, b, t in timeline.cues]
-    return Timeline(keys, cues, duration)
+def speak_syllables(chars: list[str], *, synthesizer: str) -> tuple[list[np.ndarray], int]:
+    """Each syllable spoken on its own by the synthesizer: its samples, silence trimmed.
+
+    Timing every syllable from the synthesizer itself makes the mouth follow the voice
+    exactly (a syllable's sound starts at its cue); the price is a more even, word-by-word
+    prosody than a whole sentence spoken at once.
+
+    Returns
+    -------
+    clips : list of (k_i,) int16 arrays
+    rate : int
+        Samples per second.
+
+    Raises
+    ------
+    BemapError
+        If the synthesizer fails.
+    """
+    import tempfile
+
+    clips: list[np.ndarray] = []
+    rate = 0
+    with tempfile.TemporaryDirectory() as tmp:
+        for i, ch in enumerate(chars):  # one synthesizer call per syllable
+            wav = Path(tmp) / f"{i}.wav"
+            speak(ch, wav, synthesizer=synthesizer)
+            with wave.open(os.fspath(wav)) as w:
+                rate = w.getframerate()
+                x = np.frombuffer(w.readframes(w.getnframes()), dtype="<i2")
+            loud = np.flatnonzero(np.abs(x.astype(np.int32)) > 0.04 * max(int(np.abs(x).max()), 1))
+            clips.append(x[loud[0]:loud[-1] + 1].copy() if loud.size else x[:0].copy())
+    return clips, rate
 
 
-def mux_audio(video: str | os.PathLike[str], wav: str | os.PathLike[str]) -> None:
-    """Add the WAV as an AAC track to the MP4, in place (atomically)."""
+def syllable_durations(clips: list[np.ndarray], rate: int, *, shortest: float = 0.12
+                       ) -> list[float]:
+    """Seconds of each syllable: its sound, at least `shortest` (a mouth needs time)."""
+    return [max(len(c) / rate, shortest) for c in clips]
+
+
+def write_speech(path: str | os.PathLike[str], clips: list[np.ndarray], rate: int,
+                 timeline: Timeline) -> None:
+    """A mono WAV with each syllable's sound starting at its cue (silence in between)."""
+    n = int(np.ceil(timeline.duration * rate))
+    out = np.zeros(n, dtype=np.int16)
+    for (start, _, _), clip in zip(timeline.cues, clips, strict=True):
+        i = round(start * rate)
+        seg = clip[: max(n - i, 0)]
+        out[i:i + len(seg)] = seg
+    with wave.open(os.fspath(path), "wb") as w:
+        w.setnchannels(1)
+        w.setsampwidth(2)
+        w.setframerate(rate)
+        w.writeframes(out.tobytes())
+
+
+def mux(video: str | os.PathLike[str], *, wav: str | os.PathLike[str] | None = None,
+        srt: str | os.PathLike[str] | None = None) -> None:
+    """Add a WAV as an AAC track and / or an SRT as a text (``mov_text``) track, in place.
+
+    The index stays at the front (``+faststart``). The write is atomic.
+
+    Raises
+    ------
+    BemapError
+        If ffmpeg fails.
+    """
     import imageio_ffmpeg
 
+    if wav is None and srt is None:
+        return
     exe = imageio_ffmpeg.get_ffmpeg_exe()
+    args = [exe, "-y", "-loglevel", "error", "-i", os.fspath(video)]
+    maps = ["-map", "0:v"]
+    if wav is not None:
+        args += ["-i", os.fspath(wav)]
+        maps += ["-map", f"{len(maps) // 2}:a"]
+    if srt is not None:
+        args += ["-i", os.fspath(srt)]
+        maps += ["-map", f"{len(maps) // 2}:s"]
+    codecs = ["-c:v", "copy", "-c:a", "aac", "-c:s", "mov_text"]
     with atomic_path(video) as tmp:
-        res = subprocess.run([exe, "-y", "-loglevel", "error", "-i", os.fspath(video), "-i",
-                              os.fspath(wav), "-c:v", "copy", "-c:a", "aac",
-                              "-movflags", "+faststart", "-f", "mp4", os.fspath(tmp)],
-                             capture_output=True, text=True, timeout=300)
+        res = subprocess.run([*args, *maps, *codecs, "-movflags", "+faststart", "-f", "mp4",
+                              os.fspath(tmp)], capture_output=True, text=True, timeout=300)
         if res.returncode != 0:
-            raise BemapError(f"muxing the speech into the video failed: {res.stderr.strip()[:200]}")
+            raise BemapError(f"adding the speech or subtitles to the video failed: "
+                             f"{res.stderr.strip()[:200]}")

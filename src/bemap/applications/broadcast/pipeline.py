@@ -11,9 +11,11 @@ import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
 from bemap.applications.broadcast.faces import FaceShape, _distinct_nearest, builtin_face_set
+from bemap.applications.broadcast.head import load_talking_head, talking_head_frames
 from bemap.applications.broadcast.text import (
     NEUTRAL,
     Keyframe,
+    Syllable,
     Timeline,
     make_timeline,
     text_to_units,
@@ -81,16 +83,28 @@ def broadcast_frames(timeline: Timeline, faces: IndexArray, surfaces: dict[str, 
 def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
               size: tuple[int, int] = (640, 640), syllable_seconds: float = 0.3,
               latin: str = "refuse", face_set: dict[str, FaceShape] | None = None,
-              n_vertices: int | None = None, srt: bool = True,
+              n_vertices: int | None = None, subtitles: str = "srt",
               manifest: str | os.PathLike[str] | None = None, audio: bool = False,
               glb: str | os.PathLike[str] | None = None,
               head: TriMesh | None = None, head_landmarks: IndexArray | None = None,
-              progress: Callable[[str], None] | None = None) -> Broadcast:
-    """Turn Chinese text into a talking-face MP4 (and .srt subtitles, optionally a .glb).
+              framing: str = "face", progress: Callable[[str], None] | None = None
+              ) -> Broadcast:
+    """Turn Chinese text into a talking-face MP4 (with subtitles, optionally speech and a .glb).
 
-    With a `head` (and its `head_landmarks`, paired in order with the face set's
-    landmarks), the neutral face is fused into the head once (Section 5.4) and every
-    frame's face is blended into it: the video shows the whole head speaking.
+    The face: by default bemap's built-in talking head (`load_talking_head`, the ICT
+    FaceKit with teeth, tongue and eyes, driven by `VISEME_WEIGHTS`; nothing to
+    register), framed on the face or, with ``framing="head"``, the whole head. A
+    `manifest` (scanned faces) or a `face_set` goes through the paper's pipeline: balanced
+    disk maps, registration onto the neutral face's remesh and a PCHIP homotopy. With a
+    `head` (and its `head_landmarks`, paired in order with the face set's landmarks),
+    that face is fused into the head (Section 5.4) and every frame blended into it.
+
+    Parameters
+    ----------
+    subtitles : {"srt", "embed", "none"}, optional
+        An ``.srt`` beside the video, a text track inside it, or neither.
+    audio : bool, optional
+        Speak the text with espeak-ng, each syllable timed by the synthesizer itself.
 
     Raises
     ------
@@ -98,15 +112,25 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
         Empty text, no Chinese, unreadable characters.
     MeshError, LandmarkError
         From the face set's maps and registrations.
+    ValueError
+        Unknown `subtitles` or `framing`.
     ImportError
         Without pypinyin, pyvista or imageio-ffmpeg (``pip install 'bemap[broadcast]'``).
     """
+    if subtitles not in ("srt", "embed", "none"):
+        raise ValueError(f"subtitles must be 'srt', 'embed' or 'none', got {subtitles!r}")
+    if framing not in ("face", "head"):
+        raise ValueError(f"framing must be 'face' or 'head', got {framing!r}")
     units = text_to_units(text, latin=latin)
-    timeline = make_timeline(units, syllable_seconds=syllable_seconds)
-    wav = None
+    clips = None
     note = None
+    durations = None
     if audio:
-        from bemap.applications.broadcast.audio import find_synthesizer, scale_timeline, speak
+        from bemap.applications.broadcast.audio import (
+            find_synthesizer,
+            speak_syllables,
+            syllable_durations,
+        )
 
         synth = find_synthesizer()
         if synth is None:
@@ -115,56 +139,78 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
             note = "no Mandarin speech synthesizer found (install espeak-ng); the video is silent"
             warnings.warn(note, UserWarning, stacklevel=2)
         else:
-            import tempfile
-
-            wav = Path(tempfile.mkstemp(suffix=".wav")[1])
-            spoken = "".join(u.char for u in units)
-            timeline = scale_timeline(timeline, speak(spoken, wav, synthesizer=synth) + 0.2)
-            if progress is not None:
-                progress(f"speech: {timeline.duration:.1f} s; the syllables follow it")
-    symbol_shape = None
+            chars = [u.char for u in units if isinstance(u, Syllable)]
+            clips, rate = speak_syllables(chars, synthesizer=synth)
+            durations = syllable_durations(clips, rate)
+    timeline = make_timeline(units, syllable_seconds=syllable_seconds, durations=durations)
+    if clips is not None and progress is not None:
+        progress(f"speech: {timeline.duration:.1f} s, every syllable timed by the synthesizer")
     infos: list[dict] = []
-    if manifest is not None:
-        from bemap.applications.broadcast.manifest import load_manifest, manifest_surfaces
-
-        fm = load_manifest(manifest)
-        F, surfaces, hit = manifest_surfaces(fm, n_vertices=n_vertices, progress=progress)
+    view: FloatArray | None = None
+    parts = frame_vertices = None
+    zoom = 1.0
+    if manifest is None and face_set is None and head is None:
+        th = load_talking_head()
+        F = th.faces
+        frames = talking_head_frames(timeline, fps, head=th)
+        view, parts = np.array([0.0, 0.0, 1.0]), th.parts
+        frame_vertices = th.frame_vertices(framing)
+        zoom = 1.4 if framing == "face" else 1.25
         if progress is not None:
-            progress("face set from the cache" if hit else "face set registered and cached")
-        symbol_shape = fm.symbol_shape
+            progress(f"the built-in head: {len(frames)} frames, no registration needed")
     else:
-        faces_set = builtin_face_set() if face_set is None else face_set
-        F, surfaces, infos = viseme_surfaces(faces_set, n_vertices=n_vertices, progress=progress)
-    frames = broadcast_frames(timeline, F, surfaces, fps, symbol_shape=symbol_shape)
-    view = None
-    if head is not None:
-        if head_landmarks is None:
-            raise LandmarkError("a talking head needs the head's landmarks")
+        symbol_shape = None
         if manifest is not None:
-            lm_points = _manifest_landmark_points(fm)
+            from bemap.applications.broadcast.manifest import load_manifest, manifest_surfaces
+
+            fm = load_manifest(manifest)
+            F, surfaces, hit = manifest_surfaces(fm, n_vertices=n_vertices, progress=progress)
+            if progress is not None:
+                progress("face set from the cache" if hit else "face set registered and cached")
+            symbol_shape = fm.symbol_shape
         else:
-            neutral = faces_set[NEUTRAL]
-            lm_points = neutral.mesh.vertices[neutral.landmarks]
-        F, frames, view, finfo = _fuse_head(head, head_landmarks, F, surfaces[NEUTRAL], frames,
-                                            lm_points, progress)
-        infos.append(finfo)
+            faces_set = builtin_face_set() if face_set is None else face_set
+            F, surfaces, infos = viseme_surfaces(faces_set, n_vertices=n_vertices,
+                                                 progress=progress)
+        frames = broadcast_frames(timeline, F, surfaces, fps, symbol_shape=symbol_shape)
+        if head is not None:
+            if head_landmarks is None:
+                raise LandmarkError("a talking head needs the head's landmarks")
+            if manifest is not None:
+                lm_points = _manifest_landmark_points(fm)
+            else:
+                neutral = faces_set[NEUTRAL]
+                lm_points = neutral.mesh.vertices[neutral.landmarks]
+            F, frames, view, finfo = _fuse_head(head, head_landmarks, F, surfaces[NEUTRAL],
+                                                frames, lm_points, progress)
+            infos.append(finfo)
     if progress is not None:
         progress(f"{len(frames)} frames of {frames.shape[1]} vertices, {timeline.duration:.1f} s")
-    render_mp4(output, F, frames, fps=fps, size=size, view=view,
+    render_mp4(output, F, frames, fps=fps, size=size, view=view, parts=parts,
+               frame_vertices=frame_vertices, zoom=zoom,
                progress=(lambda i, n: progress(f"rendered {i}/{n}") if i % 25 == 0 or i == n
                          else None) if progress is not None else None)
-    if wav is not None:
-        from bemap.applications.broadcast.audio import mux_audio
+    srt_path = Path(output).with_suffix(".srt")
+    if subtitles == "srt":
+        write_srt(srt_path, timeline)
+    if clips is not None or subtitles == "embed":
+        import tempfile
 
-        try:
-            mux_audio(output, wav)
-        finally:
-            wav.unlink(missing_ok=True)
-    if srt:
-        write_srt(Path(output).with_suffix(".srt"), timeline)
+        from bemap.applications.broadcast.audio import mux, write_speech
+
+        with tempfile.TemporaryDirectory() as tmp:
+            wav = None
+            if clips is not None:
+                wav = Path(tmp) / "speech.wav"
+                write_speech(wav, clips, rate, timeline)
+            srt = None
+            if subtitles == "embed":
+                srt = Path(tmp) / "subtitles.srt"
+                write_srt(srt, timeline)
+            mux(output, wav=wav, srt=srt)
     if glb is not None:
-        write_glb(glb, F, frames, np.arange(len(frames)) / fps, view=view)
-    return Broadcast(timeline, F, frames, fps, infos, audio=wav is not None, note=note)
+        write_glb(glb, F, frames, np.arange(len(frames)) / fps, parts=parts, view=view)
+    return Broadcast(timeline, F, frames, fps, infos, audio=clips is not None, note=note)
 
 
 def _manifest_landmark_points(fm) -> FloatArray:

@@ -177,31 +177,53 @@ class Timeline:
     duration: float
 
 
+#: seconds after a syllable's onset at which its first mouth shape is reached
+ONSET_LEAD = 0.03
+
+
 def make_timeline(units: list[Syllable | Pause], *, syllable_seconds: float = 0.3,
                   pause_seconds: float = 0.25, long_pause_seconds: float = 0.5,
-                  lengthen_before_pause: float = 1.4) -> Timeline:
+                  lengthen_before_pause: float = 1.4,
+                  durations: list[float] | None = None) -> Timeline:
     """Give each syllable a duration and its symbols keyframes inside it.
 
-    A syllable of k symbols holds keyframes at (i + 0.5) / k of its span; a
-    syllable right before a pause lasts `lengthen_before_pause` times longer;
-    pauses hold the neutral mouth (a keyframe at each end of the pause).
+    A syllable of k symbols starting at t with duration d reaches its first symbol's
+    mouth shape at t + `ONSET_LEAD` (the sound's onset), spreads the others up to
+    t + 0.6 d and holds the last until t + 0.75 d; a syllable right before a pause lasts
+    `lengthen_before_pause` times longer; pauses hold the neutral mouth (a keyframe at
+    each end of the pause).
+
+    Parameters
+    ----------
+    units : list of Syllable and Pause
+    syllable_seconds : float, optional
+        Every syllable's duration, unless `durations` gives them.
+    pause_seconds, long_pause_seconds : float, optional
+        After a comma; after a full stop.
+    lengthen_before_pause : float, optional
+    durations : list of float, optional
+        One duration per syllable (from the speech synthesizer): used as they are.
 
     Raises
     ------
     ValueError
-        Non-positive durations.
+        Non-positive durations, or a `durations` list of another length.
 
     Examples
     --------
     >>> tl = make_timeline(text_to_units("好，"))
     >>> [k.viseme for k in tl.keyframes]
-    ['neutral', 'velar', 'open', 'neutral', 'neutral']
+    ['neutral', 'velar', 'open', 'open', 'neutral', 'neutral']
     """
     if min(syllable_seconds, pause_seconds, long_pause_seconds) <= 0:
         raise ValueError("durations must be positive")
+    n_syl = sum(isinstance(u, Syllable) for u in units)
+    if durations is not None and (len(durations) != n_syl or min(durations, default=1) <= 0):
+        raise ValueError(f"expected {n_syl} positive syllable durations, got {durations!r}")
     t = 0.1
     keys = [Keyframe(0.0, NEUTRAL, "")]
     cues = []
+    syl = 0
     for i, u in enumerate(units):
         if isinstance(u, Pause):
             d = long_pause_seconds if u.long else pause_seconds
@@ -210,11 +232,17 @@ def make_timeline(units: list[Syllable | Pause], *, syllable_seconds: float = 0.
             t += d
             continue
         nxt = units[i + 1] if i + 1 < len(units) else None
-        d = syllable_seconds * (lengthen_before_pause if nxt is None or isinstance(nxt, Pause)
-                                else 1.0)
+        if durations is not None:
+            d = durations[syl]
+        else:
+            d = syllable_seconds * (lengthen_before_pause if nxt is None or isinstance(nxt, Pause)
+                                    else 1.0)
+        syl += 1
         k = len(u.symbols)
+        lead = min(ONSET_LEAD, 0.25 * d)
         for j, s in enumerate(u.symbols):
-            keys.append(Keyframe(t + d * (j + 0.5) / k, VISEMES[s], s))
+            keys.append(Keyframe(t + lead + (0.6 * d - lead) * j / max(k - 1, 1), VISEMES[s], s))
+        keys.append(Keyframe(t + 0.75 * d, VISEMES[u.symbols[-1]], u.symbols[-1]))
         cues.append((t, t + d, f"{u.char} {u.zhuyin}"))
         t += d
     if keys[-1].viseme != NEUTRAL:

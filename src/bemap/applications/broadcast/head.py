@@ -1,0 +1,194 @@
+"""bemap's built-in talking head: the ICT FaceKit model driven by a viseme table.
+
+The asset ``bemap/data/ict_talking_head.npz`` is a compact subset of the ICT FaceKit
+(MIT, (c) 2020 USC Institute for Creative Technologies; ``ICT-FaceKit-LICENSE.txt`` beside
+it), made by ``tools/make_talking_head.py``: the skin of the face, head and neck, the mouth
+socket, gums and tongue, teeth, eye sockets, eyeballs (sclera and iris) and eyelashes, with
+20 of its 53 blendshapes. All shapes share one vertex order, so the correspondence between
+mouth shapes is exact: no registration at run time. Every frame is
+``neutral + sum_k w_k(t) offset_k``, the weights a piecewise cubic Hermite interpolation
+through the timeline's keyframes (``VISEME_WEIGHTS``), plus a blink every few seconds.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from importlib import resources
+
+import numpy as np
+
+from bemap._typing import FloatArray, IndexArray
+from bemap.applications.broadcast.text import NEUTRAL, VISEMES, Timeline
+
+__all__ = ["BLINK", "VISEME_WEIGHTS", "TalkingHead", "head_weights", "load_talking_head",
+           "talking_head_frames"]
+
+#: blendshape weights of each mouth shape (viseme class of ``text.VISEMES``); shapes not
+#: named are 0. Bilabials close and press the lips, ㄈ rolls the lower lip under the upper
+#: teeth, the rounded vowels pucker and funnel, the open vowels drop the jaw and part the
+#: lips so the teeth show, the spread ones stretch the corners.
+VISEME_WEIGHTS: dict[str, dict[str, float]] = {
+    NEUTRAL: {},
+    "closed": {"mouthPress_L": 0.5, "mouthPress_R": 0.5, "mouthRollLower": 0.15,
+               "mouthRollUpper": 0.1},
+    "labiodental": {"jawOpen": 0.08, "mouthRollLower": 0.7, "mouthUpperUp_L": 0.35,
+                    "mouthUpperUp_R": 0.35, "mouthShrugLower": 0.2},
+    "rounded": {"jawOpen": 0.15, "mouthPucker": 0.75, "mouthFunnel": 0.45},
+    "spread": {"jawOpen": 0.08, "mouthStretch_L": 0.45, "mouthStretch_R": 0.45,
+               "mouthSmile_L": 0.25, "mouthSmile_R": 0.25, "mouthUpperUp_L": 0.15,
+               "mouthUpperUp_R": 0.15},
+    "open": {"jawOpen": 0.6, "mouthLowerDown_L": 0.35, "mouthLowerDown_R": 0.35,
+             "mouthUpperUp_L": 0.25, "mouthUpperUp_R": 0.25},
+    "mid": {"jawOpen": 0.35, "mouthLowerDown_L": 0.2, "mouthLowerDown_R": 0.2,
+            "mouthStretch_L": 0.15, "mouthStretch_R": 0.15},
+    "alveolar": {"jawOpen": 0.2, "mouthLowerDown_L": 0.1, "mouthLowerDown_R": 0.1},
+    "velar": {"jawOpen": 0.25, "mouthLowerDown_L": 0.1, "mouthLowerDown_R": 0.1,
+              "mouthStretch_L": 0.1, "mouthStretch_R": 0.1},
+}
+
+#: blinks: the first at `start` seconds, then every `every` seconds, each `length` long
+BLINK = {"start": 1.6, "every": 3.7, "length": 0.22}
+
+
+@dataclass(frozen=True)
+class TalkingHead:
+    """The built-in head: neutral vertices, faces by material, blendshape offsets.
+
+    Attributes
+    ----------
+    vertices : (n, 3) float array
+        Neutral positions, metres; the face looks along +z, +y up.
+    faces : (m, 3) int array
+    parts : dict of str to (m_i,) int arrays
+        Face indices per material (``skin``, ``teeth``, ``gums``, ``mouth``, ``sclera``,
+        ``iris``, ``lashes``; `bemap.applications.morph.MATERIALS`).
+    shape_names : tuple of str
+    offsets : (s, n, 3) float array
+        Blendshape minus neutral, per vertex, in the order of `shape_names`.
+    landmarks : (68,) int array
+        The Multi-PIE 68 landmark vertices (ICT FaceKit README).
+    face_faces : (j,) int array
+        The faces of the face part (forehead to chin), for framing.
+    skin_faces : (k,) int array
+        The faces of the face, head and neck skin.
+    """
+
+    vertices: FloatArray
+    faces: IndexArray
+    parts: dict[str, IndexArray]
+    shape_names: tuple[str, ...]
+    offsets: FloatArray
+    landmarks: IndexArray
+    face_faces: IndexArray
+    skin_faces: IndexArray
+
+    def frame_vertices(self, framing: str = "face") -> IndexArray:
+        """The vertices a camera frames: ``"face"`` (brows to chin: the 68 landmarks'
+        box grown by a quarter) or ``"head"`` (the whole skin).
+
+        Raises
+        ------
+        ValueError
+            Another framing.
+        """
+        if framing == "head":
+            return np.unique(self.faces[self.skin_faces])
+        if framing != "face":
+            raise ValueError(f"framing must be 'face' or 'head', got {framing!r}")
+        P = self.vertices[self.landmarks]
+        lo, hi = P.min(0), P.max(0)
+        pad = 0.25 * (hi - lo)
+        inside = ((self.vertices >= lo - pad) & (self.vertices <= hi + pad)).all(axis=1)
+        skin = np.zeros(len(self.vertices), dtype=bool)
+        skin[self.faces[self.skin_faces].ravel()] = True
+        return np.flatnonzero(inside & skin)
+
+    def pose(self, weights: dict[str, float]) -> FloatArray:
+        """(n, 3) positions for blendshape weights ``{name: w}``.
+
+        Raises
+        ------
+        KeyError
+            A weight for a shape the head does not have.
+        """
+        X = self.vertices.copy()
+        for name, w in weights.items():
+            X += w * self.offsets[self.shape_names.index(name)]
+        return X
+
+
+@functools.lru_cache(maxsize=1)
+def load_talking_head() -> TalkingHead:
+    """The built-in ICT FaceKit head, read once per process from the package data."""
+    with resources.files("bemap.data").joinpath("ict_talking_head.npz").open("rb") as fh:
+        d = np.load(fh, allow_pickle=False)
+        materials = [str(m) for m in d["materials"]]
+        mat = d["face_material"]
+        parts = {m: np.flatnonzero(mat == i) for i, m in enumerate(materials)
+                 if (mat == i).any()}
+        return TalkingHead(
+            vertices=d["vertices"].astype(np.float64), faces=d["faces"].astype(np.int64),
+            parts=parts, shape_names=tuple(str(s) for s in d["shape_names"]),
+            offsets=d["shape_offsets"].astype(np.float32),
+            landmarks=d["landmarks68"].astype(np.int64),
+            face_faces=np.flatnonzero(d["face_region"]), skin_faces=np.flatnonzero(d["skin"]))
+
+
+def _blinks(t: FloatArray) -> FloatArray:
+    """(k,) eyelid closure in [0, 1]: a smooth bump on each blink."""
+    phase = (t - BLINK["start"]) % BLINK["every"]
+    on = (t >= BLINK["start"]) & (phase < BLINK["length"])
+    return np.where(on, np.sin(np.pi * phase / BLINK["length"]) ** 2, 0.0)
+
+
+def head_weights(timeline: Timeline, times: FloatArray, shape_names: tuple[str, ...], *,
+                 blink: bool = True) -> FloatArray:
+    """(k, s) blendshape weights at `times`: PCHIP through the keyframes' viseme weights.
+
+    Examples
+    --------
+    >>> from bemap.applications.broadcast.text import make_timeline, text_to_units
+    >>> tl = make_timeline(text_to_units("啊"))
+    >>> W = head_weights(tl, np.array([0.0, tl.keyframes[1].time]), ("jawOpen",), blink=False)
+    >>> W[:, 0].round(2).tolist()
+    [0.0, 0.6]
+    """
+    from scipy.interpolate import PchipInterpolator
+
+    times = np.asarray(times, dtype=np.float64)
+    key_t = np.array([k.time for k in timeline.keyframes])
+    keep = np.concatenate([[True], np.diff(key_t) > 1e-9])
+    keys = [k for k, ok in zip(timeline.keyframes, keep, strict=True) if ok]
+    K = np.array([[VISEME_WEIGHTS[k.viseme].get(s, 0.0) for s in shape_names] for k in keys])
+    if len(keys) > 1:
+        W = PchipInterpolator(key_t[keep], K, axis=0, extrapolate=False)(times)
+        W = np.nan_to_num(W, nan=0.0)
+    else:
+        W = np.broadcast_to(K[0], (len(times), len(shape_names))).copy()
+    if blink:
+        b = _blinks(times)
+        for s in ("eyeBlink_L", "eyeBlink_R"):
+            if s in shape_names:
+                W[:, shape_names.index(s)] = b
+    return np.clip(W, 0.0, 1.0)
+
+
+def talking_head_frames(timeline: Timeline, fps: int, *, head: TalkingHead | None = None,
+                        blink: bool = True) -> FloatArray:
+    """(k, n, 3) float32 frames of the built-in head speaking `timeline` at `fps`."""
+    head = load_talking_head() if head is None else head
+    t = np.arange(int(np.ceil(timeline.duration * fps))) / fps
+    W = head_weights(timeline, t, head.shape_names, blink=blink).astype(np.float32)
+    S = head.offsets.reshape(len(head.shape_names), -1)
+    X = head.vertices.astype(np.float32).ravel()[None, :] + W @ S
+    return X.reshape(len(t), *head.vertices.shape)
+
+
+def _check_table() -> None:
+    unknown = set(VISEMES.values()) - set(VISEME_WEIGHTS)
+    if unknown:  # pragma: no cover - a guard for editors of the table
+        raise RuntimeError(f"VISEME_WEIGHTS lacks the viseme classes {sorted(unknown)}")
+
+
+_check_table()

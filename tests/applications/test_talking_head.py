@@ -1,0 +1,134 @@
+"""bemap's built-in talking head: the ICT FaceKit subset, its viseme table, lip sync."""
+
+from __future__ import annotations
+
+import subprocess
+
+import numpy as np
+import pytest
+
+from bemap.applications.broadcast.head import (
+    VISEME_WEIGHTS,
+    head_weights,
+    load_talking_head,
+    talking_head_frames,
+)
+from bemap.applications.broadcast.text import VISEMES, make_timeline, text_to_units
+
+
+@pytest.fixture(scope="module")
+def head():
+    return load_talking_head()
+
+
+def _lip_gap(head, X) -> float:
+    """Distance between the inner lips' middle points (Multi-PIE 62 and 66, 0-based), m."""
+    return float(np.linalg.norm(X[head.landmarks[62]] - X[head.landmarks[66]]))
+
+
+def test_the_asset_has_every_part_and_the_shapes_the_table_uses(head):
+    assert {"skin", "teeth", "gums", "mouth", "sclera", "iris", "pupil", "lashes"} <= \
+        set(head.parts)
+    covered = np.zeros(len(head.faces), dtype=bool)
+    for idx in head.parts.values():
+        covered[idx] = True
+    assert covered.all()
+    used = {s for w in VISEME_WEIGHTS.values() for s in w}
+    assert used <= set(head.shape_names) and set(VISEMES.values()) <= set(VISEME_WEIGHTS)
+    assert head.offsets.shape == (len(head.shape_names), len(head.vertices), 3)
+    size = head.vertices.max(0) - head.vertices.min(0)
+    assert 0.15 < size[1] < 0.5            # a head in metres, not centimetres
+
+
+def test_mouth_shapes_do_what_the_phonetics_says(head):
+    gap = {v: _lip_gap(head, head.pose(w)) for v, w in VISEME_WEIGHTS.items()}
+    assert gap["open"] > 0.012                       # 啊: the jaw drops, over a centimetre
+    assert gap["closed"] < 0.003                     # ㄅㄆㄇ: the lips meet
+    assert gap["rounded"] < gap["mid"] < gap["open"]
+    corners = head.landmarks[[48, 54]]               # the mouth corners
+    width = {v: float(np.linalg.norm(np.subtract(*head.pose(w)[corners])))
+             for v, w in VISEME_WEIGHTS.items()}
+    assert width["rounded"] < width["neutral"] < width["spread"]   # ㄨ puckers, ㄧ spreads
+    teeth = np.unique(head.faces[head.parts["teeth"]])
+    jaw = head.pose(VISEME_WEIGHTS["open"])
+    moved = np.linalg.norm(jaw[teeth] - head.vertices[teeth], axis=1)
+    lower = moved > 0.001                  # the lower teeth go down with the jaw, the upper stay
+    assert moved.max() > 0.01 and 0.3 < lower.mean() < 0.7
+    assert head.vertices[teeth][lower, 1].mean() < head.vertices[teeth][~lower, 1].mean()
+
+
+def test_weights_follow_the_keyframes_and_blink(head):
+    tl = make_timeline(text_to_units("啊木"))
+    keys = [k for k in tl.keyframes if k.symbol]
+    W = head_weights(tl, np.array([k.time for k in keys]), head.shape_names, blink=False)
+    for k, w in zip(keys, W, strict=True):
+        for name, target in VISEME_WEIGHTS[k.viseme].items():
+            assert w[head.shape_names.index(name)] == pytest.approx(target, abs=1e-9)
+    t = np.linspace(0, 10, 1001)
+    blink = head_weights(make_timeline(text_to_units("啊" * 30)), t, head.shape_names)[
+        :, head.shape_names.index("eyeBlink_L")]
+    assert 2 <= (np.diff((blink > 0.5).astype(int)) == 1).sum() <= 4   # a blink every 3.7 s
+    X = talking_head_frames(tl, 25)
+    assert X.shape == (int(np.ceil(tl.duration * 25)), len(head.vertices), 3)
+
+
+def _middle_frames(path, timeline, fps):
+    import imageio_ffmpeg
+
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    w, h = meta["size"]
+    frames = [np.frombuffer(f, np.uint8).reshape(h, w, 3) for f in reader]
+    return [frames[round((a + b) / 2 * fps)].astype(int) for a, b, _ in timeline.cues]
+
+
+@pytest.mark.parametrize("framing, least", [("face", 0.05), ("head", 0.02)])
+def test_the_mouth_visibly_opens_between_a_and_mu(tmp_path, framing, least):
+    """The issue's measure: the middle frames of 啊 and 木 at the default size and framing."""
+    pytest.importorskip("pyvista", reason="pip install 'bemap[broadcast]'")
+    pytest.importorskip("pypinyin", reason="pip install 'bemap[broadcast]'")
+    from bemap.applications.broadcast import broadcast
+
+    b = broadcast("啊木", tmp_path / "a.mp4", framing=framing, subtitles="none")
+    a, m = _middle_frames(tmp_path / "a.mp4", b.timeline, b.fps)
+    changed = (np.abs(a - m).max(axis=-1) > 30).mean()
+    assert changed >= least, changed
+
+
+def test_every_syllable_mouth_key_is_within_60_ms_of_its_sound(tmp_path):
+    """Lip sync, measured on the delivered MP4: each syllable's sound (found by
+    cross-correlating the synthesizer's own syllable in the decoded audio track) starts
+    within 60 ms of that syllable's first mouth keyframe."""
+    pytest.importorskip("pyvista", reason="pip install 'bemap[broadcast]'")
+    pytest.importorskip("pypinyin", reason="pip install 'bemap[broadcast]'")
+    import imageio_ffmpeg
+
+    from bemap.applications.broadcast import broadcast
+    from bemap.applications.broadcast.audio import find_synthesizer, speak_syllables
+
+    synth = find_synthesizer()
+    if synth is None:
+        pytest.skip("no espeak-ng here (.ci/run installs it)")
+    text = "你好世界，我们说话。"
+    b = broadcast(text, tmp_path / "s.mp4", audio=True, size=(96, 96), subtitles="none")
+    assert b.audio
+    rate = 16000
+    raw = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-i",
+                          str(tmp_path / "s.mp4"), "-vn", "-ac", "1", "-ar", str(rate), "-f",
+                          "s16le", "-"], capture_output=True, check=True).stdout
+    track = np.frombuffer(raw, dtype="<i2").astype(np.float64)
+    chars = [c for c in text if c not in "，。"]
+    clips, clip_rate = speak_syllables(chars, synthesizer=synth)
+    keys = [k for k in b.timeline.keyframes if k.symbol]
+    firsts = []
+    for start, end, _ in b.timeline.cues:     # the syllable's first keyframe
+        firsts.append(min(k.time for k in keys if start <= k.time < end))
+    assert len(firsts) == len(clips) == len(chars)
+    for (start, _, cue), clip, first in zip(b.timeline.cues, clips, firsts, strict=True):
+        c = np.interp(np.arange(0, len(clip) / clip_rate, 1 / rate),
+                      np.arange(len(clip)) / clip_rate, clip.astype(np.float64))
+        lo = max(int((start - 0.3) * rate), 0)
+        seg = track[lo:lo + int(0.6 * rate) + len(c)]
+        corr = np.correlate(seg, c[: int(0.1 * rate)], mode="valid")
+        onset = (lo + int(np.argmax(corr))) / rate
+        assert abs(first - onset) <= 0.060, (cue, first, onset)

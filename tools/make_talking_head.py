@@ -1,0 +1,90 @@
+"""Make bemap's built-in talking head, ``src/bemap/data/ict_talking_head.npz``, from the ICT
+FaceKit model (MIT, (c) 2020 USC Institute for Creative Technologies).
+
+Usage: python tools/make_talking_head.py [ICT_FACEKIT.npz]
+(default: ../shared/meshes/ict_facekit/ict_facekit.npz beside the checkout)
+
+Kept: the skin (face, head and neck), the mouth socket, gums and tongue, teeth, the eye
+sockets, the eyeballs and the eyelashes; the transparent eye layers (lacrimal fluid, blend,
+occlusion) are dropped. Each eyeball is two spheres (the FaceKit README's "sclera" and
+"iris" vertex ranges); the outer one is the clear cornea and is dropped, the inner one gets
+its colours from the angle to the gaze (+z): pupil within 11 degrees, iris within 30, sclera
+beyond (the FaceKit paints them with a texture).
+Vertices keep their FaceKit order, renumbered over the kept ones; positions in metres.
+Kept blendshapes: the mouth, jaw and blink ones the viseme table uses, as float16 offsets
+(at most 0.05 mm of rounding on offsets of up to 4.2 cm).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "src" / "bemap" / "data" / "ict_talking_head.npz"
+
+#: FaceKit part -> bemap material (bemap.applications.morph.MATERIALS)
+PARTS = {"face": "skin", "head_and_neck": "skin", "mouth_socket": "mouth",
+         "eye_socket_left": "skin", "eye_socket_right": "skin", "gums_and_tongue": "gums",
+         "teeth": "teeth", "eyeball_left": "sclera", "eyeball_right": "sclera",
+         "eyelashes_left": "lashes", "eyelashes_right": "lashes"}
+CORNEA = [(21451, 22220), (23021, 23790)]      # inclusive FaceKit vertex ranges ("sclera")
+INNER = [(22221, 23020), (23791, 24590)]       # the inner eyeball spheres ("iris")
+PUPIL_DEG, IRIS_DEG = 11.0, 30.0
+SHAPES = ["jawOpen", "mouthClose", "mouthFunnel", "mouthPucker", "mouthStretch_L",
+          "mouthStretch_R", "mouthSmile_L", "mouthSmile_R", "mouthRollLower", "mouthRollUpper",
+          "mouthPress_L", "mouthPress_R", "mouthLowerDown_L", "mouthLowerDown_R",
+          "mouthUpperUp_L", "mouthUpperUp_R", "mouthShrugLower", "mouthShrugUpper",
+          "eyeBlink_L", "eyeBlink_R"]
+
+
+def main() -> int:
+    src = Path(sys.argv[1]) if len(sys.argv) > 1 else \
+        ROOT.parent / "shared" / "meshes" / "ict_facekit" / "ict_facekit.npz"
+    d = np.load(src, allow_pickle=False)
+    names = [str(n) for n in d["part_names"]]
+    F, fp = d["faces"].astype(np.int64), d["face_part"]
+    V0 = d["vertices"].astype(np.float64)
+    cornea = np.zeros(len(V0), dtype=bool)
+    for a, b in CORNEA:
+        cornea[a:b + 1] = True
+    keep = np.isin(fp, [names.index(p) for p in PARTS]) & ~cornea[F].all(axis=1)
+    used = np.unique(F[keep])
+    new = np.full(len(d["vertices"]), -1, dtype=np.int64)
+    new[used] = np.arange(used.size)
+    faces = new[F[keep]]
+    materials = sorted(set(PARTS.values()) | {"iris", "pupil"})
+    mat = np.array([materials.index(PARTS[names[i]]) for i in fp[keep]], dtype=np.int8)
+    Fk = F[keep]
+    for a, b in INNER:
+        on = (Fk >= a).all(axis=1) & (Fk <= b).all(axis=1)
+        centre = V0[a:b + 1].mean(axis=0)
+        d_ = V0[Fk[on]].mean(axis=1) - centre
+        angle = np.degrees(np.arccos(np.clip(d_[:, 2] / np.linalg.norm(d_, axis=1), -1, 1)))
+        sel = np.flatnonzero(on)
+        mat[sel[angle < IRIS_DEG]] = materials.index("iris")
+        mat[sel[angle < PUPIL_DEG]] = materials.index("pupil")
+    expr = [str(n) for n in d["expression_names"]]
+    offsets = np.stack([d["expression_offsets"][expr.index(s)][used] for s in SHAPES]) * 0.01
+    lm_file = ROOT.parent / "shared" / "meshes" / "faces_ict" / "ict_landmarks_multipie68.json"
+    landmarks = new[np.array(json.loads(lm_file.read_text())["multipie68"], dtype=np.int64)]
+    skin = np.isin(fp[keep], [names.index("face"), names.index("head_and_neck")])
+    face_only = fp[keep] == names.index("face")
+    np.savez_compressed(
+        OUT, vertices=(d["vertices"][used] * 0.01).astype(np.float32),
+        faces=faces.astype(np.int32), face_material=mat, materials=np.array(materials),
+        shape_names=np.array(SHAPES), shape_offsets=offsets.astype(np.float16),
+        landmarks68=landmarks.astype(np.int32), face_region=face_only, skin=skin,
+        source=np.array("ICT FaceKit @da5f95a (github ICT-VGL/ICT-FaceKit), MIT, (c) 2020 USC "
+                        "Institute for Creative Technologies; made by tools/make_talking_head.py"))
+    err = np.abs(offsets.astype(np.float16).astype(np.float64) - offsets).max()
+    print(f"{OUT}: {used.size} vertices, {len(faces)} faces, {len(SHAPES)} shapes, "
+          f"{OUT.stat().st_size / 1e6:.2f} MB, float16 rounding <= {err * 1000:.3f} mm")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
