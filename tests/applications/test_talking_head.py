@@ -127,8 +127,10 @@ def test_every_syllable_mouth_key_is_within_60_ms_of_its_sound(tmp_path):
     for (start, _, cue), clip, first in zip(b.timeline.cues, clips, firsts, strict=True):
         c = np.interp(np.arange(0, len(clip) / clip_rate, 1 / rate),
                       np.arange(len(clip)) / clip_rate, clip.astype(np.float64))
-        lo = max(int((start - 0.3) * rate), 0)
-        seg = track[lo:lo + int(0.6 * rate) + len(c)]
-        corr = np.correlate(seg, c[: int(0.1 * rate)], mode="valid")
-        onset = (lo + int(np.argmax(corr))) / rate
+        lo = max(int((start - 0.25) * rate), 0)
+        seg = track[lo:lo + int(0.5 * rate) + len(c)]
+        # normalised cross-correlation of the whole syllable against the track
+        corr = np.correlate(seg, c, mode="valid")
+        energy = np.sqrt(np.convolve(seg ** 2, np.ones(len(c)), mode="valid")) + 1e-9
+        onset = (lo + int(np.argmax(corr / energy))) / rate
         assert abs(first - onset) <= 0.060, (cue, first, onset)

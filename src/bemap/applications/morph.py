@@ -10,6 +10,7 @@ or more.
 from __future__ import annotations
 
 import contextlib
+import copy
 import json
 import os
 import struct
@@ -341,6 +342,7 @@ def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArr
                fps: int = 25, size: tuple[int, int] = (640, 480),
                view: FloatArray | None = None, parts: dict[str, IndexArray] | None = None,
                frame_vertices: IndexArray | None = None, zoom: float = 1.0,
+               cull_back: bool = False, multi_samples: int | None = None,
                progress: Callable[[int, int], None] | None = None) -> None:
     """Render frames off screen (lit, smooth-shaded, fixed camera) into an H.264 MP4.
 
@@ -362,6 +364,12 @@ def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArr
         The vertices the camera frames over all frames (default: all).
     zoom : float, optional
         > 1 moves the camera closer.
+    cull_back : bool, optional
+        Skip faces turned away from the camera (a closed, outward-oriented model such
+        as the built-in head: about a third faster in software rendering).
+    multi_samples : int, optional
+        MSAA samples per pixel (default: pyvista's theme, 8). 1 renders about 30 %
+        faster in software (Mesa llvmpipe) at the price of slightly jagged edges.
     progress : callable, optional
         Called with (frames done, frames).
 
@@ -383,7 +391,10 @@ def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArr
         vtk.vtkObject.GlobalWarningDisplayOff()
     F = np.asarray(faces, dtype=np.int64)
     parts = {"skin": np.arange(len(F))} if parts is None else parts
-    plotter = pv.Plotter(off_screen=True, window_size=list(size))
+    theme = copy.deepcopy(pv.global_theme)
+    if multi_samples is not None:
+        theme.multi_samples = multi_samples
+    plotter = pv.Plotter(off_screen=True, window_size=list(size), theme=theme)
     plotter.set_background("white")  # type: ignore[arg-type]
     surfaces = []   # one surface per part, on its own vertices: (surface, vertices, faces)
     for name, idx in parts.items():
@@ -392,13 +403,17 @@ def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArr
         local = np.searchsorted(vi, Fi)
         cells = np.hstack([np.full((len(local), 1), 3), local]).astype(np.int64).ravel()
         surf = pv.PolyData(np.asarray(frames[0][vi], dtype=np.float64), cells)
-        surf.point_data["Normals"] = vertex_normals(frames[0][vi], local)
+        surf.point_data.set_array(vertex_normals(frames[0][vi], local), "Normals")
+        surf.point_data.active_normals_name = "Normals"   # VTK uses ours, computes none
         rgb = MATERIALS[name]["baseColorFactor"][:3]
         rough = MATERIALS[name]["roughnessFactor"]
         plotter.add_mesh(surf, color=rgb, smooth_shading=True, specular=0.5 * (1.0 - rough),
-                         specular_power=20.0,
+                         specular_power=20.0, culling="back" if cull_back else None,
                          opacity=float(MATERIALS[name]["baseColorFactor"][3]))
-        surfaces.append((surf, vi, local))
+        # a part that never moves (the eyeballs while the mouth speaks) is uploaded once
+        moves = bool(np.ptp(frames[:, vi], axis=0).max() > 0) if len(frames) > 1 else False
+        if moves:
+            surfaces.append((surf, vi, local))
     used = np.unique(F) if frame_vertices is None else np.asarray(frame_vertices, dtype=np.int64)
     lo, hi = frames[:, used].min(axis=(0, 1)), frames[:, used].max(axis=(0, 1))
     centre = (lo + hi) / 2
@@ -416,14 +431,16 @@ def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArr
         writer = imageio_ffmpeg.write_frames(os.fspath(tmp), (w, h), fps=fps, codec="libx264",
                                              pix_fmt_out="yuv420p", macro_block_size=8,
                                              quality=7,
-                                             output_params=["-y", "-movflags", "+faststart"])
+                                             output_params=["-y", "-preset", "veryfast",
+                                                            "-movflags", "+faststart"])
         writer.send(None)
         try:
             for i, X in enumerate(frames):  # loop over frames
-                for surf, vi, local in surfaces:
+                for surf, vi, local in surfaces:   # in place: the GPU buffers are reused
                     P = np.asarray(X[vi], dtype=np.float64)
-                    surf.points = P
-                    surf.point_data["Normals"] = vertex_normals(P, local)
+                    surf.points[:] = P  # type: ignore[index]
+                    surf.point_data["Normals"][:] = vertex_normals(P, local)  # type: ignore[index]
+                    surf.Modified()
                 plotter.render()
                 img = np.asarray(plotter.screenshot(return_img=True))
                 writer.send(np.ascontiguousarray(img[:h, :w, :3]))

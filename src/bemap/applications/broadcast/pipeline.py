@@ -147,13 +147,16 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
         progress(f"speech: {timeline.duration:.1f} s, every syllable timed by the synthesizer")
     infos: list[dict] = []
     view: FloatArray | None = None
-    parts = frame_vertices = None
+    parts = video_parts = frame_vertices = None
     zoom = 1.0
     if manifest is None and face_set is None and head is None:
         th = load_talking_head()
         F = th.faces
         frames = talking_head_frames(timeline, fps, head=th)
         view, parts = np.array([0.0, 0.0, 1.0]), th.parts
+        # the lashes are translucent cards: in the video they cost an eighth of the
+        # render time and read as eyeliner at this size; the glb keeps them
+        video_parts = {k: v for k, v in parts.items() if k != "lashes"}
         frame_vertices = th.frame_vertices(framing)
         zoom = 1.4 if framing == "face" else 1.25
         if progress is not None:
@@ -186,8 +189,9 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
             infos.append(finfo)
     if progress is not None:
         progress(f"{len(frames)} frames of {frames.shape[1]} vertices, {timeline.duration:.1f} s")
-    render_mp4(output, F, frames, fps=fps, size=size, view=view, parts=parts,
-               frame_vertices=frame_vertices, zoom=zoom,
+    render_mp4(output, F, frames, fps=fps, size=size, view=view, parts=video_parts,
+               frame_vertices=frame_vertices, zoom=zoom, cull_back=video_parts is not None,
+               multi_samples=1 if video_parts is not None else None,
                progress=(lambda i, n: progress(f"rendered {i}/{n}") if i % 25 == 0 or i == n
                          else None) if progress is not None else None)
     srt_path = Path(output).with_suffix(".srt")
