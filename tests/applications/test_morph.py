@@ -16,9 +16,11 @@ from bemap.applications import (
     write_frames,
     write_glb,
 )
+from bemap.applications.register import read_landmarks
 from bemap.cli import main
 from bemap.io import read_mesh, write_mesh
 from bemap.shapes import bumpy_cap
+from tests.conftest import shared_mesh
 
 
 def _family(heights, rings=(10, 11, 12)):
@@ -117,3 +119,48 @@ def test_morph_cli(tmp_path, capsys):
     assert len(list(out.glob("frame_*.ply"))) == 5 and (out / "morph.glb").is_file()
     assert main(["morph", names[0], "--landmarks", "x.json", "-o", str(out)]) == 2
 
+
+
+def test_mouth_opening_cuts_only_the_torn_faces_near_the_lips():
+    """A grid whose middle row tears open in the second keyframe: those faces, and only
+    those near the contour, are the opening."""
+    from bemap.applications.morph import mouth_opening
+    from bemap.shapes import triangulate
+
+    n = 21
+    u, v = np.meshgrid(np.linspace(-1, 1, n), np.linspace(-1, 1, n))
+    P = np.column_stack([u.ravel(), v.ravel(), np.zeros(n * n)])
+    F = triangulate(P[:, :2])
+    X1 = P.copy()
+    X1[P[:, 1] > 0.01, 1] += 0.8              # the upper half moves up: the middle row tears
+    contour = np.flatnonzero((np.abs(P[:, 1]) < 1e-9) & (np.abs(P[:, 0]) < 0.5))
+    cut = mouth_opening(F, np.stack([P, X1]), contour, band=0.05)
+    C = P[F[cut]].mean(axis=1)
+    assert cut.size > 0 and (np.abs(C[:, 1]) < 0.1).all() and (np.abs(C[:, 0]) < 0.65).all()
+    corner = np.array([0, 1])                                # a contour far from the tear
+    assert mouth_opening(F, np.stack([P, X1]), corner, band=0.05).size == 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("target", ["chy_6", "chy_7", "chy_8"])
+def test_a_closed_mouth_is_not_stretched_over_an_open_one(target):
+    """The issue's check: in every frame of chy_1 -> an open mouth, no more faces with an edge
+    over 6x the frame's median edge than the two scans have themselves, plus 10."""
+    from bemap.io import read_landmark_list
+
+    lm_file = shared_mesh("faces_scans/face_scan_landmarks.json")
+    ref = read_mesh(shared_mesh("faces_scans/chy_1.ply"))
+    m = read_mesh(shared_mesh(f"faces_scans/{target}.ply"))
+    lm = read_landmarks(lm_file, m, ref, source_name=target, target_name="chy_1")
+    mouth = read_landmark_list(lm_file, ref, name="chy_1")[43:51]   # ibug51 inner lips
+    morph = build_morph([ref, m], [lm], n_vertices=20000, mouth=mouth)
+
+    def long_faces(V, F):
+        L = np.linalg.norm(V[F[:, [1, 2, 0]]] - V[F], axis=2)
+        return int((L.max(axis=1) > 6 * np.median(L)).sum())
+
+    allowed = long_faces(ref.vertices, ref.faces) + long_faces(m.vertices, m.faces) + 10
+    frames = interpolate_frames(morph, np.linspace(0, 1, 11))
+    counts = [long_faces(X, morph.faces) for X in frames]
+    assert max(counts) <= allowed, (counts, allowed)
+    assert morph.info[0]["mouth_cut_faces"] > 50      # the lips were cut, not left whole

@@ -36,7 +36,7 @@ from bemap.operators.geometry import face_normals, vertex_normals
 from bemap.parameterization import DiskMap
 
 __all__ = ["MATERIALS", "Morph", "build_morph", "facing_rotation", "interpolate_frames",
-           "render_mp4", "write_frames", "write_glb"]
+           "mouth_opening", "render_mp4", "write_frames", "write_glb"]
 
 
 @dataclass(frozen=True)
@@ -60,8 +60,48 @@ class Morph:
     info: list[dict[str, Any]]
 
 
+#: how far from the reference's inner-lip contour (fraction of its diagonal) a face may lie,
+#: and how much a keyframe must stretch it (longest edge over the median edge), to be cut out
+#: as the mouth opening
+MOUTH_BAND, MOUTH_STRETCH = 0.02, 4.0
+
+
+def mouth_opening(faces: IndexArray, keyframes: FloatArray, contour: IndexArray, *,
+                  band: float = MOUTH_BAND, stretch: float = MOUTH_STRETCH) -> IndexArray:
+    """Faces to cut out as the mouth opening: near the reference's closed lips and torn open.
+
+    A reference face with a closed mouth has no opening: registered onto an open mouth, its
+    lips' contact line is stretched across the gap. The faces within `band` (a fraction of
+    the bounding-box diagonal) of the closed contour through the reference's inner-lip
+    landmarks (`contour`, vertex indices in order around the mouth) whose longest edge, in
+    any keyframe, exceeds `stretch` times that keyframe's median edge, are the ones.
+
+    Returns
+    -------
+    (j,) int array
+        Face indices, increasing.
+    """
+    F = np.asarray(faces, dtype=np.int64)
+    K = np.asarray(keyframes, dtype=np.float64)
+    X0 = K[0]
+    P = X0[np.asarray(contour, dtype=np.int64)]
+    a, b = P, np.roll(P, -1, axis=0)
+    ab = b - a
+    C = X0[F].mean(axis=1)
+    t = np.clip(np.einsum("fsd,sd->fs", C[:, None, :] - a[None], ab)
+                / np.maximum(np.einsum("sd,sd->s", ab, ab), 1e-300), 0.0, 1.0)
+    dist = np.linalg.norm(C[:, None, :] - (a[None] + t[..., None] * ab[None]), axis=2).min(1)
+    diag = float(np.linalg.norm(X0.max(0) - X0.min(0)))
+    torn = np.zeros(len(F), dtype=bool)
+    for X in K:  # over keyframes
+        L = np.linalg.norm(X[F[:, [1, 2, 0]]] - X[F], axis=2)
+        torn |= L.max(axis=1) > stretch * np.median(L)
+    return np.flatnonzero(torn & (dist < band * diag))
+
+
 def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
                 n_vertices: int | None = None, times: Sequence[float] | None = None,
+                mouth: IndexArray | None = None,
                 progress: Callable[[str], None] | None = None) -> Morph:
     """Carry one connectivity, the remesh of the first surface, onto every surface.
 
@@ -81,12 +121,18 @@ def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
         Vertices of the common remesh over the whole disk (default: the first mesh's).
     times : sequence of float, optional
         Keyframe times (default 0, 1, ...).
+    mouth : (c,) int array, optional
+        The first surface's inner-lip landmark vertices, in order around the mouth. The
+        mouth is then a real opening: the faces `mouth_opening` finds are cut out of the
+        common mesh (and the vertices only they used), so frames hold the face surface
+        only and a closed reference is not stretched over an open mouth.
     progress : callable, optional
         Called with a line per registered surface.
 
     Returns
     -------
     Morph
+        With ``info[0]["mouth_cut_faces"]`` when `mouth` is given.
 
     Raises
     ------
@@ -117,7 +163,24 @@ def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
             progress(f"registered surface {k} of {len(meshes) - 1}: landmark residual "
                      f"{100 * reg.info['interior_residual_max']:.3f} % of the diagonal, "
                      f"{reg.info['folds']} folds")
-    return Morph(np.asarray(base.mesh.faces), np.stack(frames), T, infos)
+    F = np.asarray(base.mesh.faces)
+    K = np.stack(frames)
+    if mouth is not None:
+        # the reference's landmarks sit on its own vertices: their places on the remesh
+        # are the remesh vertices nearest them
+        from scipy.spatial import cKDTree
+
+        contour = cKDTree(K[0]).query(meshes[0].vertices[np.asarray(mouth, dtype=np.int64)])[1]
+        cut = mouth_opening(F, K, contour)
+        keep = np.setdiff1d(np.arange(len(F)), cut)
+        used = np.unique(F[keep])
+        F = np.searchsorted(used, F[keep])
+        K = K[:, used]
+        for info in infos:
+            info["mouth_cut_faces"] = int(cut.size)
+        if progress is not None:
+            progress(f"mouth opening: {cut.size} faces cut along the closed lips")
+    return Morph(F, K, T, infos)
 
 
 #: the most memory one interpolated frame sequence may take (k frames x n vertices x 3 x 8 B)

@@ -29,6 +29,9 @@ from bemap.io import read_mesh
 
 HELP = "morph through surfaces registered by landmarks (linear for 2, pchip for 3 or more)"
 
+#: positions of the inner-lip points, in order around the mouth, in each landmark layout
+MOUTH_LAYOUTS = {"ibug51": list(range(43, 51)), "ibug68": list(range(60, 68))}
+
 
 OPTIONS = ("json", "glb", "ply")
 PLOT = ""
@@ -42,6 +45,10 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--frames", type=int_arg("frames"), default=50,
                    help="frames in the sequence (default 50)")
     p.add_argument("--interpolation", choices=("auto", "linear", "pchip"), default="auto")
+    p.add_argument("--mouth", choices=sorted(MOUTH_LAYOUTS), default=None,
+                   help="make the mouth a real opening: the first surface's landmark list is in "
+                        "this layout (ibug51: the 68-point layout without the jaw, as the chy "
+                        "scans; ibug68), whose inner-lip points trace the closed lips to cut")
     p.add_argument("--vertices", type=int_arg("vertices"), default=None,
                    help="vertices of the common remesh (default: the first surface's)")
     p.add_argument("--format", choices=("ply", "obj"), default="ply", help="frame files")
@@ -74,7 +81,17 @@ def run(args: argparse.Namespace) -> int:
     stems = [Path(p).stem for p in args.meshes]
     lms = [read_landmarks(args.landmarks, m, meshes[0], source_name=s, target_name=stems[0])
            for m, s in zip(meshes[1:], stems[1:], strict=True)]
-    morph = build_morph(meshes, lms, n_vertices=args.vertices, progress=log)
+    mouth = None
+    if args.mouth:
+        from bemap.io import read_landmark_list
+
+        ordered = read_landmark_list(args.landmarks, meshes[0], name=stems[0])
+        need = MOUTH_LAYOUTS[args.mouth]
+        if ordered.size <= max(need):
+            raise UsageError(f"--mouth {args.mouth} needs a landmark list of at least "
+                             f"{max(need) + 1} points for {stems[0]}, found {ordered.size}")
+        mouth = ordered[need]
+    morph = build_morph(meshes, lms, n_vertices=args.vertices, mouth=mouth, progress=log)
     t = np.linspace(morph.times[0], morph.times[-1], args.frames)
     frames = interpolate_frames(morph, t, method=args.interpolation)
     out.mkdir(parents=True, exist_ok=True)
@@ -91,7 +108,9 @@ def run(args: argparse.Namespace) -> int:
                    else None)
         written.append(str(out / "morph.mp4"))
     report = {"surfaces": args.meshes, "frames": args.frames, "vertices": int(frames.shape[1]),
-              "faces": len(morph.faces), "registrations": [
+              "faces": len(morph.faces),
+              "mouth_cut_faces": morph.info[0].get("mouth_cut_faces") if morph.info else None,
+              "registrations": [
                   {k: v for k, v in info.items() if k not in ("disk_residual", "lambdas")}
                   for info in morph.info], "written": len(written), "output": str(out)}
     if args.json:
