@@ -161,6 +161,6 @@ def test_a_closed_mouth_is_not_stretched_over_an_open_one(target):
 
     allowed = long_faces(ref.vertices, ref.faces) + long_faces(m.vertices, m.faces) + 10
     frames = interpolate_frames(morph, np.linspace(0, 1, 11))
-    counts = [long_faces(X, morph.faces) for X in frames]
+    counts = [long_faces(X, morph.faces[morph.surface_faces]) for X in frames]
     assert max(counts) <= allowed, (counts, allowed)
     assert morph.info[0]["mouth_cut_faces"] > 50      # the lips were cut, not left whole

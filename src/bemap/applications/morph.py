@@ -15,7 +15,7 @@ import json
 import os
 import struct
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -52,12 +52,21 @@ class Morph:
         Keyframe times, increasing (default 0, 1, ..., K - 1).
     info : list of dict
         The registration report of each keyframe after the first.
+    opening : (j,) int array
+        Faces that are the mouth opening, not face surface (see `build_morph`'s
+        `mouth`); empty by default.
     """
 
     faces: IndexArray
     keyframes: FloatArray
     times: FloatArray
     info: list[dict[str, Any]]
+    opening: IndexArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    @property
+    def surface_faces(self) -> IndexArray:
+        """The faces that are surface: all but the `opening`."""
+        return np.setdiff1d(np.arange(len(self.faces)), self.opening)
 
 
 #: how far from the reference's inner-lip contour (fraction of its diagonal) a face may lie,
@@ -123,9 +132,10 @@ def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
         Keyframe times (default 0, 1, ...).
     mouth : (c,) int array, optional
         The first surface's inner-lip landmark vertices, in order around the mouth. The
-        mouth is then a real opening: the faces `mouth_opening` finds are cut out of the
-        common mesh (and the vertices only they used), so frames hold the face surface
-        only and a closed reference is not stretched over an open mouth.
+        mouth is then a real opening: the faces `mouth_opening` finds become
+        ``Morph.opening``, cut out of the face surface (frame files and the glb's skin
+        hold the surface only), so a closed reference is not stretched over an open mouth;
+        a video draws them as the dark mouth behind the lips.
     progress : callable, optional
         Called with a line per registered surface.
 
@@ -172,14 +182,11 @@ def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
 
         contour = cKDTree(K[0]).query(meshes[0].vertices[np.asarray(mouth, dtype=np.int64)])[1]
         cut = mouth_opening(F, K, contour)
-        keep = np.setdiff1d(np.arange(len(F)), cut)
-        used = np.unique(F[keep])
-        F = np.searchsorted(used, F[keep])
-        K = K[:, used]
         for info in infos:
             info["mouth_cut_faces"] = int(cut.size)
         if progress is not None:
             progress(f"mouth opening: {cut.size} faces cut along the closed lips")
+        return Morph(F, K, T, infos, cut)
     return Morph(F, K, T, infos)
 
 

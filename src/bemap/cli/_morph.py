@@ -96,14 +96,19 @@ def run(args: argparse.Namespace) -> int:
     frames = interpolate_frames(morph, t, method=args.interpolation)
     out.mkdir(parents=True, exist_ok=True)
     written = []
-    if not args.no_frames:
-        written += [str(p) for p in write_frames(out, morph.faces, frames,
-                                                 suffix=f".{args.format}", double=args.double)]
+    surface = morph.surface_faces
+    # the face surface and, with --mouth, the opening as a part of its own
+    parts = {"skin": surface, "mouth": morph.opening} if morph.opening.size else None
+    if not args.no_frames:   # frame files hold the face surface only
+        used = np.unique(morph.faces[surface])
+        written += [str(p) for p in write_frames(
+            out, np.searchsorted(used, morph.faces[surface]), frames[:, used],
+            suffix=f".{args.format}", double=args.double)]
     if args.glb:
-        write_glb(args.glb, morph.faces, frames, np.arange(len(t)) / args.fps)
+        write_glb(args.glb, morph.faces, frames, np.arange(len(t)) / args.fps, parts=parts)
         written.append(str(args.glb))
     if args.mp4:
-        render_mp4(out / "morph.mp4", morph.faces, frames, fps=args.fps, size=(w, h),
+        render_mp4(out / "morph.mp4", morph.faces, frames, fps=args.fps, size=(w, h), parts=parts,
                    progress=lambda i, n: log(f"rendered frame {i}/{n}") if i % 10 == 0 or i == n
                    else None)
         written.append(str(out / "morph.mp4"))
