@@ -30,15 +30,24 @@ from scipy.spatial import cKDTree
 from bemap import balanced_disk_map, fill_holes
 from bemap.applications import Landmarks, register_landmarks, surface_points
 from bemap.applications.broadcast.head import VISEME_WEIGHTS, load_talking_head
-from bemap.applications.remesh import remesh
+from bemap.applications.remesh import locate_points, remesh
 from bemap.mesh.core import TriMesh
+from bemap.mesh.topology import boundary_loops
 from bemap.parameterization import to_complex, to_uv
+
+#: landmarks as exact target points (face, barycentric), not snapped to the nearest vertex
+EXACT = "--vertex-landmarks" not in sys.argv
+#: boundary landmarks (the chy scans have 16)
+BOUNDARY = 0 if "--no-boundary" in sys.argv else 16
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path,
                     default=Path(__file__).parent / "out" / "viseme_groundtruth.md")
+    ap.add_argument("--no-boundary", action="store_true", help="no boundary landmarks")
+    ap.add_argument("--vertex-landmarks", action="store_true",
+                    help="snap the target landmarks to their nearest vertex (as before)")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     head = load_talking_head()
@@ -57,6 +66,12 @@ def main() -> int:
     f = balanced_disk_map(r0.mesh)
     on_face = r0.source_faces < n_faces            # not on a hole patch
     src_lm = cKDTree(r0.mesh.vertices).query(neutral.mesh.vertices[lm_local])[1]
+    # 16 boundary landmarks, as the scans have: FaceKit vertices evenly spaced along the face
+    # region's outer loop, snapped to the nearest boundary vertex of each remesh
+    loop = neutral.outer_loop
+    ring = loop[np.linspace(0, len(loop), BOUNDARY, endpoint=False).astype(int)]
+    b0 = boundary_loops(r0.mesh)[0]
+    src_b = b0[cKDTree(r0.mesh.vertices[b0]).query(neutral.mesh.vertices[ring])[1]]
     rows = ["| viseme | target vertices | landmarks | lips: registration mean | p95 "
             "| rotation-only mean | p95 | nearest vertex mean | p95 | rest: registration mean "
             "| p95 | rotation-only mean | p95 | nearest vertex mean | p95 | folds | seconds |",
@@ -68,13 +83,32 @@ def main() -> int:
         rv = remesh(balanced_disk_map(target.mesh), n_vertices=7000 + 450 * k)
         g = balanced_disk_map(rv.mesh)
         tgt_lm = cKDTree(rv.mesh.vertices).query(X[lm_local])[1]
+        # the exact target points: where each source landmark vertex truly lands, located
+        # in the target remesh (through the target's own disk, where its lattice lies)
+        sf0, w0 = r0.source_faces[src_lm], r0.barycentric[src_lm]
+        gt = balanced_disk_map(target.mesh)
+        tuv = np.einsum("kc,kcd->kd", w0, gt.uv[target.mesh.faces[sf0]])
+        tri, bary = locate_points(rv.uv, rv.mesh.faces, tuv)
+        outside = np.flatnonzero(tri < 0)   # off the lattice's edge: the nearest vertex, exactly
+        for i in outside:  # a handful at most
+            face = int(np.flatnonzero((rv.mesh.faces == tgt_lm[i]).any(axis=1))[0])
+            tri[i] = face
+            bary[i] = (rv.mesh.faces[face] == tgt_lm[i]).astype(float)
         # landmarks that snap to one vertex on either side (the inner lips of a closed
         # mouth) count once
         _, first_s = np.unique(src_lm, return_index=True)
         _, first_t = np.unique(tgt_lm, return_index=True)
         keep = np.intersect1d(first_s, first_t)
-        reg = register_landmarks(r0.mesh, rv.mesh, Landmarks(src_lm[keep], tgt_lm[keep]),
-                                 f=f, g=g)
+        exact = EXACT
+        bv = boundary_loops(rv.mesh)[0]
+        tgt_b = bv[cKDTree(rv.mesh.vertices[bv]).query(X[ring])[1]]
+        nb = BOUNDARY if BOUNDARY else 0
+        lm = Landmarks(src_lm[keep], tgt_lm[keep],
+                       src_b[:nb] if nb else np.zeros(0, dtype=np.int64),
+                       tgt_b[:nb] if nb else np.zeros(0, dtype=np.int64),
+                       interior_target_faces=tri[keep] if exact else None,
+                       interior_target_barycentric=bary[keep] if exact else None)
+        reg = register_landmarks(r0.mesh, rv.mesh, lm, f=f, g=g)
         secs = time.perf_counter() - t0
         sf, w = r0.source_faces[on_face], r0.barycentric[on_face]
         truth = np.einsum("kc,kcd->kd", w, X[local[sf]])

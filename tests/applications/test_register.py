@@ -181,3 +181,34 @@ def test_the_disk_maps_warnings_are_passed_on_not_swallowed():
     with pytest.warns(BetaAtBoundWarning, match="the source disk map"):
         reg = register_landmarks(m, m, Landmarks(interior, interior))
     assert any("target disk map" in w and "bound" in w for w in reg.info["warnings"])
+
+
+def test_exact_target_points_land_where_a_vertex_cannot():
+    """Interior targets given as surface points (face, barycentric): the landmark lands on
+    the point itself, not on the target vertex nearest it."""
+    from bemap.shapes import bumpy_cap
+
+    a, b = bumpy_cap(8, rng=1), bumpy_cap(9, rng=2)
+    face = 40
+    w = np.array([[0.2, 0.3, 0.5]])
+    point = w @ b.vertices[b.faces[face]]
+    nearest = int(np.argmin(np.linalg.norm(b.vertices - point, axis=1)))
+    snapped = register_landmarks(a, b, Landmarks(np.array([5]), np.array([nearest])))
+    exact = register_landmarks(a, b, Landmarks(np.array([5]), np.array([nearest]),
+                                               interior_target_faces=np.array([face]),
+                                               interior_target_barycentric=w))
+    miss_snapped = np.linalg.norm(snapped.mesh.vertices[5] - point)
+    miss_exact = np.linalg.norm(exact.mesh.vertices[5] - point)
+    assert miss_exact < 0.5 * miss_snapped and exact.info["folds"] == 0
+    # the reported residual is to the exact point, and smaller than the snapped one's
+    assert exact.info["interior_residual_max"] < snapped.info["interior_residual_max"] + 1e-3
+    assert exact.info["interior_residual_max"] == pytest.approx(
+        miss_exact / exact.info["target_diagonal"], rel=1e-6)
+    with pytest.raises(LandmarkError, match="together"):
+        register_landmarks(a, b, Landmarks(np.array([5]), np.array([nearest]),
+                                           interior_target_faces=np.array([face])))
+    with pytest.raises(LandmarkError, match="sum to 1"):
+        register_landmarks(a, b, Landmarks(np.array([5]), np.array([nearest]),
+                                           interior_target_faces=np.array([face]),
+                                           interior_target_barycentric=np.array([[0.5, 0.5,
+                                                                                  0.5]])))

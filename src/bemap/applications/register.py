@@ -46,12 +46,30 @@ DEFAULT_SCHEDULE = tuple(np.repeat([0.2, 0.4, 0.6, 0.8, 1.0], 10).tolist())
 
 @dataclass(frozen=True)
 class Landmarks:
-    """Corresponding vertices: interior P -> Q and boundary R -> S (0-based indices)."""
+    """Corresponding vertices: interior P -> Q and boundary R -> S (0-based indices).
+
+    The interior targets may also be exact surface points, not vertices: with
+    `interior_target_faces` (k,) and `interior_target_barycentric` (k, 3), target i is
+    the point at those barycentric coordinates in that target face, and
+    `interior_target[i]` is only its nearest vertex (for the checks). A landmark
+    detected on a scan is a point; snapping it to a vertex moves it by up to half an
+    edge, an error the registration would then enforce.
+    """
 
     interior_source: IndexArray
     interior_target: IndexArray
     boundary_source: IndexArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     boundary_target: IndexArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    interior_target_faces: IndexArray | None = None
+    interior_target_barycentric: FloatArray | None = None
+
+    def interior_target_values(self, per_vertex: np.ndarray, faces: IndexArray) -> np.ndarray:
+        """`per_vertex` values (positions, disk points) at the interior targets, (k, ...)."""
+        if self.interior_target_faces is None or self.interior_target_barycentric is None:
+            return per_vertex[self.interior_target]
+        corners = np.asarray(faces)[self.interior_target_faces]           # (k, 3)
+        w = np.asarray(self.interior_target_barycentric)
+        return np.einsum("kc,kc...->k...", w, per_vertex[corners])
 
 
 @dataclass(frozen=True)
@@ -149,6 +167,20 @@ def _check_landmarks(lm: Landmarks, source: TriMesh, target: TriMesh, sb: IndexA
             raise LandmarkError(f"expected boundary {name} landmarks on the boundary loop, found "
                                 f"{int(off.sum())} off it, first: {idx[off][:5].tolist()}",
                                 indices=idx[off])
+    if (lm.interior_target_faces is None) != (lm.interior_target_barycentric is None):
+        raise LandmarkError("give interior_target_faces and interior_target_barycentric "
+                            "together (exact target points), or neither")
+    if lm.interior_target_faces is not None and lm.interior_target_barycentric is not None:
+        tf = np.asarray(lm.interior_target_faces)
+        w = np.asarray(lm.interior_target_barycentric, dtype=np.float64)
+        if tf.shape != lm.interior_target.shape or w.shape != (tf.size, 3):
+            raise LandmarkError(f"expected one target face and 3 barycentric coordinates per "
+                                f"interior landmark ({lm.interior_target.size}), got shapes "
+                                f"{tf.shape} and {w.shape}")
+        if ((tf < 0) | (tf >= target.n_faces)).any() or not np.isfinite(w).all() or \
+                (w < -1e-9).any() or np.abs(w.sum(axis=1) - 1).max(initial=0) > 1e-6:
+            raise LandmarkError("exact target points need faces of the target and barycentric "
+                                "coordinates that are non-negative and sum to 1")
     if lm.interior_source.size != lm.interior_target.size or \
             lm.boundary_source.size != lm.boundary_target.size:
         raise LandmarkError("expected as many target landmarks as source landmarks")
@@ -177,9 +209,12 @@ def _move_boundary_landmarks(lm: Landmarks, sb: IndexArray, tb: IndexArray) -> L
                       " the disk registration keeps the boundary on the boundary, so they are "
                       "left out of the matching", UserWarning, stacklevel=3)
     keep = ~on_b
+    exact = lm.interior_target_faces is not None and lm.interior_target_barycentric is not None
     return Landmarks(lm.interior_source[keep], lm.interior_target[keep],
                      np.concatenate([lm.boundary_source, lm.interior_source[to_b]]),
-                     np.concatenate([lm.boundary_target, lm.interior_target[to_b]]))
+                     np.concatenate([lm.boundary_target, lm.interior_target[to_b]]),
+                     lm.interior_target_faces[keep] if exact else None,  # type: ignore[index]
+                     lm.interior_target_barycentric[keep] if exact else None)  # type: ignore[index]
 
 
 def boundary_landmark_map(theta: FloatArray, src: FloatArray, tgt: FloatArray) -> FloatArray:
@@ -401,7 +436,8 @@ def register_landmarks(source: TriMesh, target: TriMesh, landmarks: Landmarks, *
     fz, gz = to_complex(f.uv), to_complex(g.uv)
     if landmarks.boundary_source.size == 0 and landmarks.interior_source.size:
         # no boundary landmarks: first the best rotation of f onto g (a disk automorphism)
-        c = np.vdot(fz[landmarks.interior_source], gz[landmarks.interior_target])
+        c = np.vdot(fz[landmarks.interior_source],
+                    landmarks.interior_target_values(gz, target.faces))
         fz = fz * (c / abs(c) if abs(c) > 0 else 1.0)
     theta = np.angle(fz[sb])
     hb_theta = boundary_landmark_map(theta, np.angle(fz[landmarks.boundary_source]) if
@@ -419,7 +455,7 @@ def register_landmarks(source: TriMesh, target: TriMesh, landmarks: Landmarks, *
     pos = np.full(source.n_vertices, -1, dtype=np.int64)
     pos[system.I] = np.arange(system.I.size)
     sel = pos[landmarks.interior_source]
-    q = gz[landmarks.interior_target]
+    q = landmarks.interior_target_values(gz, target.faces)
     solver = _LeastSquares(source, system.I, system.backend) if sel.size else None
     lambdas: list[float] = []
     residual = [float(np.abs(h[landmarks.interior_source] - q).max()) if sel.size else 0.0]
@@ -446,10 +482,11 @@ def register_landmarks(source: TriMesh, target: TriMesh, landmarks: Landmarks, *
     diag = float(np.linalg.norm(target.vertices.max(0) - target.vertices.min(0)))
     T = target.vertices
     lm = landmarks
-    res_i = np.linalg.norm(X[lm.interior_source] - T[lm.interior_target], axis=1) / diag
+    res_i = np.linalg.norm(X[lm.interior_source] - lm.interior_target_values(T, target.faces),
+                           axis=1) / diag
     res_b = np.linalg.norm(X[lm.boundary_source] - T[lm.boundary_target], axis=1) / diag
-    res_all = np.linalg.norm(X[given.interior_source] - target.vertices[given.interior_target],
-                             axis=1) / diag
+    res_all = np.linalg.norm(X[given.interior_source]
+                             - given.interior_target_values(T, target.faces), axis=1) / diag
     unmatched = given.interior_source[np.isin(given.interior_source, sb)
                                       & ~np.isin(given.interior_target, tb)]
     ang = np.degrees(np.abs(corner_angles(source.vertices, source.faces)
