@@ -212,3 +212,20 @@ def test_exact_target_points_land_where_a_vertex_cannot():
                                            interior_target_faces=np.array([face]),
                                            interior_target_barycentric=np.array([[0.5, 0.5,
                                                                                   0.5]])))
+
+
+def test_point_landmarks_in_a_file_stay_exact_surface_points(tmp_path):
+    from bemap.shapes import bumpy_cap
+
+    a, b = bumpy_cap(8, rng=1), bumpy_cap(9, rng=2)
+    w = np.array([0.2, 0.3, 0.5])
+    point = w @ b.vertices[b.faces[40]]
+    (tmp_path / "lm.json").write_text(json.dumps(
+        {"a": {"landmarks": [5]}, "b": {"landmarks": [point.tolist()]}}))
+    lm = read_landmarks(tmp_path / "lm.json", a, b, source_name="a", target_name="b")
+    assert lm.interior_target_faces is not None
+    np.testing.assert_allclose(lm.interior_target_values(b.vertices, b.faces)[0], point,
+                               atol=1e-9)                      # the point itself, not a vertex
+    assert np.linalg.norm(b.vertices[lm.interior_target[0]] - point) > 1e-4
+    reg = register_landmarks(a, b, lm)
+    assert reg.info["folds"] == 0

@@ -31,7 +31,7 @@ from bemap.mesh.checks import require_disk
 from bemap.mesh.core import TriMesh
 from bemap.mesh.topology import uniform_laplacian
 from bemap.metrics.distortion import folded_faces
-from bemap.operators.geometry import corner_angles, face_areas
+from bemap.operators.geometry import closest_surface_points, corner_angles, face_areas
 from bemap.operators.laplacian import assemble_laplacian, cotangent_weights
 from bemap.parameterization import DiskMap, DiskSystem, to_complex, to_uv
 from bemap.parameterization.balanced import balanced_disk_map
@@ -109,6 +109,9 @@ def read_landmarks(path: str | os.PathLike[str], source: TriMesh, target: TriMes
     `source_name` and `target_name`, the file stems, or the pairs layout); lists of
     the same name are paired entry by entry, and lists whose name starts with
     ``boundary`` are boundary landmarks (points snap to the nearest boundary vertex).
+    Interior target landmarks given as ``[x, y, z]`` points are kept as exact surface
+    points (the closest point of the target: `Landmarks.interior_target_faces`), not
+    snapped to a vertex, which would move them by up to half an edge.
 
     Raises
     ------
@@ -127,6 +130,9 @@ def read_landmarks(path: str | os.PathLike[str], source: TriMesh, target: TriMes
                             f"{sorted(T)[:5]})")
     parts: dict[str, tuple[list[np.ndarray], list[np.ndarray]]] = {
         "interior": ([], []), "boundary": ([], [])}
+    exact_f: list[np.ndarray] = []   # the interior targets as (face, barycentric)
+    exact_w: list[np.ndarray] = []
+    any_point = False
     for name in shared:
         kind = "boundary" if name.startswith("boundary") else "interior"
         s = landmark_vertices(S[name], source.vertices, f"{name} source landmarks",
@@ -139,12 +145,28 @@ def read_landmarks(path: str | os.PathLike[str], source: TriMesh, target: TriMes
                                 f"for {target_name!r}; pair them one to one")
         parts[kind][0].append(s)
         parts[kind][1].append(t)
+        if kind == "interior":
+            points = isinstance(T[name], list) and bool(T[name]) and \
+                all(isinstance(v, list) for v in T[name])
+            if points:
+                any_point = True
+                fi, wi, _ = closest_surface_points(target.vertices, target.faces,
+                                                   np.array(T[name], dtype=np.float64))
+            else:   # a vertex: a face holding it, all the weight on that corner
+                holder = np.empty(target.n_vertices, dtype=np.int64)
+                holder[target.faces.ravel()] = np.repeat(np.arange(target.n_faces), 3)
+                fi = holder[t]
+                wi = (target.faces[fi] == t[:, None]).astype(np.float64)
+            exact_f.append(np.asarray(fi, dtype=np.int64))
+            exact_w.append(wi)
 
     def cat(xs: list[np.ndarray]) -> IndexArray:
         return np.concatenate(xs).astype(np.int64) if xs else np.zeros(0, dtype=np.int64)
 
     lm = Landmarks(cat(parts["interior"][0]), cat(parts["interior"][1]),
-                   cat(parts["boundary"][0]), cat(parts["boundary"][1]))
+                   cat(parts["boundary"][0]), cat(parts["boundary"][1]),
+                   cat(exact_f) if any_point else None,
+                   np.concatenate(exact_w) if any_point else None)
     if lm.interior_source.size + lm.boundary_source.size == 0:
         raise LandmarkError(f"{p.name} holds no landmark pair; give at least one")
     return lm

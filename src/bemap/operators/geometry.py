@@ -6,7 +6,8 @@ import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
 
-__all__ = ["beltrami_coefficients", "corner_angles", "corner_dots", "count_folds", "face_areas",
+__all__ = ["beltrami_coefficients", "closest_surface_points", "corner_angles", "corner_dots",
+           "count_folds", "face_areas",
            "face_normals", "flipped_faces", "signed_areas", "vertex_area_ratios",
            "vertex_normals"]
 
@@ -128,6 +129,85 @@ def flipped_faces(uv: FloatArray, faces: IndexArray) -> IndexArray:
     """
     s = signed_areas(uv, faces)
     return np.flatnonzero(s * (1.0 if s.sum() >= 0 else -1.0) <= 0).astype(np.int64)
+
+
+def closest_surface_points(vertices: FloatArray, faces: IndexArray, points: FloatArray, *,
+                           candidates: int = 8) -> tuple[IndexArray, FloatArray, FloatArray]:
+    """The closest point of a triangle mesh to each of `points`: its face and barycentrics.
+
+    The search looks at the faces around the `candidates` vertices nearest each point
+    (a KD-tree), which finds the closest point unless the mesh folds back within a few
+    edges of it.
+
+    Returns
+    -------
+    face : (k,) int array
+    barycentric : (k, 3) float array
+        Non-negative, summing to 1.
+    distance : (k,) float array
+
+    Examples
+    --------
+    >>> V = np.array([[0., 0, 0], [1, 0, 0], [0, 1, 0]])
+    >>> f, w, d = closest_surface_points(V, np.array([[0, 1, 2]]), np.array([[0.25, 0.25, 2]]))
+    >>> f.tolist(), w.round(6).tolist(), d.tolist()
+    ([0], [[0.5, 0.25, 0.25]], [2.0])
+    """
+    from scipy.spatial import cKDTree
+
+    V = np.asarray(vertices, dtype=np.float64)
+    F = np.asarray(faces, dtype=np.int64)
+    P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    k = min(candidates, len(V))
+    _, near = cKDTree(V).query(P, k=k)
+    near = np.asarray(near).reshape(len(P), k)
+    # faces around each candidate vertex: a padded (n, d) incidence table
+    inc = np.argsort(F.ravel(), kind="stable") // 3
+    counts = np.bincount(F.ravel(), minlength=len(V))
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    d = int(counts.max())
+    table = np.full((len(V), d), -1, dtype=np.int64)
+    slot = np.arange(len(inc)) - np.repeat(start, counts)
+    table[np.repeat(np.arange(len(V)), counts), slot] = inc
+    cand = table[near].reshape(len(P), -1)                        # (k_points, c)
+    valid = cand >= 0
+    cand = np.where(valid, cand, 0)
+    A, B, C = (V[F[cand, j]] for j in range(3))                    # (k_points, c, 3)
+    X = P[:, None, :]
+    # the projection onto each triangle's plane, then clamped to the triangle's edges
+    e0, e1, q = B - A, C - A, X - A
+    d00 = np.einsum("pcd,pcd->pc", e0, e0)
+    d01 = np.einsum("pcd,pcd->pc", e0, e1)
+    d11 = np.einsum("pcd,pcd->pc", e1, e1)
+    d20 = np.einsum("pcd,pcd->pc", q, e0)
+    d21 = np.einsum("pcd,pcd->pc", q, e1)
+    den = np.maximum(d00 * d11 - d01 * d01, 1e-300)
+    v = (d11 * d20 - d01 * d21) / den
+    w = (d00 * d21 - d01 * d20) / den
+    bary = np.stack([1 - v - w, v, w], axis=-1)
+    inside = (bary >= 0).all(axis=-1)
+    best_pt = np.einsum("pck,pckd->pcd", bary, np.stack([A, B, C], axis=2))
+    best_bary = bary
+    dist = np.where(inside, np.linalg.norm(X - best_pt, axis=-1), np.inf)
+    corners = np.stack([A, B, C], axis=2)
+    for i, j in ((0, 1), (1, 2), (2, 0)):   # the three edges of every candidate
+        a, b = corners[:, :, i], corners[:, :, j]
+        ab = b - a
+        t = np.clip(np.einsum("pcd,pcd->pc", X - a, ab)
+                    / np.maximum(np.einsum("pcd,pcd->pc", ab, ab), 1e-300), 0.0, 1.0)
+        pt = a + t[..., None] * ab
+        de = np.linalg.norm(X - pt, axis=-1)
+        better = (de < dist) & ~inside
+        be = np.zeros_like(bary)
+        be[..., i] = 1 - t
+        be[..., j] = t
+        dist = np.where(better, de, dist)
+        best_bary = np.where(better[..., None], be, best_bary)
+    dist = np.where(valid, dist, np.inf)
+    pick = np.argmin(dist, axis=1)
+    rows = np.arange(len(P))
+    wts = np.clip(best_bary[rows, pick], 0.0, 1.0)
+    return cand[rows, pick], wts / wts.sum(axis=1, keepdims=True), dist[rows, pick]
 
 
 def count_folds(uv: FloatArray, faces: IndexArray) -> int:
