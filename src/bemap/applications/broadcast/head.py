@@ -157,12 +157,10 @@ def head_weights(timeline: Timeline, times: FloatArray, shape_names: tuple[str, 
     from scipy.interpolate import PchipInterpolator
 
     times = np.asarray(times, dtype=np.float64)
-    key_t = np.array([k.time for k in timeline.keyframes])
-    keep = np.concatenate([[True], np.diff(key_t) > 1e-9])
-    keys = [k for k, ok in zip(timeline.keyframes, keep, strict=True) if ok]
+    key_t, keys = timeline.distinct_keyframes()
     K = np.array([[VISEME_WEIGHTS[k.viseme].get(s, 0.0) for s in shape_names] for k in keys])
     if len(keys) > 1:
-        W = PchipInterpolator(key_t[keep], K, axis=0, extrapolate=False)(times)
+        W = PchipInterpolator(key_t, K, axis=0, extrapolate=False)(times)
         W = np.nan_to_num(W, nan=0.0)
     else:
         W = np.broadcast_to(K[0], (len(times), len(shape_names))).copy()

@@ -65,9 +65,7 @@ def broadcast_frames(timeline: Timeline, faces: IndexArray, surfaces: dict[str, 
     Keyframes pick their surface by viseme class, or by `symbol_shape` (symbol -> key of
     `surfaces`) for a face set given by a manifest.
     """
-    times = np.array([k.time for k in timeline.keyframes])
-    keep = np.concatenate([[True], np.diff(times) > 1e-9])
-    keys = [k for k, ok in zip(timeline.keyframes, keep, strict=True) if ok]
+    key_times, keys = timeline.distinct_keyframes()
 
     def shape(k: Keyframe) -> str:
         if symbol_shape is None or not k.symbol:
@@ -75,7 +73,7 @@ def broadcast_frames(timeline: Timeline, faces: IndexArray, surfaces: dict[str, 
         return symbol_shape[k.symbol]
 
     K = np.stack([surfaces[shape(k)] for k in keys])
-    morph = Morph(faces, K, times[keep], [])
+    morph = Morph(faces, K, key_times, [])
     t = np.arange(int(np.ceil(timeline.duration * fps))) / fps
     return interpolate_frames(morph, t, method="pchip")
 

@@ -12,6 +12,8 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
+import numpy as np
+
 from bemap.errors import BemapError
 from bemap.io import atomic_path
 
@@ -175,6 +177,13 @@ class Timeline:
     keyframes: list[Keyframe]
     cues: list[tuple[float, float, str]]
     duration: float
+
+    def distinct_keyframes(self) -> tuple[np.ndarray, list[Keyframe]]:
+        """(k,) times and keyframes with a keyframe at the same time as the one before it
+        dropped (the first is kept): the knots an interpolation needs."""
+        times = np.array([k.time for k in self.keyframes])
+        keep = np.concatenate([[True], np.diff(times) > 1e-9])
+        return times[keep], [k for k, ok in zip(self.keyframes, keep, strict=True) if ok]
 
 
 #: seconds after a syllable's onset at which its first mouth shape is reached
