@@ -80,13 +80,13 @@ def main() -> int:
         X = pose(weights)
         target = fill_holes(TriMesh(X, local))
         t0 = time.perf_counter()
-        rv = remesh(balanced_disk_map(target.mesh), n_vertices=7000 + 450 * k)
+        gt = balanced_disk_map(target.mesh)
+        rv = remesh(gt, n_vertices=7000 + 450 * k)
         g = balanced_disk_map(rv.mesh)
         tgt_lm = cKDTree(rv.mesh.vertices).query(X[lm_local])[1]
         # the exact target points: where each source landmark vertex truly lands, located
         # in the target remesh (through the target's own disk, where its lattice lies)
         sf0, w0 = r0.source_faces[src_lm], r0.barycentric[src_lm]
-        gt = balanced_disk_map(target.mesh)
         tuv = np.einsum("kc,kcd->kd", w0, gt.uv[target.mesh.faces[sf0]])
         tri, bary = locate_points(rv.uv, rv.mesh.faces, tuv)
         outside = np.flatnonzero(tri < 0)   # off the lattice's edge: the nearest vertex, exactly

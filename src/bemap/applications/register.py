@@ -133,6 +133,8 @@ def read_landmarks(path: str | os.PathLike[str], source: TriMesh, target: TriMes
     exact_f: list[np.ndarray] = []   # the interior targets as (face, barycentric)
     exact_w: list[np.ndarray] = []
     any_point = False
+    holder = np.empty(target.n_vertices, dtype=np.int64)   # a face holding each vertex
+    holder[target.faces.ravel()] = np.repeat(np.arange(target.n_faces), 3)
     for name in shared:
         kind = "boundary" if name.startswith("boundary") else "interior"
         s = landmark_vertices(S[name], source.vertices, f"{name} source landmarks",
@@ -153,8 +155,6 @@ def read_landmarks(path: str | os.PathLike[str], source: TriMesh, target: TriMes
                 fi, wi, _ = closest_surface_points(target.vertices, target.faces,
                                                    np.array(T[name], dtype=np.float64))
             else:   # a vertex: a face holding it, all the weight on that corner
-                holder = np.empty(target.n_vertices, dtype=np.int64)
-                holder[target.faces.ravel()] = np.repeat(np.arange(target.n_faces), 3)
                 fi = holder[t]
                 wi = (target.faces[fi] == t[:, None]).astype(np.float64)
             exact_f.append(np.asarray(fi, dtype=np.int64))
@@ -456,10 +456,10 @@ def register_landmarks(source: TriMesh, target: TriMesh, landmarks: Landmarks, *
         g, notes = disk_map_passing_warnings(target, "target", backend=backend)
         passed_on += notes
     fz, gz = to_complex(f.uv), to_complex(g.uv)
+    q = landmarks.interior_target_values(gz, target.faces)   # the targets in g's disk
     if landmarks.boundary_source.size == 0 and landmarks.interior_source.size:
         # no boundary landmarks: first the best rotation of f onto g (a disk automorphism)
-        c = np.vdot(fz[landmarks.interior_source],
-                    landmarks.interior_target_values(gz, target.faces))
+        c = np.vdot(fz[landmarks.interior_source], q)
         fz = fz * (c / abs(c) if abs(c) > 0 else 1.0)
     theta = np.angle(fz[sb])
     hb_theta = boundary_landmark_map(theta, np.angle(fz[landmarks.boundary_source]) if
@@ -477,7 +477,6 @@ def register_landmarks(source: TriMesh, target: TriMesh, landmarks: Landmarks, *
     pos = np.full(source.n_vertices, -1, dtype=np.int64)
     pos[system.I] = np.arange(system.I.size)
     sel = pos[landmarks.interior_source]
-    q = landmarks.interior_target_values(gz, target.faces)
     solver = _LeastSquares(source, system.I, system.backend) if sel.size else None
     lambdas: list[float] = []
     residual = [float(np.abs(h[landmarks.interior_source] - q).max()) if sel.size else 0.0]
