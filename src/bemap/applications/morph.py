@@ -32,7 +32,7 @@ from bemap.applications.remesh import remesh
 from bemap.errors import ResourceLimitError
 from bemap.io import atomic_path, write_mesh
 from bemap.mesh.core import TriMesh
-from bemap.operators.geometry import face_normals, vertex_normals
+from bemap.operators.geometry import facing_rotation, vertex_normals
 from bemap.parameterization import DiskMap
 
 __all__ = ["MATERIALS", "Morph", "build_morph", "facing_rotation", "interpolate_frames",
@@ -259,23 +259,6 @@ MATERIALS: dict[str, dict[str, Any]] = {
 }
 
 
-def facing_rotation(vertices: FloatArray, faces: IndexArray, *,
-                    view: FloatArray | None = None) -> FloatArray:
-    """(3, 3) rotation that turns a surface to face +z with +y up (glTF's default view).
-
-    `view` is the direction the surface looks (default: its area-weighted mean normal,
-    right for an open face); up is world +y made orthogonal to it (world +z where
-    +y is along the view).
-    """
-    d = np.asarray(view, dtype=np.float64) if view is not None else \
-        face_normals(vertices, faces, unit=False).sum(axis=0)
-    z = d / max(float(np.linalg.norm(d)), 1e-300)
-    up = np.array([0.0, 1.0, 0.0]) if abs(z[1]) < 0.9 else np.array([0.0, 0.0, 1.0])
-    y = up - (up @ z) * z
-    y /= np.linalg.norm(y)
-    return np.array([np.cross(y, z), y, z])
-
-
 def write_glb(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArray,
               times: FloatArray, *, parts: dict[str, IndexArray] | None = None,
               view: FloatArray | None = None) -> None:
@@ -488,13 +471,9 @@ def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArr
     lo, hi = frames[:, used].min(axis=(0, 1)), frames[:, used].max(axis=(0, 1))
     centre = (lo + hi) / 2
     # fixed camera on the view direction, framing the chosen faces in all frames
-    if view is None:
-        normal = face_normals(frames[0], F, unit=False).sum(axis=0)
-    else:
-        normal = np.asarray(view, dtype=np.float64)
-    normal = normal / np.linalg.norm(normal)
+    R = facing_rotation(frames[0], F, view=view)
     dist = 1.7 * float(np.linalg.norm(hi - lo)) / zoom
-    plotter.camera_position = [tuple(centre + dist * normal), tuple(centre), (0, 1, 0)]
+    plotter.camera_position = [tuple(centre + dist * R[2]), tuple(centre), tuple(R[1])]
     w, h = size
     with atomic_path(path) as tmp:
         # the index (moov) first: players start before the whole file has arrived

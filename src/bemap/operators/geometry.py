@@ -6,10 +6,20 @@ import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
 
-__all__ = ["beltrami_coefficients", "closest_surface_points", "corner_angles", "corner_dots",
-           "count_folds", "face_areas",
-           "face_normals", "flipped_faces", "signed_areas", "vertex_area_ratios",
-           "vertex_normals"]
+__all__ = [
+    "beltrami_coefficients",
+    "closest_surface_points",
+    "corner_angles",
+    "corner_dots",
+    "count_folds",
+    "face_areas",
+    "face_normals",
+    "facing_rotation",
+    "flipped_faces",
+    "signed_areas",
+    "vertex_area_ratios",
+    "vertex_normals",
+]
 
 
 def face_areas(vertices: FloatArray, faces: IndexArray) -> FloatArray:
@@ -67,6 +77,27 @@ def vertex_normals(vertices: FloatArray, faces: IndexArray) -> FloatArray:
     norm = np.linalg.norm(N, axis=1, keepdims=True)
     out = np.where(norm > 0, N / np.maximum(norm, 1e-300), [0.0, 0.0, 1.0])
     return out
+
+
+def facing_rotation(vertices: FloatArray, faces: IndexArray, *,
+                    view: FloatArray | None = None) -> FloatArray:
+    """(3, 3) rotation that turns a surface to face +z with +y up (glTF's default view).
+
+    Its rows are the surface's right, up and view directions: a camera at
+    ``centre + t * R[2]`` with view-up ``R[1]`` sees it from the front.
+
+    `view` is the direction the surface looks (default: its area-weighted mean normal,
+    right for an open face); up is world +y made orthogonal to it (world +z where
+    +y is along the view).
+    """
+    d = np.asarray(view, dtype=np.float64) if view is not None else \
+        face_normals(vertices, faces, unit=False).sum(axis=0)
+    z = d / max(float(np.linalg.norm(d)), 1e-300)
+    up = np.array([0.0, 1.0, 0.0]) if abs(z[1]) < 0.9 else np.array([0.0, 0.0, 1.0])
+    y = up - (up @ z) * z
+    y /= np.linalg.norm(y)
+    return np.array([np.cross(y, z), y, z])
+
 
 
 def signed_areas(uv: FloatArray, faces: IndexArray) -> FloatArray:

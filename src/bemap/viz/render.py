@@ -9,7 +9,7 @@ import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
 from bemap.io import atomic_path
-from bemap.operators.geometry import face_normals
+from bemap.operators.geometry import facing_rotation
 
 __all__ = ["checkerboard", "plot_checkerboard", "plot_fusion"]
 
@@ -86,11 +86,10 @@ def plot_checkerboard(path: str | os.PathLike[str], vertices: FloatArray, faces:
     shape = (1, 2) if k == 1 else (2, k)
     plotter = pv.Plotter(off_screen=True, shape=shape,
                          window_size=[panel * shape[1], panel * shape[0]], border=False)
-    d = face_normals(V, F, unit=False).sum(axis=0)
-    d = d / max(float(np.linalg.norm(d)), 1e-300)
+    R = facing_rotation(V, F)                 # the view (R[2]) and up (R[1]) directions
+    d, up = R[2], tuple(R[1])
     lo, hi = V.min(0), V.max(0)
     centre, dist = (lo + hi) / 2, 1.45 * float(np.linalg.norm(hi - lo))
-    up = (0.0, 1.0, 0.0) if abs(d[1]) < 0.9 else (0.0, 0.0, 1.0)
     for r, (title, uv) in enumerate(maps):
         st = (np.asarray(uv, dtype=np.float64) + 1.0) / 2.0
         for c, (X, label) in enumerate(((V, f"{title}: the surface"),
