@@ -13,7 +13,6 @@ HELP = "run param, remesh or register over many meshes on a Dask cluster, resuma
 
 
 OPTIONS = ("method", "solver", "json", "fill")
-PLOT = ""
 
 
 def add_args(p: argparse.ArgumentParser) -> None:

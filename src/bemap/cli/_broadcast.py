@@ -26,7 +26,6 @@ HELP = "Chinese text to a talking-face video (Zhuyin, registered mouth shapes, p
 
 
 OPTIONS = ("json", "glb")
-PLOT = ""
 
 
 def add_args(p: argparse.ArgumentParser) -> None:

@@ -16,7 +16,6 @@ HELP = "run bemap on its own face-like relief surface (no data needed)"
 
 
 OPTIONS = ()
-PLOT = ""
 
 
 def add_args(p: argparse.ArgumentParser) -> None:

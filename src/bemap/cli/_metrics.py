@@ -13,7 +13,6 @@ HELP = "angle / area distortion, folds and quality of a map (.npy, .csv, .obj vt
 
 
 OPTIONS = ("json",)
-PLOT = ""
 
 
 def add_args(p: argparse.ArgumentParser) -> None:

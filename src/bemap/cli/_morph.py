@@ -34,7 +34,6 @@ MOUTH_LAYOUTS = {"ibug51": list(range(43, 51)), "ibug68": list(range(60, 68))}
 
 
 OPTIONS = ("json", "glb", "ply")
-PLOT = ""
 
 
 def add_args(p: argparse.ArgumentParser) -> None:
