@@ -23,8 +23,8 @@ from bemap.parameterization import (
     initial_disk_map,
     parameterize_disk,
 )
+from bemap.parameterization._folds import monotone_boundary as _monotone_boundary
 from bemap.parameterization._system import DiskSystem
-from bemap.parameterization.balanced import _monotone_boundary
 from bemap.shapes import bumpy_cap, hemisphere, planar_disk, rough_disk
 from tests.strategies import disk_meshes, similarity_transforms
 

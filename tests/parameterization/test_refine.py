@@ -19,7 +19,8 @@ from bemap.parameterization import (
     count_folds,
     equiareal_disk_map,
 )
-from bemap.parameterization._refine import _LSCMInterior, conformal_correction, untangle
+from bemap.parameterization._folds import untangle
+from bemap.parameterization._refine import _LSCMInterior, conformal_correction
 from bemap.parameterization._system import DiskSystem, to_uv
 from bemap.shapes import bumpy_cap, hemisphere, planar_disk, polar_disk_points, triangulate
 from tests.conftest import shared_mesh

@@ -12,8 +12,8 @@ from scipy.optimize import minimize_scalar
 
 from bemap.mesh import require_disk
 from bemap.operators.laplacian import cotangent_weights
+from bemap.parameterization import maximise_scalar
 from bemap.parameterization._system import DiskSystem
-from bemap.parameterization.balanced import maximise_scalar
 from bemap.shapes import bumpy_cap
 from bemap.solvers import available_backends
 

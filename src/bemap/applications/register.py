@@ -33,8 +33,7 @@ from bemap.mesh.topology import uniform_laplacian
 from bemap.metrics.distortion import folded_faces
 from bemap.operators.geometry import closest_surface_points, corner_angles, face_areas
 from bemap.operators.laplacian import assemble_laplacian, cotangent_weights
-from bemap.parameterization import DiskMap, DiskSystem, to_complex, to_uv
-from bemap.parameterization.balanced import balanced_disk_map
+from bemap.parameterization import DiskMap, DiskSystem, balanced_disk_map, to_complex, to_uv
 from bemap.solvers.sparse import SPDPattern
 
 __all__ = ["DEFAULT_SCHEDULE", "Landmarks", "Registration", "boundary_landmark_map",

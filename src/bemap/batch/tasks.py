@@ -157,7 +157,7 @@ def _remesh(spec: TaskSpec, mesh, out: Path) -> tuple[list[Path], dict[str, Any]
 def _template(path: str, sha256: str, fill: bool):
     """The template and its balanced disk map, once per worker process (keyed by content)."""
     from bemap.io import read_mesh
-    from bemap.parameterization.balanced import balanced_disk_map
+    from bemap.parameterization import balanced_disk_map
 
     target = read_mesh(path)
     if fill:

@@ -1,5 +1,7 @@
 """Disk parameterizations: conformal, equiareal and balanced (BEM)."""
 
+from bemap.operators.geometry import count_folds
+from bemap.parameterization._engine import initial_disk_map
 from bemap.parameterization._registry import (
     COMMON_OPTIONS,
     METHODS,
@@ -12,14 +14,13 @@ from bemap.parameterization._registry import (
     register_method,
 )
 from bemap.parameterization._system import DiskSystem, to_complex, to_uv
-from bemap.parameterization.balanced import (
+from bemap.parameterization.maps import (
     BetaAtBoundWarning,
     balanced_disk_map,
     conformal_disk_map,
-    count_folds,
     equiareal_disk_map,
-    initial_disk_map,
 )
+from bemap.parameterization.search import maximise_scalar
 
 __all__ = [
     "COMMON_OPTIONS",
@@ -35,6 +36,7 @@ __all__ = [
     "count_folds",
     "equiareal_disk_map",
     "initial_disk_map",
+    "maximise_scalar",
     "method_options",
     "parameterize_disk",
     "register_method",

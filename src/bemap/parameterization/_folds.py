@@ -1,0 +1,345 @@
+r"""Fold repair that keeps the map (private kernel of the default mode).
+
+The published algorithm leaves folds on non-Delaunay scans. `fold_free` removes
+them in three steps, the cheapest first:
+
+1. boundary vertices out of cyclic order are re-spaced (`monotone_boundary`);
+2. only the vertices near the folds move, minimising an injectivity barrier
+   (`untangle`: the regularised MIPS / area energy of Garanzha et al., "Foldover-free
+   maps in 50 lines of code", 2021) with everything else fixed;
+3. the last resort, `tutte_clamp`: negative weights near the folds are clamped, ever
+   wider, which by the Tutte-Floater theorem gives a bijective map.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from bemap._typing import IndexArray
+from bemap.mesh.core import TriMesh
+from bemap.operators.geometry import count_folds, flipped_faces
+from bemap.parameterization._engine import solve_interior_safe
+from bemap.parameterization._system import DiskSystem, to_uv
+
+__all__ = ["fold_free", "monotone_boundary", "near_folds", "tutte_clamp", "untangle"]
+
+
+def monotone_boundary(mesh: TriMesh, B: IndexArray, fb: np.ndarray) -> tuple[np.ndarray, int]:
+    """Put the boundary points in cyclic order on the circle; return them and the count moved.
+
+    Vertices whose angle is not between the running maximum before and the running
+    minimum after them ("back-steps") are re-spaced by 3D arc length between their
+    ordered neighbours. Falls back to arc length when the boundary does not wind once.
+    """
+    theta = np.unwrap(np.angle(fb))
+    V = mesh.vertices
+    seg = np.linalg.norm(V[np.roll(B, -1)] - V[B], axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])  # arc length, closing point at s[-1]
+    closing = theta[0] + 2.0 * np.pi
+    winding = (theta[-1] + np.angle(np.exp(1j * (theta[0] - theta[-1]))) - theta[0]) / (2 * np.pi)
+    if abs(winding - 1.0) > 0.5:
+        t = theta[0] + 2.0 * np.pi * s[:-1] / s[-1]
+        return np.exp(1j * t), int(B.size)
+    ext = np.concatenate([theta, [closing]])
+    run_max = np.maximum.accumulate(ext)
+    run_min = np.minimum.accumulate(ext[::-1])[::-1]
+    prev_max = np.concatenate([[-np.inf], run_max[:-1]])
+    next_min = np.concatenate([run_min[1:], [np.inf]])
+    good = (ext > prev_max) & (ext < next_min)
+    good[0] = good[-1] = True
+    if good[:-1].all():
+        return fb, 0
+    gi = np.flatnonzero(good)
+    t = np.interp(s, s[gi], ext[gi])[:-1]
+    return np.exp(1j * t), int((~good[:-1]).sum())
+
+
+def tutte_clamp(system: DiskSystem, z: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, dict]:
+    """Last resort: clamp negative weights near folds until the map is fold-free.
+
+    Each round clamps the weights of every edge within k rings of a folded face to
+    at least ``1e-3`` times the median positive weight and re-solves the interior.
+    k doubles each round; the last round clamps every edge, which by the
+    Tutte-Floater theorem (positive weights, boundary in cyclic order on a
+    convex curve) yields a bijective map.
+    """
+    mesh = system.mesh
+    F, E = mesh.faces, mesh.edges
+    floor = 1e-3 * float(np.median(w[w > 0]))
+    folds = count_folds(to_uv(z), F)
+    rounds, clamped = 0, 0
+    rings = 1
+    while folds:
+        bad_v = near_folds(mesh, to_uv(z), rings)
+        hit = bad_v[E[:, 0]] | bad_v[E[:, 1]]
+        if rounds >= 6:
+            hit[:] = True
+        w = np.where(hit, np.maximum(w, floor), w)
+        clamped = int(np.count_nonzero(w == floor))
+        z = solve_interior_safe(system, w, z, [])
+        folds = count_folds(to_uv(z), F)
+        rounds += 1
+        rings *= 2
+        if rounds > 7:
+            break
+    return z, {"rounds": rounds, "clamped_edges": clamped, "folds_after": folds}
+
+
+def fold_free(system: DiskSystem, z: np.ndarray, w: np.ndarray, *, theta: float = 0.0
+               ) -> tuple[np.ndarray, dict]:
+    """Fold removal that keeps the map; the Tutte-Floater clamp only as the last resort.
+
+    1. Boundary vertices out of cyclic order on the circle are re-spaced between
+       their ordered neighbours (``path = "boundary"`` when that was all it took).
+    2. ``path = "local"``: only the vertices within a few rings of the folded faces
+       move, minimising an injectivity-barrier energy with the rest of the map
+       fixed (`untangle`).
+    3. ``path = "tutte"``: if folds remain, the interior is re-solved and negative
+       weights are clamped (ever wider, finally everywhere), which by Tutte-Floater
+       guarantees a bijective map.
+    """
+    mesh = system.mesh
+    F = mesh.faces
+    info: dict[str, Any] = {"folds_before": count_folds(to_uv(z), F)}
+    fb, moved = monotone_boundary(mesh, system.B, z[system.B])
+    info["boundary_reordered"] = moved
+    z = z.copy()
+    z[system.B] = fb
+    folds = count_folds(to_uv(z), F)
+    path = "boundary" if moved else "none"
+    if folds:
+        z_local, local = untangle(mesh, z, system.is_b, theta=theta)
+        info["local"] = local
+        path = "local"
+        if local["folds_after"] == 0:
+            z, folds = z_local, 0
+    if folds:
+        failures: list[str] = []
+        z = solve_interior_safe(system, w, z, failures)
+        if failures:
+            info["solver_recovered"] = failures
+        z, clamp = tutte_clamp(system, z, w)
+        info.update(clamp)
+        folds = clamp["folds_after"]
+        path = "tutte"
+    info["path"] = path
+    info["folds_after"] = folds
+    return z, info
+
+
+
+
+
+
+def _reference_inverse(mesh: TriMesh) -> np.ndarray:
+    """(m, 2, 2) inverse of each face's 3D triangle in its own plane, columns (p1-p0, p2-p0)."""
+    V, F = mesh.vertices, mesh.faces
+    e1 = V[F[:, 1]] - V[F[:, 0]]
+    e2 = V[F[:, 2]] - V[F[:, 0]]
+    l1 = np.linalg.norm(e1, axis=1)
+    x = e1 / l1[:, None]
+    x2 = np.einsum("ij,ij->i", e2, x)
+    y2 = np.linalg.norm(e2 - x2[:, None] * x, axis=1)
+    R = np.zeros((F.shape[0], 2, 2))
+    R[:, 0, 0] = 1.0 / l1
+    R[:, 0, 1] = -x2 / (l1 * y2)
+    R[:, 1, 1] = 1.0 / y2
+    return R
+
+
+def _barrier_terms(J: np.ndarray, theta: float, eps: float, hessian: bool
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Per-face energy, gradient (f, 4) and PSD-projected Hessian (f, 4, 4) in vec(J).
+
+    The regularised energy of Garanzha et al. (2021):
+    ``((1 - theta) tr(J^T J) + theta (det^2 + 1)) / chi(det, eps)`` with
+    ``chi = (det + sqrt(eps^2 + det^2)) / 2``, which is a barrier against
+    inversion as eps -> 0 (MIPS, the conformal distortion, for theta = 0).
+    """
+    j = J.reshape(-1, 4)
+    a, b, c, d = j[:, 0], j[:, 1], j[:, 2], j[:, 3]
+    D = a * d - b * c
+    root = np.sqrt(eps * eps + D * D)
+    # chi = (D + root) / 2, written without the cancellation that makes it 0 for D << -eps
+    chi = np.where(D >= 0, 0.5 * (D + root), 0.5 * eps * eps / (root - np.minimum(D, 0.0)))
+    dchi = chi / root
+    gD = np.stack([d, -c, -b, a], axis=1)
+    N = (1.0 - theta) * (a * a + b * b + c * c + d * d) + theta * (D * D + 1.0)
+    gN = (1.0 - theta) * 2.0 * j + (theta * 2.0 * D)[:, None] * gD
+    gchi = dchi[:, None] * gD
+    e = N / chi
+    g = gN / chi[:, None] - (N / chi ** 2)[:, None] * gchi
+    if not hessian:
+        return e, g, None
+    HD = np.zeros((4, 4))
+    HD[0, 3] = HD[3, 0] = 1.0
+    HD[1, 2] = HD[2, 1] = -1.0
+    d2chi = chi * (root - D) / root ** 3
+    outer = gD[:, :, None] * gD[:, None, :]
+    HN = ((1.0 - theta) * 2.0 * np.eye(4) + (theta * 2.0) * outer
+          + (theta * 2.0 * D)[:, None, None] * HD)
+    Hchi = d2chi[:, None, None] * outer + dchi[:, None, None] * HD
+    cross = gN[:, :, None] * gchi[:, None, :]
+    sym = cross + np.transpose(cross, (0, 2, 1))
+    H = (HN / chi[:, None, None] - sym / (chi ** 2)[:, None, None]
+         - (N / chi ** 2)[:, None, None] * Hchi
+         + (2.0 * N / chi ** 3)[:, None, None] * (gchi[:, :, None] * gchi[:, None, :]))
+    lam, Q = np.linalg.eigh(H)
+    H = (Q * np.maximum(lam, 0.0)[:, None, :]) @ np.transpose(Q, (0, 2, 1))
+    return e, g, H
+
+
+def _barrier_energy(P: np.ndarray, Rinv: np.ndarray, area: np.ndarray, theta: float,
+                    eps: float) -> tuple[float, np.ndarray]:
+    """Total barrier energy of faces with image edge matrices P (f, 2, 2), and dE/dP."""
+    e, g, _ = _barrier_terms(P @ Rinv, theta, eps, hessian=False)
+    dJ = g.reshape(-1, 2, 2)
+    return float(np.dot(area, e)), area[:, None, None] * (dJ @ np.transpose(Rinv, (0, 2, 1)))
+
+
+def _untangle_region(mesh: TriMesh, uv: np.ndarray, free: np.ndarray, theta: float,
+                     Rinv_all: np.ndarray, max_rounds: int = 40) -> np.ndarray:
+    """Move the `free` vertices of `uv` to remove folds; everything else is fixed.
+
+    Projected Newton on the barrier energy (sparse Hessian, per-face PSD projection,
+    backtracking line search), with eps shrunk after each round as in Garanzha et al.
+    """
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    F = mesh.faces
+    faces = np.flatnonzero(free[F].any(axis=1))
+    Ff = F[faces]
+    area3 = 0.5 * mesh.double_areas[faces]
+    Pall = np.stack([uv[Ff[:, 1]] - uv[Ff[:, 0]], uv[Ff[:, 2]] - uv[Ff[:, 0]]], axis=-1)
+    det_img = np.abs(Pall[:, 0, 0] * Pall[:, 1, 1] - Pall[:, 0, 1] * Pall[:, 1, 0])
+    # the references are scaled to the region's mean area ratio, so det J ~ 1 there
+    scale = float(det_img.sum() / (2.0 * area3.sum()))
+    nv = mesh.n_vertices
+    R = Rinv_all[faces] / np.sqrt(scale)
+    weight = area3 / area3.sum()
+    idx = np.flatnonzero(free)
+    where = np.full(nv, -1)
+    where[idx] = np.arange(idx.size)
+    k = idx.size
+    # d vec(J) / d (x0, y0, x1, y1, x2, y2): (f, 4, 6)
+    Mj = np.zeros((faces.size, 4, 6))
+    for row, (rc, coord) in enumerate([(0, 0), (1, 0), (0, 1), (1, 1)]):
+        r0, r1 = R[:, 0, rc], R[:, 1, rc]
+        Mj[:, row, coord] = -(r0 + r1)
+        Mj[:, row, 2 + coord] = r0
+        Mj[:, row, 4 + coord] = r1
+    # each face's 6 coordinates as free unknowns (2 * vertex + coordinate), -1 if fixed
+    dof = np.where(free[Ff][:, :, None], 2 * where[Ff][:, :, None] + np.arange(2), -1)
+    dof = dof.reshape(-1, 6)
+    X = uv.copy()
+
+    def evaluate(x: np.ndarray, eps: float, hessian: bool
+                 ) -> tuple[float, np.ndarray, Any, float]:
+        X[idx] = x.reshape(-1, 2)
+        P = np.stack([X[Ff[:, 1]] - X[Ff[:, 0]], X[Ff[:, 2]] - X[Ff[:, 0]]], axis=-1)
+        J = P @ R
+        e, g, H = _barrier_terms(J, theta, eps, hessian)
+        D = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
+        gx = np.einsum("fjc,fj->fc", Mj, g) * weight[:, None]
+        ok = dof >= 0
+        grad = np.bincount(dof[ok], gx[ok], 2 * k)
+        hess = None
+        if H is not None:
+            Hx = np.einsum("fja,fjk,fkb->fab", Mj, H, Mj) * weight[:, None, None]
+            both = ok[:, :, None] & ok[:, None, :]
+            rows = np.broadcast_to(dof[:, :, None], Hx.shape)[both]
+            cols = np.broadcast_to(dof[:, None, :], Hx.shape)[both]
+            hess = sp.csc_matrix((Hx[both], (rows, cols)), shape=(2 * k, 2 * k))
+        return float(np.dot(weight, e)), grad, hess, float(D.min())
+
+    x = uv[idx].ravel().copy()
+    E, g, H, dmin = evaluate(x, 1.0, False)
+    eps = max(1e-3, 2.0 * abs(min(dmin, 0.0)))
+    worst = [dmin]
+    for r in range(max_rounds):
+        if r >= 20 and dmin < 0 and dmin < 0.5 * worst[r - 20]:
+            break  # the worst face has not moved out of inversion: hopeless here
+        worst.append(dmin)
+        E, g, H, dmin = evaluate(x, eps, True)
+        E_start = E
+        for _ in range(8):  # Newton steps at this eps
+            reg = 1e-9 * max(float(np.abs(H.diagonal()).max()), 1e-300)
+            step = spla.spsolve((H + reg * sp.identity(2 * k, format="csc")).tocsc(), -g)
+            t = 1.0
+            slope = float(np.dot(g, step))
+            while t > 1e-6:
+                E_new = evaluate(x + t * step, eps, False)[0]
+                if E_new <= E + 1e-4 * t * slope:
+                    break
+                t *= 0.5
+            if t <= 1e-6:
+                break
+            x = x + t * step
+            done = E - E_new <= 1e-9 * abs(E)
+            E, g, H, dmin = evaluate(x, eps, True)
+            if done:
+                break
+        if dmin > 0 and eps < 1e-4:
+            break
+        # Garanzha et al.'s schedule: follow the energy's settling, stay above the worst det
+        sigma = max(1.0 - E / E_start, 0.1) if E_start > 0 else 0.1
+        root = np.sqrt(eps * eps + dmin * dmin)
+        chi_min = (0.5 * (dmin + root) if dmin >= 0 else 0.5 * eps * eps / (root - dmin))
+        mu = (1.0 - sigma) * chi_min
+        eps = 2.0 * np.sqrt(mu * (mu - dmin)) if dmin < mu else max(0.1 * eps, 1e-12)
+    X[idx] = x.reshape(-1, 2)
+    return X.copy()
+
+
+def near_folds(mesh: TriMesh, uv: np.ndarray, rings: int) -> np.ndarray:
+    """(n,) bool: the vertices of the folded faces of `uv` and those within `rings` rings
+    of them (grown one ring per pass, vectorised over the edges)."""
+    F, E = mesh.faces, mesh.edges
+    region = np.zeros(mesh.n_vertices, dtype=bool)
+    region[F[flipped_faces(uv, F)].ravel()] = True
+    for _ in range(rings):
+        hit = region[E[:, 0]] | region[E[:, 1]]
+        region[E[hit].ravel()] = True
+    return region
+
+
+def untangle(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, theta: float = 0.0,
+             rings: int = 2, rounds: int = 2) -> tuple[np.ndarray, dict[str, Any]]:
+    """Remove the folds of `z` by moving only vertices near them.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    z : (n,) complex array
+        A map with folded faces.
+    fixed : (n,) bool array
+        Vertices that never move (the boundary).
+    theta : float
+        Weight of the area term against the conformal (MIPS) term, in [0, 1).
+    rings, rounds : int
+        The region starts `rings` rings around the folded faces' vertices and doubles
+        each round while folds remain.
+
+    Returns
+    -------
+    z : (n,) complex array
+    info : dict
+        ``moved_vertices``, ``rings``, ``rounds``, ``folds_after``.
+    """
+    F = mesh.faces
+    uv = to_uv(z)
+    Rinv_all = _reference_inverse(mesh)
+    info: dict[str, Any] = {}
+    k = rings
+    for r in range(rounds):
+        if flipped_faces(uv, F).size == 0:
+            break
+        free = near_folds(mesh, uv, k) & ~fixed
+        uv = _untangle_region(mesh, uv, free, theta, Rinv_all)
+        info = {"moved_vertices": int(free.sum()), "rings": k, "rounds": r + 1}
+        k *= 2
+    info["folds_after"] = int(flipped_faces(uv, F).size)
+    return uv[:, 0] + 1j * uv[:, 1], info

@@ -1,0 +1,328 @@
+r"""The public BEM disk maps: balanced (beta*), conformal (beta = 0) and equiareal (beta = 1).
+
+Implements Algorithm 1 of the paper: the initial map (2.4)-(2.6), the iteration
+(2.7)-(2.10) on the balanced Laplacian (2.3) (`bemap.parameterization._engine`), and
+the search for :math:`\beta^* = \arg\max_\beta g(\beta)`
+(`bemap.parameterization.search`).
+
+Two modes:
+
+``paper=True``
+    The algorithm exactly as published, with the conventions of
+    ``shared/paper/NOTES.md`` that reproduce Table 4.1.
+``paper=False`` (default)
+    The same search, then documented additions: fold repair that keeps the map
+    (`bemap.parameterization._folds`), the conformal and equiareal refinements
+    (`bemap.parameterization._refine`), and an explicit report when g(beta) is
+    monotone so that beta* lands on a bound (nearly developable surfaces).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Callable
+from typing import Any
+
+from bemap.errors import FoldoverWarning, NotWellConditionedWarning
+from bemap.mesh.checks import require_disk, require_well_conditioned
+from bemap.mesh.core import TriMesh
+from bemap.operators.geometry import count_folds
+from bemap.parameterization._engine import Engine, initial_map
+from bemap.parameterization._folds import fold_free
+from bemap.parameterization._refine import (
+    conformal_correction,
+    map_measures,
+    optimise_conformal_boundary,
+)
+from bemap.parameterization._registry import BEMReport, DiskMap, GEvaluation, register_method
+from bemap.parameterization._system import DiskSystem, to_uv
+from bemap.parameterization.search import near_bound, search_beta
+
+__all__ = ["BetaAtBoundWarning", "balanced_disk_map", "conformal_disk_map",
+           "equiareal_disk_map"]
+
+
+class BetaAtBoundWarning(UserWarning):
+    """g(beta) is monotone on [0, 1], so beta* is a bound and balances nothing."""
+
+
+def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol: float,
+         mass_centre: str, boundary_init: str, backend: str, allow_ears: bool,
+         method: str, energy_rtol: float = 0.0, refine: bool = False,
+         callback: Callable[[GEvaluation], None] | None = None) -> DiskMap:
+    t0 = time.perf_counter()
+    boundary = require_disk(mesh)
+    wc = require_well_conditioned(mesh, boundary, allow_ears=allow_ears)
+    if wc.ears.size:
+        warnings.warn(
+            f"{wc.ears.size} boundary vertices have no interior neighbour (ears, outside the "
+            f"paper's Definition 3.1), first: {wc.ears[:5].tolist()}; they are kept; remove "
+            "them with --remove-ears (bemap.mesh.remove_ears) if they fold",
+            NotWellConditionedWarning, stacklevel=3)
+    system = DiskSystem(mesh, boundary, backend=backend)
+    f0 = initial_map(mesh, system, mass_centre=mass_centre, boundary_init=boundary_init)
+    t1 = time.perf_counter()
+    engine = Engine(system, f0, max_iter=max_iter, energy_rtol=energy_rtol,
+                     ratio=refine and beta == 1.0, callback=callback)
+    near = near_bound(xatol)
+    info: dict[str, Any] = {"mode": "paper" if paper else "default",
+                            "backend": system.backend, "ears": wc.ears.tolist()}
+    if beta == "auto":
+        beta_v = search_beta(lambda b: engine.run(b)[1], paper=paper, xatol=xatol)
+    else:
+        beta_v = float(beta)
+        if not 0.0 <= beta_v <= 1.0:
+            raise ValueError(f"beta must be in [0, 1] or 'auto', got {beta!r}")
+    z, E, iterations, energies = engine.run(beta_v)
+    if engine.objective:
+        info["objective"] = {"name": "E_S |M| / |f(M)|^2", "values": list(engine.objective)}
+    if engine.failures:
+        info["solver_recovered"] = engine.failures
+        warnings.warn(f"a factorization of L_beta failed during the iteration "
+                      f"({engine.failures[0]}); the last good map was kept",
+                      NotWellConditionedWarning, stacklevel=3)
+    if refine and beta_v == 0.0:
+        folds_in = count_folds(to_uv(z), mesh.faces)
+        z_b, solves = optimise_conformal_boundary(system, z)
+        if count_folds(to_uv(z_b), mesh.faces) <= folds_in:
+            z = z_b
+        z, corr = conformal_correction(mesh, system, z, backend=backend)
+        corr["boundary_solves"] = solves
+        info["conformal_refinement"] = corr
+        E = engine.weights(0.0, z)[1]
+    t2 = time.perf_counter()
+    if beta == "auto" and (beta_v < near or beta_v > 1.0 - near):
+        stops = [ev.iterations for ev in engine.evaluations()]
+        info["beta_at_bound"] = True
+        msg = (f"beta* = {beta_v:.4f} is at a bound: g(beta) is monotone on [0, 1] "
+               f"(iterations accepted per evaluation: {stops}); the surface is nearly "
+               "developable, so one energy already controls both distortions. The map is "
+               f"the {'conformal' if beta_v < 0.5 else 'equiareal'} end; pass --beta VALUE "
+               "to choose a balance yourself")
+        info["note"] = msg
+        warnings.warn(msg, BetaAtBoundWarning, stacklevel=3)
+    else:
+        info["beta_at_bound"] = False
+    folds = count_folds(to_uv(z), mesh.faces)
+    info["folds_bem"] = folds
+    if not paper and folds:
+        w, _ = engine.weights(beta_v, z)
+        # the barrier keeps the shape (MIPS) term for the conformal end, adds area for beta > 0
+        before = map_measures(mesh, z)
+        z, repair = fold_free(system, z, w, theta=min(beta_v, 0.9))
+        repair["measures_before"] = before
+        repair["measures_after"] = map_measures(mesh, z)
+        info["fold_repair"] = repair
+        _, E = engine.weights(beta_v, z)
+        folds = repair["folds_after"]
+    if folds:
+        warnings.warn(f"the {method} map has {folds} folded faces", FoldoverWarning,
+                      stacklevel=3)
+    t3 = time.perf_counter()
+    info["factorizations"] = system.factorizations
+    info["folds"] = folds
+    bem = BEMReport(beta=beta_v, energy=float(E), iterations=iterations, energies=energies,
+                    evaluations=engine.evaluations() if beta == "auto" else ())
+    return DiskMap(mesh=mesh, uv=to_uv(z), boundary=boundary, method=method, bem=bem,
+                   seconds={"initial": t1 - t0, "search": t2 - t1, "fold_repair": t3 - t2,
+                            "total": t3 - t0},
+                   info=info)
+
+
+_DOC_PARAMS = """
+    Parameters
+    ----------
+    mesh : TriMesh
+        A simply connected open surface (one boundary loop, Euler characteristic 1).
+    paper : bool, optional
+        Run Algorithm 1 exactly as published (no fold repair). Default False.
+    max_iter : int, optional
+        Iterations (2.7)-(2.10) per g(beta) evaluation (the paper: 10).
+    mass_centre : {"vertex", "area"}, optional
+        Which "mass centre" picks the face of (2.5): the vertex mean (reproduces
+        Table 4.1) or the area-weighted centroid.
+    boundary_init : {"dipole", "arclength"}, optional
+        Initial boundary: (2.5) or arc-length spacing.
+    backend : {"auto", "pardiso", "cholmod", "scipy"}, optional
+        Sparse Cholesky backend.
+    allow_ears : bool, optional
+        Accept boundary vertices with no interior neighbour (Definition 3.1 ii).
+"""
+
+
+@register_method("balanced")
+def balanced_disk_map(mesh: TriMesh, /, *, beta: float | str = "auto", paper: bool = False,
+                      max_iter: int = 10, xatol: float | None = None,
+                      energy_rtol: float | None = None, mass_centre: str = "vertex",
+                      boundary_init: str = "dipole", backend: str = "auto",
+                      allow_ears: bool = True,
+                      callback: Callable[[GEvaluation], None] | None = None) -> DiskMap:
+    """Balanced disk map minimizing E_beta, with beta* found automatically by default.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    beta : float or "auto", optional
+        Balancing coefficient in [0, 1]; "auto" searches beta* = argmax g(beta):
+        with ``paper=True`` by bounded Brent search (MATLAB's fminbnd), otherwise
+        by `maximise_scalar` (successive parabolic interpolation from the same
+        first points, which stops once the parabola's vertex is the best point:
+        5-6 evaluations on the paper's meshes against fminbnd's 8-10).
+    xatol : float, optional
+        The search's tolerance on beta. Default: 1e-4 (MATLAB's TolX) with
+        ``paper=True``, else 2e-3.
+    energy_rtol : float, optional
+        Also stop a g(beta) evaluation once a step lowers E_beta by less than this
+        fraction. Default 0: the paper's rule only. 3e-3 halves the factorizations
+        but moves beta* on the face scans enough to change the angle mean or the
+        area SD by up to 7 % against ``paper=True`` (``docs/accuracy.md``); with 0
+        the default map is within 1 % of the paper's wherever the paper's is
+        fold-free and beta* is interior.
+    callback : callable, optional
+        Called with each `GEvaluation` as the beta* search proceeds (progress).
+    paper, max_iter, mass_centre, boundary_init, backend, allow_ears
+        See `conformal_disk_map`.
+
+    Returns
+    -------
+    DiskMap
+        ``uv`` (n, 2) on the unit disk, beta, E_beta, iterations, energies,
+        the g(beta) evaluations and timings.
+
+    Raises
+    ------
+    MeshError
+        From `require_disk` / `require_well_conditioned`, before any numerical work.
+    SolverError
+        If a factorization fails or produces non-finite values.
+    ValueError
+        If `beta` is outside [0, 1].
+
+    Warns
+    -----
+    BetaAtBoundWarning
+        If beta* lands on a bound (g monotone).
+    FoldoverWarning
+        If the returned map has folded faces (only possible with ``paper=True``).
+
+    References
+    ----------
+    Algorithm 1, eqs. (2.3)-(2.11) of the paper in ``shared/paper``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from bemap.shapes import bumpy_cap
+    >>> result = balanced_disk_map(bumpy_cap(rings=8))
+    >>> bool(np.allclose(np.linalg.norm(result.uv[result.boundary], axis=1), 1.0))
+    True
+    >>> 0.0 < result.beta < 1.0
+    True
+    """
+    if xatol is None:
+        xatol = 1e-4 if paper else 2e-3
+    if energy_rtol is None:
+        energy_rtol = 0.0
+    return _bem(mesh, beta=beta, paper=paper, max_iter=max_iter, xatol=xatol,
+                mass_centre=mass_centre, boundary_init=boundary_init, backend=backend,
+                allow_ears=allow_ears, method="balanced", energy_rtol=energy_rtol,
+                callback=callback)
+
+
+@register_method("conformal")
+def conformal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int = 10,
+                       mass_centre: str = "vertex", boundary_init: str = "dipole",
+                       backend: str = "auto", allow_ears: bool = True,
+                       refine: bool | None = None) -> DiskMap:
+    """Conformal disk map: BEM with beta = 0 (conformal energy minimization).
+
+    By default (``paper=False``) the BEM map is then refined: its boundary angles
+    by L-BFGS on the conformal energy E_D - |f(M)| (interior cotangent-harmonic),
+    then its interior by L1-reweighted least-squares conformal solves that lower
+    the mean Beltrami coefficient per face (``info["conformal_refinement"]``);
+    folds are removed locally. On the paper's meshes and the face scans this is
+    more conformal (angle mean (4.1)) than Choi and Lui's disk conformal map
+    (``docs/accuracy.md``).
+
+    {params}
+    refine : bool, optional
+        Run the refinement. Default: ``not paper``.
+    Returns
+    -------
+    DiskMap
+
+    Raises
+    ------
+    MeshError
+        From `require_disk` / `require_well_conditioned`.
+    SolverError
+        If a factorization fails.
+
+    Examples
+    --------
+    >>> from bemap.shapes import planar_disk
+    >>> result = conformal_disk_map(planar_disk(rings=6))
+    >>> result.beta
+    0.0
+    """
+    return _bem(mesh, beta=0.0, paper=paper, max_iter=max_iter, xatol=1e-4,
+                mass_centre=mass_centre, boundary_init=boundary_init, backend=backend,
+                allow_ears=allow_ears, method="conformal",
+                refine=(not paper) if refine is None else refine)
+
+
+@register_method("equiareal")
+def equiareal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int | None = None,
+                       mass_centre: str = "vertex", boundary_init: str | None = None,
+                       backend: str = "auto", allow_ears: bool = True,
+                       energy_rtol: float | None = None) -> DiskMap:
+    """Equiareal disk map: BEM with beta = 1 (stretch energy minimization).
+
+    By default (``paper=False``) the iteration (2.7)-(2.10) starts from the
+    arc-length boundary (as SEM does; the dipole start of (2.5) is nearly conformal
+    and costs area accuracy at beta = 1), is driven by the scale-free stretch
+    energy ``E_S |M| / |f(M)|^2`` (>= 1, = 1 exactly when equiareal) instead of
+    the Frobenius-normalised one (which is not minimised by equiareal maps, see
+    NOTES 6.7), and runs until a step removes less than `energy_rtol` of the
+    energy's excess over 1, at most `max_iter` steps. Folds are removed locally.
+
+    {params}
+    energy_rtol : float, optional
+        Default mode's stop rule (default 2e-3). Ignored with ``paper=True``.
+
+    Notes
+    -----
+    ``max_iter`` defaults to 10 with ``paper=True`` and 60 otherwise;
+    ``boundary_init`` to ``"dipole"`` with ``paper=True`` and ``"arclength"`` otherwise.
+    Returns
+    -------
+    DiskMap
+
+    Raises
+    ------
+    MeshError
+        From `require_disk` / `require_well_conditioned`.
+    SolverError
+        If a factorization fails.
+
+    Examples
+    --------
+    >>> from bemap.shapes import bumpy_cap
+    >>> equiareal_disk_map(bumpy_cap(rings=6)).beta
+    1.0
+    """
+    if max_iter is None:
+        max_iter = 10 if paper else 60
+    if boundary_init is None:
+        boundary_init = "dipole" if paper else "arclength"
+    if energy_rtol is None or paper:
+        energy_rtol = 0.0 if paper else 2e-3
+    return _bem(mesh, beta=1.0, paper=paper, max_iter=max_iter, xatol=1e-4,
+                mass_centre=mass_centre, boundary_init=boundary_init, backend=backend,
+                allow_ears=allow_ears, method="equiareal", energy_rtol=energy_rtol,
+                refine=not paper)
+
+
+for _f in (conformal_disk_map, equiareal_disk_map):
+    _f.__doc__ = (_f.__doc__ or "").replace("{params}", _DOC_PARAMS.strip("\n").lstrip())

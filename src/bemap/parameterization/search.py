@@ -1,0 +1,174 @@
+r"""The one-dimensional search for :math:`\beta^* = \arg\max_\beta g(\beta)`.
+
+Two searches over :math:`\beta \in [0, 1]`, both handed a function that evaluates
+g (the engine's `run`):
+
+* ``paper=True``: bounded Brent search, MATLAB's ``fminbnd`` (SciPy's ``bounded``
+  method) with TolX = 1e-4, as published;
+* default: `maximise_scalar`, successive parabolic interpolation from fminbnd's
+  first points that stops once the parabola's vertex is the best evaluated point,
+  followed, when g looks monotone, by fminbnd's walk to the bound.
+
+This module knows nothing of meshes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+__all__ = ["BOUND_TOL", "maximise_scalar", "search_beta"]
+
+#: beta* within max(this, 2 xatol) of 0 or 1 is "on the bound" (fminbnd never evaluates 0 or 1)
+BOUND_TOL = 1e-3
+
+_GOLD = 0.5 * (3.0 - 5.0 ** 0.5)  # 0.381966..., the golden-section fraction
+
+
+def _vertex(x: tuple[float, float, float], y: tuple[float, float, float]) -> float | None:
+    """Abscissa of the vertex of the parabola through three points, None unless it is a maximum."""
+    (x0, x1, x2), (y0, y1, y2) = x, y
+    d1, d2 = (y1 - y0) / (x1 - x0), (y2 - y1) / (x2 - x1)
+    curvature = (d2 - d1) / (x2 - x0)
+    if not curvature < 0.0:
+        return None
+    return 0.5 * (x0 + x1) - d1 / (2.0 * curvature)
+
+
+def maximise_scalar(fun: Callable[[float], float], lo: float = 0.0, hi: float = 1.0, *,
+                    xatol: float = 1e-2, max_evals: int = 30) -> tuple[float, int]:
+    """Maximise a smooth unimodal `fun` on [lo, hi] with few evaluations.
+
+    Successive parabolic interpolation through the best point and its two
+    neighbours, with golden-section steps where the parabola is not concave,
+    points outside the bracket, or converges slowly (Brent's rule: a parabolic
+    step must be shorter than half the step before last). It stops when the
+    next parabolic vertex lies within `xatol` of the best evaluated point
+    (fminbnd would still evaluate points until its bracket has shrunk to about
+    2 `xatol`), when the bracket is narrower than 2 `xatol`, or when the best
+    point is within `xatol` of a bound; when the best point is an end of the
+    evaluated set it never stops on the vertex alone, since that is an
+    extrapolation. The starting points are fminbnd's (``lo + 0.382 (hi - lo)``, then
+    the golden step into the better side), so on a monotone `fun` it walks to
+    the bound as fminbnd does.
+
+    Parameters
+    ----------
+    fun : callable
+        float -> float, the function to maximise (it is called at most `max_evals` times).
+    lo, hi : float
+        Bounds; they are never evaluated.
+    xatol : float
+        Absolute tolerance on the argument.
+    max_evals : int
+        Evaluation limit.
+
+    Returns
+    -------
+    x : float
+        The best *evaluated* point.
+    evaluations : int
+
+    Examples
+    --------
+    >>> x, n = maximise_scalar(lambda b: -(b - 0.3) ** 2, xatol=1e-3)
+    >>> round(x, 3), n
+    (0.3, 4)
+    """
+    xs: list[float] = []
+    ys: list[float] = []
+    steps: list[float] = []  # distance of each new point from the best point before it
+
+    def ev(x: float) -> None:
+        xs.append(float(x))
+        ys.append(float(fun(float(x))))
+
+    span = hi - lo
+    ev(lo + _GOLD * span)
+    ev(hi - _GOLD * span)
+    if ys[0] >= ys[1]:
+        ev(xs[0] - _GOLD * (xs[0] - lo))
+    else:
+        ev(xs[1] + _GOLD * (hi - xs[1]))
+    while len(xs) < max_evals:
+        order = np.argsort(xs)
+        X = [xs[i] for i in order]
+        Y = [ys[i] for i in order]
+        k = int(np.argmax(Y))
+        best = X[k]
+        at_end = k in (0, len(X) - 1)
+        if at_end:  # the maximum lies between the best point and the bound
+            bound = lo if k == 0 else hi
+            if abs(best - bound) <= xatol:
+                break
+            idx = [0, 1, 2] if k == 0 else [-3, -2, -1]
+            v = _vertex((X[idx[0]], X[idx[1]], X[idx[2]]), (Y[idx[0]], Y[idx[1]], Y[idx[2]]))
+            left, right = (bound, X[1]) if k == 0 else (X[-2], bound)
+        else:
+            left, right = X[k - 1], X[k + 1]
+            if right - left <= 2.0 * xatol:
+                break
+            v = _vertex((left, best, right), (Y[k - 1], Y[k], Y[k + 1]))
+            if v is not None and abs(v - best) <= xatol:
+                break  # converged: the parabola's vertex is the best point, to xatol
+        # Brent's safeguard: a parabolic step must be under half the step before last
+        slow = v is not None and len(steps) >= 2 and abs(v - best) >= 0.5 * steps[-2]
+        if (v is None or slow or not left + xatol < v < right - xatol
+                or abs(v - best) <= xatol):
+            # golden step into the larger side of the bracket around the best point
+            v = (best + _GOLD * (right - best) if right - best > best - left
+                 else best - _GOLD * (best - left))
+        if min(abs(v - x) for x in xs) < 0.5 * xatol:
+            break
+        steps.append(abs(v - best))
+        ev(v)
+    k = int(np.argmax(ys))
+    return xs[k], len(xs)
+
+
+
+def near_bound(xatol: float) -> float:
+    """Distance from 0 or 1 within which beta* counts as "at the bound"."""
+    return max(BOUND_TOL, 2.0 * xatol)
+
+
+def search_beta(g: Callable[[float], float], *, paper: bool, xatol: float) -> float:
+    """beta* = argmax g on (0, 1): the published fminbnd or the default parabolic search.
+
+    Parameters
+    ----------
+    g : callable
+        float -> float; it should cache its values (the default search may ask for
+        an evaluated point again).
+    paper : bool
+        Use MATLAB's fminbnd, as published.
+    xatol : float
+        Tolerance on beta.
+
+    Returns
+    -------
+    float
+        An evaluated point.
+
+    Examples
+    --------
+    >>> round(search_beta(lambda b: -(b - 0.3) ** 2, paper=True, xatol=1e-4), 3)
+    0.3
+    """
+    if paper:  # MATLAB's fminbnd, as published
+        res = minimize_scalar(lambda b: -g(float(b)), bounds=(0.0, 1.0), method="bounded",
+                              options={"xatol": xatol})
+        return float(res.x)
+    beta, _ = maximise_scalar(g, xatol=xatol)
+    near = near_bound(xatol)
+    if beta < near or beta > 1.0 - near:
+        # g looks monotone: walk on towards the bound with fminbnd's tolerance, as
+        # --paper does (a few more evaluations, only in this case)
+        lo, hi = (0.0, 2.0 * near) if beta < 0.5 else (1.0 - 2.0 * near, 1.0)
+        res = minimize_scalar(lambda b: -g(float(b)), bounds=(lo, hi), method="bounded",
+                              options={"xatol": 1e-4})
+        if -float(res.fun) > g(beta):
+            beta = float(res.x)
+    return beta
