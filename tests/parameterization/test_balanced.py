@@ -121,8 +121,9 @@ def test_rotating_face_index_order_rotates_the_map(mesh):
 
 
 def test_nearly_developable_mesh_is_reported():
+    # a flat disk: both energies are already controlled by one map, g is monotone
     with pytest.warns(BetaAtBoundWarning, match="at a bound"):
-        result = balanced_disk_map(hemisphere(10))
+        result = balanced_disk_map(planar_disk(rings=8))
     assert result.info["beta_at_bound"]
     assert "--beta" in result.info["note"]
 

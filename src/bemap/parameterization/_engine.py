@@ -8,6 +8,7 @@ each beta. Inputs are validated by the public maps (`bemap.parameterization.maps
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -18,7 +19,8 @@ from bemap.operators.laplacian import balanced_weights
 from bemap.parameterization._registry import GEvaluation
 from bemap.parameterization._system import DiskSystem, to_uv
 
-__all__ = ["Engine", "initial_disk_map", "initial_map", "loop_area", "solve_interior_safe"]
+__all__ = ["DAMPING", "DESCENT", "STOPS", "Engine", "Evaluation",
+           "initial_disk_map", "initial_map", "loop_area", "solve_interior_safe"]
 
 
 def _mass_centre_face(mesh: TriMesh, mass_centre: str) -> int:
@@ -148,25 +150,76 @@ def _step(system: DiskSystem, w: np.ndarray, f: np.ndarray, failures: list[str])
 
 
 def solve_interior_safe(system: DiskSystem, w: np.ndarray, z: np.ndarray,
-                         failures: list[str]) -> np.ndarray:
+                        failures: list[str]) -> np.ndarray:
     """`DiskSystem.solve_interior` through `_regularised_retry`."""
     return _regularised_retry(system, w, lambda wt: system.solve_interior(wt, z), failures)
 
 
+#: step fractions tried, in turn, when a full step (2.7)-(2.10) raises the energy
+DAMPING = (0.5, 0.25)
+#: step lengths of the preconditioned gradient step (Armijo backtracking)
+DESCENT = tuple(0.5 ** k for k in range(11))
+
+#: why an evaluation stopped
+STOPS = {
+    "max_iter": "the iteration limit",
+    "increase": "a step raised the energy (the paper's rule)",
+    "converged": "a step lowered the energy by less than the tolerance",
+    "no_descent": "neither the full step (2.7)-(2.10) nor a damped one lowers the energy",
+    "stationary": "no step lowers the energy of the initial map: neither the iteration "
+                  "(2.7)-(2.10), full or damped, nor a preconditioned gradient step (it is "
+                  "a stationary point)",
+    "solver": "a factorization failed",
+}
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """The map one g(beta) evaluation reached, and how."""
+
+    beta: float
+    map: np.ndarray
+    energy: float
+    iterations: int
+    energies: tuple[float, ...]
+    stop: str
+    damped: int = 0
+    descent: int = 0
+
+    def report(self) -> GEvaluation:
+        return GEvaluation(self.beta, self.energy, self.iterations, self.energies, self.stop,
+                           self.damped, self.descent)
+
+
 class Engine:
-    """g(beta) evaluations on one mesh, sharing the factorization patterns."""
+    """g(beta) evaluations on one mesh, sharing the factorization patterns.
+
+    Each evaluation starts from the same initial map `f0` (so g is a function of
+    beta alone, as fminbnd assumes) and iterates (2.7)-(2.10) at most `max_iter`
+    times. With ``paper=True`` it stops at the first step that raises the energy,
+    as published. Otherwise such a step is damped (`DAMPING`); when no damped step
+    lowers the energy either, the evaluation ends there (``stop="no_descent"``),
+    unless nothing has been accepted yet: the initial map is then left by a
+    gradient step of E_beta on the interior, preconditioned by the interior factor
+    at hand (a descent direction, one solve), with Armijo backtracking, and the
+    iteration resumes from there. The initial map is returned only if not even
+    the shortest such step lowers its energy (``"stationary"``). The evaluation
+    also ends when a step lowers the energy by at most `energy_rtol` of it
+    (``"converged"``) or at `max_iter`.
+    """
 
     def __init__(self, system: DiskSystem, f0: np.ndarray, *, max_iter: int,
-                 energy_rtol: float = 0.0, ratio: bool = False,
+                 energy_rtol: float = 0.0, ratio: bool = False, paper: bool = False,
                  callback: Callable[[GEvaluation], None] | None = None) -> None:
         self.sys = system
         self.ratio = ratio
+        self.paper = paper
         self.surface_area = 0.5 * float(system.mesh.double_areas.sum())
         self.energy_rtol = energy_rtol
         self.callback = callback
         self.f0 = f0
         self.max_iter = max_iter
-        self.cache: dict[float, tuple[np.ndarray, float, int, tuple[float, ...]]] = {}
+        self.cache: dict[float, Evaluation] = {}
         self.order: list[float] = []
         self.failures: list[str] = []
         self.objective: tuple[float, ...] = ()  # the ratio mode's own energy per iteration
@@ -192,7 +245,46 @@ class Engine:
         area = loop_area(z[s.B])
         return ws, 0.5 * float(np.einsum("e,e->", ws, sq)) * self.surface_area / area ** 2
 
-    def run(self, beta: float) -> tuple[np.ndarray, float, int, tuple[float, ...]]:
+    def _damped(self, f: np.ndarray, new: np.ndarray, E: float,
+                measure: Callable[[np.ndarray], tuple[np.ndarray, float]]
+                ) -> tuple[np.ndarray, np.ndarray, float] | None:
+        """The first map ``f + t (new - f)``, t in `DAMPING`, boundary back on the circle,
+        whose energy is below `E`; None if there is none."""
+        B = self.sys.B
+        d = new - f
+        for t in DAMPING:
+            cand = f + t * d
+            cand[B] = _normalise_boundary(cand[B])
+            w_c, E_c = measure(cand)
+            if E_c < E:
+                return cand, w_c, E_c
+        return None
+
+    def _descent(self, beta: float, f: np.ndarray, w: np.ndarray, E: float, ratio: bool,
+                 measure: Callable[[np.ndarray], tuple[np.ndarray, float]]
+                 ) -> tuple[np.ndarray, np.ndarray, float] | None:
+        """A gradient step on the interior, preconditioned by the interior factor at hand
+        (an SPD L_beta, so it is a descent direction), with Armijo backtracking;
+        None when not even the shortest step lowers the energy (f is stationary)."""
+        s = self.sys
+        G = s.energy_gradient_weights(beta, f, ratio=ratio)
+        grad = 2.0 * s.apply(G, f)
+        if ratio:  # the scale-free stretch energy: E_S |M| / |f(M)|^2, |f(M)| fixed here
+            grad *= self.surface_area / loop_area(f[s.B]) ** 2
+        grad[s.B] = 0.0
+        d = -s.precondition(grad, w)
+        d[s.B] = 0.0
+        slope = float(np.real(np.vdot(grad, d)))
+        if not slope < 0.0:
+            return None
+        for t in DESCENT:
+            cand = f + t * d
+            w_c, E_c = measure(cand)
+            if E_c <= E + 1e-4 * t * slope and E_c < E:
+                return cand, w_c, E_c
+        return None
+
+    def run(self, beta: float) -> Evaluation:
         if beta in self.cache:
             return self.cache[beta]
         s = self.sys
@@ -203,35 +295,59 @@ class Engine:
         # DiskMap.energies is E_beta (2.3) per iteration, whatever drove the iteration
         energies = [self.weights(beta, f)[1] if ratio else E]
         driven = [E]
-        accepted = 0
+        accepted = damped = descent = 0
+        stop = "max_iter"
+        iterate = True  # (2.7)-(2.10) until it stops lowering the energy, then gradient steps
         for _ in range(self.max_iter):
-            try:
-                new = _step(s, w, f, self.failures)
-            except SolverError as exc:
-                self.failures.append(str(exc))
-                break
-            w_new, E_new = measure(new)
-            if not E_new <= E:
-                break
+            rtol = self.energy_rtol
+            if iterate:
+                try:
+                    new = _step(s, w, f, self.failures)
+                except SolverError as exc:
+                    self.failures.append(str(exc))
+                    stop = "solver"
+                    break
+                w_new, E_new = measure(new)
+                found: tuple[np.ndarray, np.ndarray, float] | None = (new, w_new, E_new)
+                if not E_new <= E:
+                    if self.paper:
+                        stop = "increase"
+                        break
+                    found = self._damped(f, new, E, measure)
+                    if found is not None:
+                        damped += 1
+                    elif accepted:
+                        stop = "no_descent"
+                        break
+                    else:
+                        iterate = False
+            if not iterate:  # the start map, where the iteration cannot lower the energy
+                found = self._descent(beta, f, w, E, ratio, measure)
+                if found is None:
+                    stop = "stationary"
+                    break
+                descent += 1
+                iterate = True
+            assert found is not None
+            new, w_new, E_new = found
             # the scale-free stretch energy's excess over 1 is what is left to minimise
-            small = E - E_new <= self.energy_rtol * ((E_new - 1.0) if ratio else E)
+            small = E - E_new <= rtol * ((E_new - 1.0) if ratio else E)
             f, w, E = new, w_new, E_new
             energies.append(self.weights(beta, f)[1] if ratio else E)
             driven.append(E)
             accepted += 1
             if small:
+                stop = "converged"
                 break
         if ratio:
             E = energies[-1]
             self.objective = tuple(driven)
-        out = (f, E, accepted, tuple(energies))
+        out = Evaluation(beta, f, E, accepted, tuple(energies), stop, damped, descent)
         self.cache[beta] = out
         self.order.append(beta)
         if self.callback is not None:
-            self.callback(GEvaluation(beta, E, accepted, tuple(energies)))
+            self.callback(out.report())
         return out
 
     def evaluations(self) -> tuple[GEvaluation, ...]:
-        return tuple(GEvaluation(b, self.cache[b][1], self.cache[b][2], self.cache[b][3])
-                     for b in self.order)
-
+        return tuple(self.cache[b].report() for b in self.order)

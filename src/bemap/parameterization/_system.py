@@ -66,16 +66,22 @@ class _Block:
         self.size = size
         self._factored: np.ndarray | None = None
 
+    def values(self, w: np.ndarray, degree: np.ndarray) -> np.ndarray:
+        """The pattern's upper-triangle values for the weights `w`."""
+        if self.embedded:
+            return np.concatenate([np.where(self.in_s, degree, 1.0),
+                                   np.where(self.inner_mask, -w, 0.0)])
+        return np.concatenate([np.take(degree, self.S), -np.take(w, self.inner)])
+
     def factor(self, w: np.ndarray, degree: np.ndarray) -> None:
         if w is self._factored:  # same weights object: the factorization is current
             return
-        if self.embedded:
-            self.pattern.factor(np.concatenate([np.where(self.in_s, degree, 1.0),
-                                                np.where(self.inner_mask, -w, 0.0)]))
-        else:
-            self.pattern.factor(np.concatenate([np.take(degree, self.S),
-                                                -np.take(w, self.inner)]))
+        self.pattern.factor(self.values(w, degree))
         self._factored = w
+
+    @property
+    def has_factor(self) -> bool:
+        return self._factored is not None
 
     def factor_subset(self, w: np.ndarray, degree: np.ndarray, keep: np.ndarray) -> None:
         """Factor L[keep, keep] (rows outside `keep` identity) on the embedded pattern."""
@@ -84,15 +90,8 @@ class _Block:
                                             np.where(inner, -w, 0.0)]))
         self._factored = None
 
-    def solve_from(self, w: np.ndarray, z: ComplexArray, *, invert: bool = False
-                   ) -> ComplexArray:
-        """Solve ``L[S,S] x = -L[S,T] z[T]`` for complex `z` (n,); one real solve per part.
-
-        With ``invert=True`` the right-hand side uses ``1 / conj(z)`` (inversion in
-        the unit circle, (2.7)), computed only where it is needed: on T's vertices
-        next to S. Embedded blocks return all n values, with ``x[T] = z[T]`` exactly
-        (the identity rows of T carry z's values through the solve).
-        """
+    def rhs(self, w: np.ndarray, z: ComplexArray, *, invert: bool = False) -> np.ndarray:
+        """(size, 2) real and imaginary parts of the right-hand side of `solve_from`."""
         zt = np.take(z, self.cross_other)
         b = np.take(w, self.cross) / np.conj(zt) if invert else np.take(w, self.cross) * zt
         re = np.bincount(self.cross_local, b.real, minlength=self.size).astype(np.float64,
@@ -103,8 +102,19 @@ class _Block:
             zT = np.take(z, self.T)
             re[self.T] = zT.real
             im[self.T] = zT.imag
+        return np.column_stack([re, im])
+
+    def solve_from(self, w: np.ndarray, z: ComplexArray, *, invert: bool = False
+                   ) -> ComplexArray:
+        """Solve ``L[S,S] x = -L[S,T] z[T]`` for complex `z` (n,) with the current factor.
+
+        With ``invert=True`` the right-hand side uses ``1 / conj(z)`` (inversion in
+        the unit circle, (2.7)), computed only where it is needed: on T's vertices
+        next to S. Embedded blocks return all n values, with ``x[T] = z[T]`` exactly
+        (the identity rows of T carry z's values through the solve).
+        """
         # one back-substitution with both parts as columns: the factor is read once
-        X = self.pattern.solve(np.column_stack([re, im]))
+        X = self.pattern.solve(self.rhs(w, z, invert=invert))
         return X[:, 0] + 1j * X[:, 1]
 
 
@@ -218,6 +228,53 @@ class DiskSystem:
         if factor:
             self.interior.factor(w, self.degree(w))
         return self.interior.solve_from(w, z)
+
+    def precondition(self, g: ComplexArray, w: np.ndarray) -> ComplexArray:
+        """(n,) ``L_II^-1 g_I`` (zero on the boundary) with the interior factor at hand,
+        or that of the weights `w` when there is none."""
+        blk = self.interior
+        if not blk.has_factor:
+            blk.factor(w, self.degree(w))
+        b = np.zeros((self.n, 2))
+        b[self.I, 0] = np.take(g.real, self.I)
+        b[self.I, 1] = np.take(g.imag, self.I)
+        b[self.B] = 0.0
+        X = blk.pattern.solve(b)
+        return X[:, 0] + 1j * X[:, 1]
+
+    def apply(self, w: np.ndarray, z: ComplexArray) -> ComplexArray:
+        """(n,) ``L z`` for the Laplacian with edge weights `w`."""
+        d = w * (np.take(z, self.e0) - np.take(z, self.e1))
+        n = self.n
+        re = np.bincount(self.e0, d.real, n) - np.bincount(self.e1, d.real, n)
+        im = np.bincount(self.e0, d.imag, n) - np.bincount(self.e1, d.imag, n)
+        return re + 1j * im
+
+    def energy_gradient_weights(self, beta: float, z: ComplexArray, *, ratio: bool = False
+                                ) -> np.ndarray:
+        r"""(e,) weights G with :math:`\nabla_f E = 2 L_G f`: the gradient of E_beta (2.3).
+
+        E_beta is a function of the squared image edge lengths ``sq`` alone:
+        E_D = w_D . sq / 2, E_S = sq^T K sq / 2 (K the stretch matrix,
+        `stretch_weights` = K sq) and ||L_S||_F^2 = 2 |K sq|^2 + |A K sq|^2 (A the
+        incidence matrix), so G = dE/dsq, and ``d sq_e / d f_i = 2 (f_i - f_j)``
+        gives the Laplacian form. With `ratio` it is the gradient of E_S alone
+        (the scale-free stretch energy with the boundary, and so |f(M)|, fixed, up
+        to a positive factor).
+        """
+        sq = self.edge_sq(z)
+        ws = self.stretch_weights(z, sq)
+        KTsq = np.asarray(self._stretch.T @ sq)
+        if ratio:
+            return 0.5 * (ws + KTsq)
+        g = (1.0 - beta) / (2.0 * self.norm_d) * self.w_d
+        if beta == 0.0:
+            return g
+        d = self.degree(ws)
+        ns = self.norm(ws)
+        es = 0.5 * float(np.dot(ws, sq))
+        dn = np.asarray(self._stretch.T @ (2.0 * ws + self._incidence.T @ d)) / ns
+        return g + beta * (0.5 * (ws + KTsq) / ns - es / ns ** 2 * dn)
 
     def solve_pinned(self, w: np.ndarray, rhs: np.ndarray, pinned: int) -> ComplexArray:
         """(n,) complex solution of ``L f = rhs[:, 0] + i rhs[:, 1]`` with ``f[pinned] = 0``.

@@ -22,13 +22,16 @@ from __future__ import annotations
 import time
 import warnings
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
+
+import numpy as np
 
 from bemap.errors import FoldoverWarning, NotWellConditionedWarning
 from bemap.mesh.checks import require_disk, require_well_conditioned
 from bemap.mesh.core import TriMesh
 from bemap.operators.geometry import count_folds
-from bemap.parameterization._engine import Engine, initial_map
+from bemap.parameterization._engine import STOPS, Engine, initial_map
 from bemap.parameterization._folds import fold_free
 from bemap.parameterization._refine import (
     conformal_correction,
@@ -38,96 +41,201 @@ from bemap.parameterization._refine import (
 from bemap.parameterization._registry import BEMReport, DiskMap, GEvaluation, register_method
 from bemap.parameterization._system import DiskSystem, to_uv
 from bemap.parameterization.search import near_bound, search_beta
+from bemap.solvers.threads import blas_single_thread
 
-__all__ = ["BetaAtBoundWarning", "balanced_disk_map", "conformal_disk_map",
-           "equiareal_disk_map"]
+__all__ = [
+    "BetaAtBoundWarning",
+    "balanced_disk_map",
+    "check_beta",
+    "conformal_disk_map",
+    "equiareal_disk_map",
+]
 
 
 class BetaAtBoundWarning(UserWarning):
     """g(beta) is monotone on [0, 1], so beta* is a bound and balances nothing."""
 
 
-def _bem(mesh: TriMesh, *, beta: float | str, paper: bool, max_iter: int, xatol: float,
-         mass_centre: str, boundary_init: str, backend: str, allow_ears: bool,
-         method: str, energy_rtol: float = 0.0, refine: bool = False,
-         callback: Callable[[GEvaluation], None] | None = None) -> DiskMap:
+@dataclass(frozen=True)
+class _Options:
+    """What every BEM map takes, validated once (`_options`)."""
+
+    method: str
+    paper: bool
+    max_iter: int
+    mass_centre: str
+    boundary_init: str
+    backend: str
+    allow_ears: bool
+    energy_rtol: float = 0.0
+
+
+def _options(method: str, *, paper: Any, max_iter: Any, mass_centre: str,
+             boundary_init: str, backend: str, allow_ears: bool,
+             energy_rtol: Any = 0.0) -> _Options:
+    """Check the options a BEM map shares before any work (`ValueError` names the bad one)."""
+    if not isinstance(paper, bool | np.bool_):
+        raise ValueError(f"paper must be True or False, got {paper!r}")
+    if isinstance(max_iter, bool | np.bool_) or not isinstance(max_iter, int | np.integer) \
+            or max_iter < 1:
+        raise ValueError(f"max_iter must be an integer >= 1, got {max_iter!r}")
+    if mass_centre not in ("vertex", "area"):
+        raise ValueError(f"mass_centre must be 'vertex' or 'area', got {mass_centre!r}")
+    if boundary_init not in ("dipole", "arclength"):
+        raise ValueError(f"boundary_init must be 'dipole' or 'arclength', got {boundary_init!r}")
+    rtol = _real(energy_rtol, "energy_rtol")
+    if not 0.0 <= rtol < 1.0:
+        raise ValueError(f"energy_rtol must be in [0, 1), got {energy_rtol!r}")
+    return _Options(method, bool(paper), int(max_iter), mass_centre, boundary_init, backend,
+                    bool(allow_ears), rtol)
+
+
+def _real(value: Any, name: str) -> float:
+    """`value` as a finite float; bools, strings and NaN are refused."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.number):
+        raise ValueError(f"{name} must be a real number, got {value!r}")
+    v = float(value)
+    if not np.isfinite(v):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return v
+
+
+def check_beta(beta: Any) -> float | str:
+    """``"auto"`` or a real number in [0, 1] (not a bool).
+
+    Raises
+    ------
+    ValueError
+        For anything else.
+
+    Examples
+    --------
+    >>> check_beta(0.25), check_beta("auto")
+    (0.25, 'auto')
+    """
+    if isinstance(beta, str):
+        if beta == "auto":
+            return beta
+        raise ValueError(f"beta must be a number in [0, 1] or 'auto', got {beta!r}")
+    b = _real(beta, "beta")
+    if not 0.0 <= b <= 1.0:
+        raise ValueError(f"beta must be in [0, 1] or 'auto', got {beta!r}")
+    return b
+
+
+@dataclass
+class _Prepared:
+    mesh: TriMesh
+    boundary: np.ndarray
+    system: DiskSystem
+    f0: np.ndarray
+    info: dict[str, Any]
+    t0: float
+    t1: float
+
+
+def _prepare(mesh: TriMesh, opt: _Options) -> _Prepared:
+    """Validate the mesh, build its systems once and the initial map (2.4)-(2.6)."""
     t0 = time.perf_counter()
     boundary = require_disk(mesh)
-    wc = require_well_conditioned(mesh, boundary, allow_ears=allow_ears)
+    wc = require_well_conditioned(mesh, boundary, allow_ears=opt.allow_ears)
     if wc.ears.size:
         warnings.warn(
             f"{wc.ears.size} boundary vertices have no interior neighbour (ears, outside the "
             f"paper's Definition 3.1), first: {wc.ears[:5].tolist()}; they are kept; remove "
             "them with --remove-ears (bemap.mesh.remove_ears) if they fold",
-            NotWellConditionedWarning, stacklevel=3)
-    system = DiskSystem(mesh, boundary, backend=backend)
-    f0 = initial_map(mesh, system, mass_centre=mass_centre, boundary_init=boundary_init)
-    t1 = time.perf_counter()
-    engine = Engine(system, f0, max_iter=max_iter, energy_rtol=energy_rtol,
-                     ratio=refine and beta == 1.0, callback=callback)
-    near = near_bound(xatol)
-    info: dict[str, Any] = {"mode": "paper" if paper else "default",
+            NotWellConditionedWarning, stacklevel=4)
+    system = DiskSystem(mesh, boundary, backend=opt.backend)
+    f0 = initial_map(mesh, system, mass_centre=opt.mass_centre, boundary_init=opt.boundary_init)
+    info: dict[str, Any] = {"mode": "paper" if opt.paper else "default",
                             "backend": system.backend, "ears": wc.ears.tolist()}
-    if beta == "auto":
-        beta_v = search_beta(lambda b: engine.run(b)[1], paper=paper, xatol=xatol)
-    else:
-        beta_v = float(beta)
-        if not 0.0 <= beta_v <= 1.0:
-            raise ValueError(f"beta must be in [0, 1] or 'auto', got {beta!r}")
-    z, E, iterations, energies = engine.run(beta_v)
-    if engine.objective:
-        info["objective"] = {"name": "E_S |M| / |f(M)|^2", "values": list(engine.objective)}
-    if engine.failures:
-        info["solver_recovered"] = engine.failures
-        warnings.warn(f"a factorization of L_beta failed during the iteration "
-                      f"({engine.failures[0]}); the last good map was kept",
-                      NotWellConditionedWarning, stacklevel=3)
-    if refine and beta_v == 0.0:
-        folds_in = count_folds(to_uv(z), mesh.faces)
-        z_b, solves = optimise_conformal_boundary(system, z)
-        if count_folds(to_uv(z_b), mesh.faces) <= folds_in:
-            z = z_b
-        z, corr = conformal_correction(mesh, system, z, backend=backend)
-        corr["boundary_solves"] = solves
-        info["conformal_refinement"] = corr
-        E = engine.weights(0.0, z)[1]
-    t2 = time.perf_counter()
-    if beta == "auto" and (beta_v < near or beta_v > 1.0 - near):
-        stops = [ev.iterations for ev in engine.evaluations()]
-        info["beta_at_bound"] = True
-        msg = (f"beta* = {beta_v:.4f} is at a bound: g(beta) is monotone on [0, 1] "
-               f"(iterations accepted per evaluation: {stops}); the surface is nearly "
-               "developable, so one energy already controls both distortions. The map is "
-               f"the {'conformal' if beta_v < 0.5 else 'equiareal'} end; pass --beta VALUE "
-               "to choose a balance yourself")
-        info["note"] = msg
-        warnings.warn(msg, BetaAtBoundWarning, stacklevel=3)
-    else:
-        info["beta_at_bound"] = False
-    folds = count_folds(to_uv(z), mesh.faces)
-    info["folds_bem"] = folds
-    if not paper and folds:
-        w, _ = engine.weights(beta_v, z)
-        # the barrier keeps the shape (MIPS) term for the conformal end, adds area for beta > 0
-        before = map_measures(mesh, z)
-        z, repair = fold_free(system, z, w, theta=min(beta_v, 0.9))
-        repair["measures_before"] = before
-        repair["measures_after"] = map_measures(mesh, z)
-        info["fold_repair"] = repair
-        _, E = engine.weights(beta_v, z)
-        folds = repair["folds_after"]
+    return _Prepared(mesh, boundary, system, f0, info, t0, time.perf_counter())
+
+
+def _bem(mesh: TriMesh, opt: _Options, *, beta: float | str, xatol: float = 1e-4,
+         ratio: bool = False, refine_conformal: bool = False,
+         callback: Callable[[GEvaluation], None] | None = None) -> DiskMap:
+    """One BEM map: prepare, search beta* or take `beta`, refine, repair folds, report.
+
+    `ratio` drives the beta = 1 iteration by the scale-free stretch energy (the
+    default equiareal map); `refine_conformal` adds the conformal refinements of
+    `bemap.parameterization._refine` to the beta = 0 map (the default conformal map).
+    """
+    prep = _prepare(mesh, opt)
+    system, info = prep.system, prep.info
+    engine = Engine(system, prep.f0, max_iter=opt.max_iter, energy_rtol=opt.energy_rtol,
+                    ratio=ratio, paper=opt.paper, callback=callback)
+    with blas_single_thread():
+        if beta == "auto":
+            beta_v = search_beta(lambda b: engine.run(b).energy, paper=opt.paper, xatol=xatol)
+        else:
+            beta_v = float(beta)
+        best = engine.run(beta_v)
+        z, E = best.map, best.energy
+        if engine.objective:
+            info["objective"] = {"name": "E_S |M| / |f(M)|^2", "values": list(engine.objective)}
+        if engine.failures:
+            info["solver_recovered"] = engine.failures
+            warnings.warn(f"a factorization of L_beta failed during the iteration "
+                          f"({engine.failures[0]}); the last good map was kept",
+                          NotWellConditionedWarning, stacklevel=3)
+        info["stop"] = best.stop
+        if best.iterations == 0:
+            info["note_start_map"] = (f"the map is the initial map: {STOPS[best.stop]}")
+        if refine_conformal:
+            z, info["conformal_refinement"] = _refine_conformal(prep, z)
+            E = engine.weights(0.0, z)[1]
+        t2 = time.perf_counter()
+        near = near_bound(xatol)
+        if beta == "auto" and (beta_v < near or beta_v > 1.0 - near):
+            stops = [ev.iterations for ev in engine.evaluations()]
+            info["beta_at_bound"] = True
+            msg = (f"beta* = {beta_v:.4f} is at a bound: g(beta) is monotone on [0, 1] "
+                   f"(iterations accepted per evaluation: {stops}); the surface is nearly "
+                   "developable, so one energy already controls both distortions. The map is "
+                   f"the {'conformal' if beta_v < 0.5 else 'equiareal'} end; pass --beta VALUE "
+                   "to choose a balance yourself")
+            info["note"] = msg
+            warnings.warn(msg, BetaAtBoundWarning, stacklevel=3)
+        else:
+            info["beta_at_bound"] = False
+        folds = count_folds(to_uv(z), mesh.faces)
+        info["folds_bem"] = folds
+        if not opt.paper and folds:
+            w, _ = engine.weights(beta_v, z)
+            # the barrier keeps the shape (MIPS) term for the conformal end, adds area for beta > 0
+            before = map_measures(mesh, z)
+            z, repair = fold_free(system, z, w, theta=min(beta_v, 0.9))
+            repair["measures_before"] = before
+            repair["measures_after"] = map_measures(mesh, z)
+            info["fold_repair"] = repair
+            _, E = engine.weights(beta_v, z)
+            folds = repair["folds_after"]
     if folds:
-        warnings.warn(f"the {method} map has {folds} folded faces", FoldoverWarning,
+        warnings.warn(f"the {opt.method} map has {folds} folded faces", FoldoverWarning,
                       stacklevel=3)
     t3 = time.perf_counter()
     info["factorizations"] = system.factorizations
     info["folds"] = folds
-    bem = BEMReport(beta=beta_v, energy=float(E), iterations=iterations, energies=energies,
+    bem = BEMReport(beta=beta_v, energy=float(E), iterations=best.iterations,
+                    energies=best.energies,
                     evaluations=engine.evaluations() if beta == "auto" else ())
-    return DiskMap(mesh=mesh, uv=to_uv(z), boundary=boundary, method=method, bem=bem,
-                   seconds={"initial": t1 - t0, "search": t2 - t1, "fold_repair": t3 - t2,
-                            "total": t3 - t0},
+    return DiskMap(mesh=mesh, uv=to_uv(z), boundary=prep.boundary, method=opt.method, bem=bem,
+                   seconds={"initial": prep.t1 - prep.t0, "search": t2 - prep.t1,
+                            "fold_repair": t3 - t2, "total": t3 - prep.t0},
                    info=info)
+
+
+def _refine_conformal(prep: _Prepared, z: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
+    """The boundary by L-BFGS, then the L1-reweighted interior (`_refine`)."""
+    F = prep.mesh.faces
+    folds_in = count_folds(to_uv(z), F)
+    z_b, solves = optimise_conformal_boundary(prep.system, z)
+    if count_folds(to_uv(z_b), F) <= folds_in:
+        z = z_b
+    z, corr = conformal_correction(prep.mesh, prep.system, z, backend=prep.system.backend)
+    corr["boundary_solves"] = solves
+    return z, corr
 
 
 _DOC_PARAMS = """
@@ -220,14 +328,14 @@ def balanced_disk_map(mesh: TriMesh, /, *, beta: float | str = "auto", paper: bo
     >>> 0.0 < result.beta < 1.0
     True
     """
-    if xatol is None:
-        xatol = 1e-4 if paper else 2e-3
-    if energy_rtol is None:
-        energy_rtol = 0.0
-    return _bem(mesh, beta=beta, paper=paper, max_iter=max_iter, xatol=xatol,
-                mass_centre=mass_centre, boundary_init=boundary_init, backend=backend,
-                allow_ears=allow_ears, method="balanced", energy_rtol=energy_rtol,
-                callback=callback)
+    beta = check_beta(beta)
+    xatol = (1e-4 if paper else 2e-3) if xatol is None else _real(xatol, "xatol")
+    if not 0.0 < xatol < 0.5:
+        raise ValueError(f"xatol must be in (0, 0.5), got {xatol!r}")
+    opt = _options("balanced", paper=paper, max_iter=max_iter, mass_centre=mass_centre,
+                   boundary_init=boundary_init, backend=backend, allow_ears=allow_ears,
+                   energy_rtol=0.0 if energy_rtol is None else energy_rtol)
+    return _bem(mesh, opt, beta=beta, xatol=xatol, callback=callback)
 
 
 @register_method("conformal")
@@ -266,10 +374,10 @@ def conformal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int =
     >>> result.beta
     0.0
     """
-    return _bem(mesh, beta=0.0, paper=paper, max_iter=max_iter, xatol=1e-4,
-                mass_centre=mass_centre, boundary_init=boundary_init, backend=backend,
-                allow_ears=allow_ears, method="conformal",
-                refine=(not paper) if refine is None else refine)
+    opt = _options("conformal", paper=paper, max_iter=max_iter, mass_centre=mass_centre,
+                   boundary_init=boundary_init, backend=backend, allow_ears=allow_ears)
+    return _bem(mesh, opt, beta=0.0,
+                refine_conformal=(not paper) if refine is None else bool(refine))
 
 
 @register_method("equiareal")
@@ -318,10 +426,10 @@ def equiareal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int |
         boundary_init = "dipole" if paper else "arclength"
     if energy_rtol is None or paper:
         energy_rtol = 0.0 if paper else 2e-3
-    return _bem(mesh, beta=1.0, paper=paper, max_iter=max_iter, xatol=1e-4,
-                mass_centre=mass_centre, boundary_init=boundary_init, backend=backend,
-                allow_ears=allow_ears, method="equiareal", energy_rtol=energy_rtol,
-                refine=not paper)
+    opt = _options("equiareal", paper=paper, max_iter=max_iter, mass_centre=mass_centre,
+                   boundary_init=boundary_init, backend=backend, allow_ears=allow_ears,
+                   energy_rtol=energy_rtol)
+    return _bem(mesh, opt, beta=1.0, ratio=not opt.paper)
 
 
 for _f in (conformal_disk_map, equiareal_disk_map):
