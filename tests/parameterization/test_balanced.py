@@ -25,7 +25,7 @@ from bemap.parameterization import (
 )
 from bemap.parameterization._folds import monotone_boundary as _monotone_boundary
 from bemap.parameterization._system import DiskSystem
-from bemap.shapes import bumpy_cap, hemisphere, planar_disk, rough_disk
+from bemap.shapes import bumpy_cap, planar_disk, rough_disk
 from tests.strategies import disk_meshes, similarity_transforms
 
 
