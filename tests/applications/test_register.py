@@ -169,14 +169,14 @@ def test_register_cli_fills_holes_and_writes_the_source_vertices(tmp_path, pair,
 
 
 def test_the_disk_maps_warnings_are_passed_on_not_swallowed():
-    """A hemisphere's g(beta) is monotone (beta* at a bound): registration used to run its
+    """A planar disk's g(beta) is monotone (beta* at a bound): registration used to run its
     disk maps with every warning suppressed; now they are re-issued, naming which map, and
     listed in the report."""
     from bemap.applications.register import Landmarks
     from bemap.parameterization import BetaAtBoundWarning
-    from bemap.shapes import hemisphere
+    from bemap.shapes import planar_disk
 
-    m = hemisphere(rings=8)
+    m = planar_disk(rings=8)
     interior = np.flatnonzero(~m.boundary_mask)[:4]
     with pytest.warns(BetaAtBoundWarning, match="the source disk map"):
         reg = register_landmarks(m, m, Landmarks(interior, interior))

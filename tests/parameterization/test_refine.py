@@ -200,3 +200,37 @@ def test_a_stretch_laplacian_that_does_not_factor_is_recovered():
     assert s["area_sd"] < 0.1
     if "pardiso" in available_backends():
         assert any("error -4" in x for x in r.info["solver_recovered"])
+
+
+def test_complex_lscm_solve_is_the_minimiser_of_the_weighted_conformal_energy():
+    """The complex Hermitian (L + iC) solve is stationary for the face-weighted
+    sum_f c_f (E_D^f - A^f) over the interior (finite differences), on both backends."""
+    from bemap.operators.geometry import corner_angles
+    from bemap.solvers import available_backends
+
+    m = bumpy_cap(rings=6, jitter=0.3)
+    F = m.faces
+    rng = np.random.default_rng(5)
+    c = rng.uniform(0.3, 3.0, m.n_faces)
+    cot = 1.0 / np.tan(corner_angles(m.vertices, F))
+
+    def energy(z: np.ndarray) -> float:
+        e = 0.0
+        for k in range(3):  # corner k faces the edge (k+1, k+2)
+            i, j = F[:, (k + 1) % 3], F[:, (k + 2) % 3]
+            e += 0.25 * float(np.sum(c * cot[:, k] * np.abs(z[i] - z[j]) ** 2))
+        a, b = z[F[:, 1]] - z[F[:, 0]], z[F[:, 2]] - z[F[:, 0]]
+        return e - 0.5 * float(np.sum(c * (np.conj(a) * b).imag))
+
+    for backend in ("scipy", "pardiso") if "pardiso" in available_backends() else ("scipy",):
+        system = DiskSystem(m, require_disk(m), backend=backend)
+        z0 = np.exp(1j * rng.uniform(0, 2 * np.pi, m.n_vertices))
+        z = _LSCMInterior(m, system, backend).solve(c, z0)
+        assert np.array_equal(z[system.B], z0[system.B])
+        h = 1e-6
+        for _ in range(3):
+            d = np.zeros(m.n_vertices, dtype=complex)
+            d[system.I] = rng.normal(size=system.I.size) + 1j * rng.normal(size=system.I.size)
+            slope = (energy(z + h * d) - energy(z - h * d)) / (2 * h)
+            scale = (energy(z0 + h * d) - energy(z0 - h * d)) / (2 * h)
+            assert abs(slope) < 1e-6 * max(abs(scale), 1.0)

@@ -117,8 +117,11 @@ class _LSCMInterior:
 
     The energy :math:`\\sum_f c_f (E_D^f - A^f)` of a map z is ``1/2 x^T H x`` with
     ``H = [[L, -C], [C, L]]`` over ``x = (u, v)``: L the cotangent Laplacian with
-    face weights c, C the antisymmetric matrix of the weighted signed areas. The
-    interior unknowns are interleaved (u_i, v_i) so the ordering sees 2x2 blocks.
+    face weights c, C the antisymmetric matrix of the weighted signed areas. That
+    real 2k x 2k system is the complex Hermitian k x k system ``(L + iC) z = b``
+    (``z^H (L + iC) z = x^T H x``), which is solved instead: the Laplacian's own
+    pattern, about a third of the factorization work and one symbolic analysis of
+    k unknowns instead of 2k.
     """
 
     def __init__(self, mesh: TriMesh, system: DiskSystem, backend: str) -> None:
@@ -144,12 +147,9 @@ class _LSCMInterior:
         self.swap = ia > ib  # C is antisymmetric: its (lo, hi) entry changes sign
         k = system.I.size
         d = np.arange(k)
-        rows = np.concatenate([2 * d, 2 * d, 2 * d + 1,
-                               2 * lo, 2 * lo, 2 * lo + 1, 2 * lo + 1])
-        cols = np.concatenate([2 * d, 2 * d + 1, 2 * d + 1,
-                               2 * hi, 2 * hi + 1, 2 * hi, 2 * hi + 1])
         self.k = k
-        self.pattern = SPDPattern(2 * k, rows, cols, backend=backend)
+        self.pattern = SPDPattern(k, np.concatenate([d, lo]), np.concatenate([d, hi]),
+                                  backend=backend, hermitian=True)
         cross = (a >= 0) != (b >= 0)
         self.cross = np.flatnonzero(cross)
         Ec = E[self.cross]
@@ -172,19 +172,16 @@ class _LSCMInterior:
         dI = deg[interior]
         wi, ci = w[self.inner], np.where(self.swap, -cc[self.inner], cc[self.inner])
         k = self.k
-        vals = np.concatenate([dI, np.zeros(k), dI, -wi, -ci, ci, -wi])
-        self.pattern.factor(vals)
+        self.pattern.factor(np.concatenate([dI + 0j, -wi + 1j * ci]))
         # right-hand side: -(L + iC)_IB z_B, with L_ib = -w and C_ib = sign * cc
         zc = z[self.cross_other]
         coef = -w[self.cross] + 1j * self.cross_sign * cc[self.cross]
         rhs = -coef * zc
-        re = np.bincount(self.cross_local, rhs.real, k)
-        im = np.bincount(self.cross_local, rhs.imag, k)
-        b = np.empty(2 * k)
-        b[0::2], b[1::2] = re, im
+        b = (np.bincount(self.cross_local, rhs.real, k)
+             + 1j * np.bincount(self.cross_local, rhs.imag, k))
         x = self.pattern.solve(b)
         out = z.copy()
-        out[interior] = x[0::2] + 1j * x[1::2]
+        out[interior] = x
         return out
 
 

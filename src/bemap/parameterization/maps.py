@@ -305,7 +305,8 @@ def balanced_disk_map(mesh: TriMesh, /, *, beta: float | str = "auto", paper: bo
     SolverError
         If a factorization fails or produces non-finite values.
     ValueError
-        If `beta` is outside [0, 1].
+        If `beta` is not "auto" or a real number in [0, 1] (a bool is refused), or
+        another option is invalid (`max_iter` not an integer >= 1, ...).
 
     Warns
     -----
@@ -356,16 +357,7 @@ def conformal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int =
     {params}
     refine : bool, optional
         Run the refinement. Default: ``not paper``.
-    Returns
-    -------
-    DiskMap
-
-    Raises
-    ------
-    MeshError
-        From `require_disk` / `require_well_conditioned`.
-    SolverError
-        If a factorization fails.
+    {raises}
 
     Examples
     --------
@@ -403,16 +395,7 @@ def equiareal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int |
     -----
     ``max_iter`` defaults to 10 with ``paper=True`` and 60 otherwise;
     ``boundary_init`` to ``"dipole"`` with ``paper=True`` and ``"arclength"`` otherwise.
-    Returns
-    -------
-    DiskMap
-
-    Raises
-    ------
-    MeshError
-        From `require_disk` / `require_well_conditioned`.
-    SolverError
-        If a factorization fails.
+    {raises}
 
     Examples
     --------
@@ -432,5 +415,22 @@ def equiareal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int |
     return _bem(mesh, opt, beta=1.0, ratio=not opt.paper)
 
 
+_DOC_RAISES = """
+    Returns
+    -------
+    DiskMap
+
+    Raises
+    ------
+    MeshError
+        From `require_disk` / `require_well_conditioned`.
+    SolverError
+        If a factorization fails.
+    ValueError
+        If an option is invalid (`max_iter` not an integer >= 1, an unknown
+        `mass_centre` or `boundary_init`).
+"""
+
 for _f in (conformal_disk_map, equiareal_disk_map):
-    _f.__doc__ = (_f.__doc__ or "").replace("{params}", _DOC_PARAMS.strip("\n").lstrip())
+    _f.__doc__ = ((_f.__doc__ or "").replace("{params}", _DOC_PARAMS.strip("\n").lstrip())
+                  .replace("{raises}", _DOC_RAISES.strip("\n").lstrip()))

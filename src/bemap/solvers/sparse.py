@@ -100,6 +100,10 @@ class SPDPattern:
     rows, cols : (nnz,) int arrays
         Upper-triangle coordinates (``rows <= cols``), each at most once.
     backend : {"auto", "pardiso", "cholmod", "scipy"}, optional
+    hermitian : bool, optional
+        Complex Hermitian positive definite values (PARDISO's mtype 4): the upper
+        triangle is given, the lower is its conjugate. A complex system of size k
+        costs far less than its real 2k x 2k form. CHOLMOD falls back to SuperLU.
 
     Raises
     ------
@@ -115,7 +119,7 @@ class SPDPattern:
     """
 
     def __init__(self, size: int, rows: IndexArray, cols: IndexArray, *,
-                 backend: str = "auto") -> None:
+                 backend: str = "auto", hermitian: bool = False) -> None:
         if backend == "auto":
             backend = default_backend()
         if backend not in BACKENDS:
@@ -133,7 +137,9 @@ class SPDPattern:
         r = rows[self._order]
         self._indptr = np.searchsorted(r, np.arange(self.size + 1)).astype(np.int32)
         self._indices = cols[self._order].astype(np.int32)
-        self._data = np.zeros(len(rows))
+        self.hermitian = bool(hermitian)
+        self._dtype = np.complex128 if hermitian else np.float64
+        self._data = np.zeros(len(rows), dtype=self._dtype)
         # lower-to-full helpers for the scipy/cholmod backends
         self._rows, self._cols = rows, cols
         self._state: Any = None
@@ -157,7 +163,7 @@ class SPDPattern:
         self._pardiso_call(11, np.zeros((self.size, 1)))
 
     def _pardiso_call(self, phase: int, b: np.ndarray) -> np.ndarray:
-        b = np.asfortranarray(b, dtype=np.float64)
+        b = np.asfortranarray(b, dtype=self._dtype)
         x = np.zeros_like(b)
         err = ctypes.c_int32(0)
         i32 = ctypes.POINTER(ctypes.c_int32)
@@ -165,7 +171,8 @@ class SPDPattern:
         self._lib(
             self._pt.ctypes.data_as(ctypes.POINTER(ctypes.c_int64)),
             ctypes.byref(ctypes.c_int32(1)), ctypes.byref(ctypes.c_int32(1)),
-            ctypes.byref(ctypes.c_int32(2)), ctypes.byref(ctypes.c_int32(phase)),
+            ctypes.byref(ctypes.c_int32(4 if self.hermitian else 2)),
+            ctypes.byref(ctypes.c_int32(phase)),
             ctypes.byref(ctypes.c_int32(self.size)),
             self._data.ctypes.data_as(f64), self._indptr.ctypes.data_as(i32),
             self._indices.ctypes.data_as(i32), None,
@@ -194,7 +201,7 @@ class SPDPattern:
         SolverError
             If the matrix is not positive definite or has non-finite values.
         """
-        values = np.asarray(values, dtype=np.float64)
+        values = np.asarray(values, dtype=self._dtype)
         if not np.isfinite(values).all():
             raise SolverError("matrix to factor has non-finite entries")
         self._data[:] = values[self._order]
@@ -204,7 +211,7 @@ class SPDPattern:
             self._state = True
             return
         A = self._full_csc(values)
-        if self.backend == "cholmod":
+        if self.backend == "cholmod" and not self.hermitian:
             from sksparse.cholmod import CholmodNotPositiveDefiniteError, cholesky
 
             try:
@@ -225,7 +232,7 @@ class SPDPattern:
         off = self._rows != self._cols
         r = np.concatenate([self._rows, self._cols[off]])
         c = np.concatenate([self._cols, self._rows[off]])
-        v = np.concatenate([values, values[off]])
+        v = np.concatenate([values, np.conj(values[off])])
         return sp.csc_array(sp.coo_array((v, (r, c)), shape=(self.size, self.size)))
 
     def solve(self, b: FloatArray) -> FloatArray:
@@ -238,11 +245,11 @@ class SPDPattern:
         """
         if self._state is None:
             raise SolverError("solve called before factor")
-        b = np.asarray(b, dtype=np.float64)
+        b = np.asarray(b, dtype=self._dtype)
         B = b.reshape(self.size, -1)
         if self.backend == "pardiso":
             X = self._pardiso_call(33, B)
-        elif self.backend == "cholmod":
+        elif self.backend == "cholmod" and not self.hermitian:
             X = self._state(B)
         else:
             X = self._state.solve(B)
