@@ -165,7 +165,6 @@ STOPS = {
     "max_iter": "the iteration limit",
     "increase": "a step raised the energy (the paper's rule)",
     "converged": "a step lowered the energy by less than the tolerance",
-    "no_descent": "neither the full step (2.7)-(2.10) nor a damped one lowers the energy",
     "stationary": "no step lowers the energy of the initial map: neither the iteration "
                   "(2.7)-(2.10), full or damped, nor a preconditioned gradient step (it is "
                   "a stationary point)",
@@ -196,16 +195,17 @@ class Engine:
 
     Each evaluation starts from the same initial map `f0` (so g is a function of
     beta alone, as fminbnd assumes) and iterates (2.7)-(2.10) at most `max_iter`
-    times. With ``paper=True`` it stops at the first step that raises the energy,
-    as published. Otherwise such a step is damped (`DAMPING`); when no damped step
-    lowers the energy either, the evaluation ends there (``stop="no_descent"``),
-    unless nothing has been accepted yet: the initial map is then left by a
-    gradient step of E_beta on the interior, preconditioned by the interior factor
-    at hand (a descent direction, one solve), with Armijo backtracking, and the
-    iteration resumes from there. The initial map is returned only if not even
-    the shortest such step lowers its energy (``"stationary"``). The evaluation
-    also ends when a step lowers the energy by at most `energy_rtol` of it
-    (``"converged"``) or at `max_iter`.
+    times, stopping at the first step that raises the energy (``stop="increase"``),
+    as published. That rule is kept once the iteration has moved, but it must not
+    return the initial map unexamined, as it did on fan-filled scans for every beta:
+    with ``paper=False`` a first step that raises the energy is damped
+    (`DAMPING`), and if no damped step lowers it either, the initial map is left
+    by a gradient step of E_beta on the interior, preconditioned by the interior
+    factor at hand (a descent direction, one solve), with Armijo backtracking; the
+    iteration then resumes from there. The initial map is returned only when not
+    even the shortest such step lowers its energy (``"stationary"``). An
+    evaluation also ends when a step lowers the energy by at most `energy_rtol`
+    of it (``"converged"``) or at `max_iter`.
     """
 
     def __init__(self, system: DiskSystem, f0: np.ndarray, *, max_iter: int,
@@ -310,15 +310,15 @@ class Engine:
                 w_new, E_new = measure(new)
                 found: tuple[np.ndarray, np.ndarray, float] | None = (new, w_new, E_new)
                 if not E_new <= E:
-                    if self.paper:
+                    if self.paper or accepted:
+                        # the published stop: after the iteration has moved, a rise is where
+                        # its truncation lands (damping on would move beta* by up to 0.06
+                        # and the balanced maps by up to 70 % on the scans, docs/algorithm.md)
                         stop = "increase"
                         break
                     found = self._damped(f, new, E, measure)
                     if found is not None:
                         damped += 1
-                    elif accepted:
-                        stop = "no_descent"
-                        break
                     else:
                         iterate = False
             if not iterate:  # the start map, where the iteration cannot lower the energy

@@ -25,12 +25,11 @@ class GEvaluation:
     energy: float
     iterations: int
     energies: tuple[float, ...]
-    #: why it stopped: "no_descent" (neither the full nor a damped step (2.7)-(2.10)
-    #: lowers the energy), "converged", "max_iter", "stationary" (the initial map,
-    #: which not even a gradient step lowers), "increase" (``paper=True``'s rule) or
-    #: "solver"
+    #: why it stopped: "increase" (a step raised the energy: the published rule),
+    #: "converged", "max_iter", "stationary" (the initial map, which neither the
+    #: iteration, full or damped, nor a gradient step lowers) or "solver"
     stop: str = ""
-    #: accepted steps that were damped because the full step raised the energy
+    #: accepted first steps that were damped because the full step raised the energy
     damped: int = 0
     #: accepted preconditioned gradient steps (off an initial map the iteration cannot
     #: improve)

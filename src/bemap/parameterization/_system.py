@@ -286,10 +286,8 @@ class DiskSystem:
         keep = np.ones(self.n, dtype=bool)
         keep[pinned] = False
         self.interior.factor_subset(w, self.degree(w), keep)
-        b = np.where(keep[:, None], rhs, 0.0)
-        pat = self.interior.pattern
-        re, im = np.ascontiguousarray(b[:, 0]), np.ascontiguousarray(b[:, 1])
-        out = pat.solve(re) + 1j * pat.solve(im)
+        X = self.interior.pattern.solve(np.where(keep[:, None], rhs, 0.0))  # both parts at once
+        out = X[:, 0] + 1j * X[:, 1]
         out[pinned] = 0.0
         return out
 
