@@ -27,6 +27,7 @@ from bemap.mesh.core import TriMesh
 __all__ = [
     "MESH_SUFFIXES",
     "PLY_UV_NAMES",
+    "MAP_MESH_SUFFIXES",
     "UV_SPACES",
     "UV_SUFFIXES",
     "atomic_path",
@@ -47,6 +48,8 @@ __all__ = [
 
 MESH_SUFFIXES = (".obj", ".ply", ".off", ".stl")
 UV_SUFFIXES = (".npy", ".csv")
+#: the mesh formats that carry a map (per-vertex texture coordinates)
+MAP_MESH_SUFFIXES = (".obj", ".ply")
 
 
 def read_mesh(path: str | os.PathLike[str]) -> TriMesh:
@@ -242,6 +245,9 @@ def check_header(path: str | os.PathLike[str]) -> tuple[int, int] | None:
 _OBJ_V = re.compile(rb"^v[ \t]+(\S+[ \t]+\S+[ \t]+\S+)", re.M)
 _OBJ_F = re.compile(rb"^f[ \t]+(.*?)[ \t]*$", re.M)
 _OBJ_SLASH = re.compile(rb"/[^ \t]*")
+_OBJ_VT = re.compile(rb"^vt[ \t]+(\S+)[ \t]+(\S+)", re.M)
+#: a face corner ``v/vt``, ``v/vt/vn`` or ``v//vn`` reduced to its vt index (empty for ``v//vn``)
+_OBJ_CORNER_VT = re.compile(rb"(?<!\S)[^/\s]*/([^/\s]*)\S*")
 
 
 #: a token that is not a plain integer of at most 18 digits (no "1.5", "1e3", "2x")
@@ -487,7 +493,10 @@ def write_mesh(path: str | os.PathLike[str], mesh: TriMesh, *,
     Raises
     ------
     MeshIOError
-        Unknown suffix or unwritable folder.
+        Unknown suffix, unwritable folder, or a `uv` for a format that cannot carry
+        it (``.off``, ``.stl``).
+    ValueError
+        A `uv` that is not one row per vertex, or an unknown `uv_space`.
     """
     p = Path(path)
     suffix = p.suffix.lower()
@@ -497,6 +506,14 @@ def write_mesh(path: str | os.PathLike[str], mesh: TriMesh, *,
     if uv_space is not None and uv_space not in UV_SPACES:
         raise ValueError(f"uv_space must be one of {UV_SPACES}, got {uv_space!r}")
     U = None if uv is None else np.asarray(uv, dtype=np.float64)
+    if U is not None and suffix not in MAP_MESH_SUFFIXES:
+        raise MeshIOError(f"cannot write a map to {p.name}: the {suffix} format has no texture "
+                          f"coordinates, so the map would be lost; use "
+                          f"{' or '.join(MAP_MESH_SUFFIXES)} (mesh and map), or .npy / .csv "
+                          "(the map alone)")
+    if U is not None and U.shape != (mesh.n_vertices, 2):
+        raise ValueError(f"uv must be an ({mesh.n_vertices}, 2) array (one row per vertex), "
+                         f"got shape {U.shape}")
     with atomic_path(p) as tmp:
         _WRITERS[suffix](tmp, mesh.vertices, mesh.faces, U, uv_space=uv_space, double=double)
 
@@ -525,7 +542,8 @@ def write_map(path: str | os.PathLike[str], mesh: TriMesh, uv: FloatArray, *,
     Raises
     ------
     MeshIOError
-        Unknown suffix or unwritable folder.
+        Unknown suffix, unwritable folder, or a mesh format that cannot carry the
+        map (``.off``, ``.stl``: the map would be silently lost).
     ValueError
         Unknown `uv_space`.
     """
@@ -544,11 +562,71 @@ def write_map(path: str | os.PathLike[str], mesh: TriMesh, uv: FloatArray, *,
         with atomic_path(p) as tmp:
             np.savetxt(tmp, W, delimiter=",", fmt="%.17g",
                        header="s,t" if space == "texture" else "u,v", comments="")
-    elif flat:
-        write_mesh(p, TriMesh(np.column_stack([U, np.zeros(len(U))]), mesh.faces), uv=W,
-                   uv_space=space, double=double)
+    elif flat:  # the geometry is the map: a format without UVs still carries it
+        write_mesh(p, TriMesh(np.column_stack([U, np.zeros(len(U))]), mesh.faces),
+                   uv=W if suffix in MAP_MESH_SUFFIXES else None,
+                   uv_space=space if suffix in MAP_MESH_SUFFIXES else None, double=double)
     else:
         write_mesh(p, mesh, uv=W, uv_space=space, double=double)
+
+
+def _indices(raw: np.ndarray, count: int, p: Path, what: str) -> np.ndarray:
+    """0-based indices from an OBJ's 1-based (or negative, from the end) ones."""
+    bad = np.flatnonzero((raw == 0) | (raw > count) | (raw < -count))
+    if bad.size:
+        raise MeshIOError(f"cannot read {p.name}: OBJ {what} indices must name one of the "
+                          f"{count} {what} records; {bad.size} corners do not, first: "
+                          f"{int(raw[bad[0]])}")
+    return np.where(raw < 0, raw + count, raw - 1)
+
+
+def _read_obj_uv(p: Path) -> FloatArray:
+    """(n, 2) per-vertex UVs of an OBJ, through its faces' ``v/vt`` corner pairs.
+
+    Blender, trimesh and most tools write ``vt`` records in their own order (often
+    more of them than vertices) and pair them with vertices in the faces; only a
+    file whose faces carry no ``vt`` index pairs the k-th ``vt`` with the k-th
+    vertex, and then the counts must agree. A vertex whose corners name different
+    UVs lies on a seam, which a disk map does not have: refused, as is a vertex
+    with no UV.
+    """
+    data = p.read_bytes()
+    n = len(_OBJ_V.findall(data))
+    vt_lines = _OBJ_VT.findall(data)
+    if not vt_lines:
+        raise MeshIOError(f"cannot read a map from {p.name}: it has no UVs (OBJ vt records)")
+    VT = _numbers(b" ".join(a + b" " + b for a, b in vt_lines), np.float64,
+                  2 * len(vt_lines), p, "texture coordinate").reshape(-1, 2)
+    flines = _OBJ_F.findall(data)
+    del data
+    joined = b" ".join(flines)
+    if b"/" not in joined:
+        if len(VT) != n:
+            raise MeshIOError(f"cannot read a map from {p.name}: its faces name no vt "
+                              f"indices and it has {len(VT)} vt records for {n} vertices")
+        return VT
+    corners = len(joined.split())
+    v_raw = _numbers(_OBJ_SLASH.sub(b"", joined), np.int64, corners, p, "face")
+    vt_part, with_slash = _OBJ_CORNER_VT.subn(rb"\1", joined)
+    if with_slash != corners or len(vt_part.split()) != corners:
+        raise MeshIOError(f"cannot read a map from {p.name}: some face corners have no vt "
+                          "index (v or v//vn): every corner needs its UV")
+    t_raw = _numbers(vt_part, np.int64, corners, p, "face texture")
+    vi = _indices(v_raw, n, p, "vertex")
+    ti = _indices(t_raw, len(VT), p, "texture coordinate")
+    U = np.full((n, 2), np.nan)
+    U[vi] = VT[ti]
+    seam = np.flatnonzero(np.abs(U[vi] - VT[ti]).max(axis=1) > 1e-12)
+    if seam.size:
+        verts = np.unique(vi[seam])
+        raise MeshIOError(f"cannot read a map from {p.name}: {verts.size} vertices have "
+                          f"different UVs on different faces (a UV seam), first vertex "
+                          f"{int(verts[0])}; a disk map gives each vertex one UV")
+    missing = np.flatnonzero(np.isnan(U[:, 0]))
+    if missing.size:
+        raise MeshIOError(f"cannot read a map from {p.name}: {missing.size} vertices are in "
+                          f"no face and so have no UV, first {int(missing[0])}")
+    return U
 
 
 #: the vertex properties read as a PLY's UVs, in this order
@@ -608,22 +686,20 @@ def read_uv(path: str | os.PathLike[str], *, n_vertices: int | None = None,
             U = np.load(p, allow_pickle=False)
         elif suffix == ".csv":
             U = np.loadtxt(p, delimiter=",", comments="#", skiprows=_csv_header_rows(p), ndmin=2)
-        elif suffix in (".obj", ".ply"):
+        elif suffix == ".obj":
+            U = _read_obj_uv(p)
+        elif suffix == ".ply":
             import meshio
 
-            if suffix == ".ply":
-                check_header(p)  # a header that lies is refused before meshio allocates
+            check_header(p)  # a header that lies is refused before meshio allocates
             with contextlib.redirect_stdout(None), warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 m = meshio.read(str(p))
             names = [pair for pair in PLY_UV_NAMES if all(n in m.point_data for n in pair)]
-            if "obj:vt" in m.point_data:
-                U = np.asarray(m.point_data["obj:vt"])[:, :2]
-            elif names:
-                U = np.column_stack([m.point_data[n] for n in names[0]])
-            else:
-                raise MeshIOError(f"cannot read a map from {p.name}: it has no UVs (OBJ vt, "
-                                  "PLY s,t / u,v / texture_u,texture_v)")
+            if not names:
+                raise MeshIOError(f"cannot read a map from {p.name}: it has no UVs (PLY s,t "
+                                  "/ u,v / texture_u,texture_v)")
+            U = np.column_stack([m.point_data[n] for n in names[0]])
         else:
             raise MeshIOError(f"cannot read a map from {p.name}: use .npy, .csv, .obj or .ply")
     except MeshIOError:

@@ -238,27 +238,6 @@ def _refine_conformal(prep: _Prepared, z: np.ndarray) -> tuple[np.ndarray, dict[
     return z, corr
 
 
-_DOC_PARAMS = """
-    Parameters
-    ----------
-    mesh : TriMesh
-        A simply connected open surface (one boundary loop, Euler characteristic 1).
-    paper : bool, optional
-        Run Algorithm 1 exactly as published (no fold repair). Default False.
-    max_iter : int, optional
-        Iterations (2.7)-(2.10) per g(beta) evaluation (the paper: 10).
-    mass_centre : {"vertex", "area"}, optional
-        Which "mass centre" picks the face of (2.5): the vertex mean (reproduces
-        Table 4.1) or the area-weighted centroid.
-    boundary_init : {"dipole", "arclength"}, optional
-        Initial boundary: (2.5) or arc-length spacing.
-    backend : {"auto", "pardiso", "cholmod", "scipy"}, optional
-        Sparse Cholesky backend.
-    allow_ears : bool, optional
-        Accept boundary vertices with no interior neighbour (Definition 3.1 ii).
-"""
-
-
 @register_method("balanced")
 def balanced_disk_map(mesh: TriMesh, /, *, beta: float | str = "auto", paper: bool = False,
                       max_iter: int = 10, xatol: float | None = None,
@@ -354,10 +333,39 @@ def conformal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int =
     more conformal (angle mean (4.1)) than Choi and Lui's disk conformal map
     (``docs/accuracy.md``).
 
-    {params}
+    Parameters
+    ----------
+    mesh : TriMesh
+        A simply connected open surface (one boundary loop, Euler characteristic 1).
+    paper : bool, optional
+        Run Algorithm 1 exactly as published (no fold repair). Default False.
+    max_iter : int, optional
+        Iterations (2.7)-(2.10) per g(beta) evaluation (the paper: 10).
+    mass_centre : {"vertex", "area"}, optional
+        Which "mass centre" picks the face of (2.5): the vertex mean (reproduces
+        Table 4.1) or the area-weighted centroid.
+    boundary_init : {"dipole", "arclength"}, optional
+        Initial boundary: (2.5) or arc-length spacing.
+    backend : {"auto", "pardiso", "cholmod", "scipy"}, optional
+        Sparse Cholesky backend.
+    allow_ears : bool, optional
+        Accept boundary vertices with no interior neighbour (Definition 3.1 ii).
     refine : bool, optional
         Run the refinement. Default: ``not paper``.
-    {raises}
+
+    Returns
+    -------
+    DiskMap
+
+    Raises
+    ------
+    MeshError
+        From `require_disk` / `require_well_conditioned`.
+    SolverError
+        If a factorization fails.
+    ValueError
+        If an option is invalid (`max_iter` not an integer >= 1, an unknown
+        `mass_centre` or `boundary_init`).
 
     Examples
     --------
@@ -387,7 +395,23 @@ def equiareal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int |
     NOTES 6.7), and runs until a step removes less than `energy_rtol` of the
     energy's excess over 1, at most `max_iter` steps. Folds are removed locally.
 
-    {params}
+    Parameters
+    ----------
+    mesh : TriMesh
+        A simply connected open surface (one boundary loop, Euler characteristic 1).
+    paper : bool, optional
+        Run Algorithm 1 exactly as published (no fold repair). Default False.
+    max_iter : int, optional
+        Iterations (2.7)-(2.10) per g(beta) evaluation (the paper: 10).
+    mass_centre : {"vertex", "area"}, optional
+        Which "mass centre" picks the face of (2.5): the vertex mean (reproduces
+        Table 4.1) or the area-weighted centroid.
+    boundary_init : {"dipole", "arclength"}, optional
+        Initial boundary: (2.5) or arc-length spacing.
+    backend : {"auto", "pardiso", "cholmod", "scipy"}, optional
+        Sparse Cholesky backend.
+    allow_ears : bool, optional
+        Accept boundary vertices with no interior neighbour (Definition 3.1 ii).
     energy_rtol : float, optional
         Default mode's stop rule (default 2e-3). Ignored with ``paper=True``.
 
@@ -395,7 +419,20 @@ def equiareal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int |
     -----
     ``max_iter`` defaults to 10 with ``paper=True`` and 60 otherwise;
     ``boundary_init`` to ``"dipole"`` with ``paper=True`` and ``"arclength"`` otherwise.
-    {raises}
+
+    Returns
+    -------
+    DiskMap
+
+    Raises
+    ------
+    MeshError
+        From `require_disk` / `require_well_conditioned`.
+    SolverError
+        If a factorization fails.
+    ValueError
+        If an option is invalid (`max_iter` not an integer >= 1, an unknown
+        `mass_centre` or `boundary_init`).
 
     Examples
     --------
@@ -413,24 +450,3 @@ def equiareal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int |
                    boundary_init=boundary_init, backend=backend, allow_ears=allow_ears,
                    energy_rtol=energy_rtol)
     return _bem(mesh, opt, beta=1.0, ratio=not opt.paper)
-
-
-_DOC_RAISES = """
-    Returns
-    -------
-    DiskMap
-
-    Raises
-    ------
-    MeshError
-        From `require_disk` / `require_well_conditioned`.
-    SolverError
-        If a factorization fails.
-    ValueError
-        If an option is invalid (`max_iter` not an integer >= 1, an unknown
-        `mass_centre` or `boundary_init`).
-"""
-
-for _f in (conformal_disk_map, equiareal_disk_map):
-    _f.__doc__ = ((_f.__doc__ or "").replace("{params}", _DOC_PARAMS.strip("\n").lstrip())
-                  .replace("{raises}", _DOC_RAISES.strip("\n").lstrip()))
