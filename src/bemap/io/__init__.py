@@ -25,9 +25,9 @@ from bemap.errors import BemapError, LandmarkError, MeshIOError
 from bemap.mesh.core import TriMesh
 
 __all__ = [
+    "MAP_MESH_SUFFIXES",
     "MESH_SUFFIXES",
     "PLY_UV_NAMES",
-    "MAP_MESH_SUFFIXES",
     "UV_SPACES",
     "UV_SUFFIXES",
     "atomic_path",
