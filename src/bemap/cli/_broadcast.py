@@ -18,6 +18,7 @@ from bemap.cli._common import (
     float_arg,
     int_arg,
     plural,
+    same_file,
     size_arg,
 )
 from bemap.errors import MeshIOError, require_extra
@@ -74,9 +75,24 @@ def run(args: argparse.Namespace) -> int:
     from bemap.applications.broadcast import broadcast
 
     log = Progress(args)
-    check_output_suffix(args.output, (".mp4",))
+    if args.text_file and args.text not in (None, "-"):
+        raise UsageError("give the text either as TEXT or with --text-file, not both (TEXT "
+                         "would be ignored)")
+    if args.head_landmarks and args.head is None:
+        raise UsageError("--head-landmarks goes with --head HEAD: without a head to fuse "
+                         "into it would be ignored")
+    subtitles = "none" if args.no_srt else args.subtitles
+    srt = str(Path(args.output).with_suffix(".srt")) if subtitles == "srt" else None
+    inputs = tuple(x for x in (args.text_file, args.head, args.head_landmarks) if x)
+    check_output_suffix(args.output, (".mp4",), inputs=inputs)
     if args.glb:
-        check_output_suffix(args.glb, (".glb",), inputs=(args.output,))
+        check_output_suffix(args.glb, (".glb",), inputs=(args.output, *inputs))
+    if srt:
+        for src in inputs:
+            if same_file(Path(srt), Path(src)):
+                raise MeshIOError(f"cannot write the subtitles {srt} (beside -o): it is the "
+                                  f"input {src}; writing there would overwrite it: name "
+                                  "another -o, or pass --subtitles embed|none")
     w, h = args.size
     if args.fps < 1 or args.syllable_seconds <= 0:
         raise UsageError("--fps and --syllable-seconds must be positive")
@@ -91,7 +107,6 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(f"--glb would hold about {est} frames; one glTF takes at most "
                              f"{GLB_MAX_FRAMES} (the documented limit): shorten the text or "
                              "lower --fps")
-    subtitles = "none" if args.no_srt else args.subtitles
     builtin_set = args.faces is None and args.head in (None, "builtin")
     if builtin_set and args.vertices is not None:
         raise UsageError("--vertices sets the mesh of a scanned face set (--faces DIR); the "
@@ -126,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
               "vertices": int(b.frames.shape[1]), "head": args.head, "audio": b.audio,
               "glb": args.glb,
               "subtitles": subtitles,
-              "srt": str(Path(args.output).with_suffix(".srt")) if subtitles == "srt" else None,
+              "srt": srt,
               "note": b.note}
     if args.json:
         emit_json(report)

@@ -273,12 +273,29 @@ def check_output_suffix(path: str, allowed: tuple[str, ...], *, inputs: tuple[st
     if target.is_dir():
         raise MeshIOError(f"cannot write {path}: it is an existing folder; name a file")
     for src in inputs:
-        if src and _same_file(target, Path(src)):
+        if src and same_file(target, Path(src)):
             raise MeshIOError(f"cannot write {path}: it is the input {src}; writing there "
                               "would overwrite your data, name another file")
 
 
-def _same_file(a: Path, b: Path) -> bool:
+def check_distinct_outputs(outputs: dict[str, str | None]) -> None:
+    """Fail before any work when two outputs of one command name the same file.
+
+    `outputs` maps a description (``"--plot"``) to a path (None: not written).
+    """
+    seen: dict[Path, str] = {}
+    for what, path in outputs.items():
+        if not path:
+            continue
+        key = Path(path).resolve()
+        if key in seen:
+            raise UsageError(f"{what} and {seen[key]} both write {path}; the second would "
+                             "overwrite the first: name two files")
+        seen[key] = what
+
+
+def same_file(a: Path, b: Path) -> bool:
+    """Whether `a` and `b` name one file (both existing), or one path (else)."""
     try:
         return a.exists() and b.exists() and a.samefile(b)
     except OSError:

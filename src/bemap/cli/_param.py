@@ -10,6 +10,7 @@ from typing import Any
 from bemap.cli._common import (
     Progress,
     apply_repairs,
+    check_distinct_outputs,
     check_output_suffix,
     describe_map,
     emit_json,
@@ -87,6 +88,7 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     log = Progress(args)
     check_output_suffix(args.output, OUTPUTS, inputs=(args.input,))
+    check_distinct_outputs({"-o": args.output, "--plot": args.plot, "--texture": args.texture})
     for picture in (args.plot, args.texture):
         if picture:
             check_output_suffix(picture, (".png",), inputs=(args.input, args.output))

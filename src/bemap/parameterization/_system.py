@@ -10,6 +10,8 @@ trusts them.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -242,13 +244,31 @@ class DiskSystem:
         X = blk.pattern.solve(b)
         return X[:, 0] + 1j * X[:, 1]
 
+    @functools.cached_property
+    def difference(self) -> tuple[sp.csr_array, sp.csr_array]:
+        """(e, n) D with ``D z = z[e0] - z[e1]``, and its transpose, both CSR."""
+        k = self.n_edges
+        D = sp.csr_array(sp.coo_array(
+            (np.concatenate([np.ones(k), -np.ones(k)]),
+             (np.tile(np.arange(k), 2), np.concatenate([self.e0, self.e1]))),
+            shape=(k, self.n)))
+        return D, sp.csr_array(D.T)
+
+    @functools.cached_property
+    def _stretch_t(self) -> sp.csr_array:
+        """K^T, as CSR (a product with it is then as fast as with K)."""
+        return sp.csr_array(self._stretch.T)
+
     def apply(self, w: np.ndarray, z: ComplexArray) -> ComplexArray:
-        """(n,) ``L z`` for the Laplacian with edge weights `w`."""
-        d = w * (np.take(z, self.e0) - np.take(z, self.e1))
-        n = self.n
-        re = np.bincount(self.e0, d.real, n) - np.bincount(self.e1, d.real, n)
-        im = np.bincount(self.e0, d.imag, n) - np.bincount(self.e1, d.imag, n)
+        """(n,) ``L z`` for the Laplacian with edge weights `w` (``D^T diag(w) D z``)."""
+        D, DT = self.difference
+        re = DT @ (w * (D @ np.ascontiguousarray(z.real)))
+        im = DT @ (w * (D @ np.ascontiguousarray(z.imag)))
         return re + 1j * im
+
+    def stretch_gradient_weights(self, sq: np.ndarray, ws: np.ndarray) -> np.ndarray:
+        """(e,) G with ``grad E_S = 2 L_G f`` (E_S = sq^T K sq / 2, so G = (K + K^T) sq / 2)."""
+        return 0.5 * (ws + self._stretch_t @ sq)
 
     def energy_gradient_weights(self, beta: float, z: ComplexArray, *, ratio: bool = False
                                 ) -> np.ndarray:
@@ -264,7 +284,7 @@ class DiskSystem:
         """
         sq = self.edge_sq(z)
         ws = self.stretch_weights(z, sq)
-        KTsq = np.asarray(self._stretch.T @ sq)
+        KTsq = np.asarray(self._stretch_t @ sq)
         if ratio:
             return 0.5 * (ws + KTsq)
         g = (1.0 - beta) / (2.0 * self.norm_d) * self.w_d
@@ -273,7 +293,7 @@ class DiskSystem:
         d = self.degree(ws)
         ns = self.norm(ws)
         es = 0.5 * float(np.dot(ws, sq))
-        dn = np.asarray(self._stretch.T @ (2.0 * ws + self._incidence.T @ d)) / ns
+        dn = np.asarray(self._stretch_t @ (2.0 * ws + self._incidence.T @ d)) / ns
         return g + beta * (0.5 * (ws + KTsq) / ns - es / ns ** 2 * dn)
 
     def solve_pinned(self, w: np.ndarray, rhs: np.ndarray, pinned: int) -> ComplexArray:

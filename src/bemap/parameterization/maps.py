@@ -22,7 +22,7 @@ from __future__ import annotations
 import time
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -39,6 +39,7 @@ from bemap.parameterization._refine import (
     optimise_conformal_boundary,
 )
 from bemap.parameterization._registry import BEMReport, DiskMap, GEvaluation, register_method
+from bemap.parameterization._stretch import finish_equiareal
 from bemap.parameterization._system import DiskSystem, to_uv
 from bemap.parameterization.search import near_bound, search_beta
 from bemap.solvers.threads import blas_single_thread
@@ -50,6 +51,13 @@ __all__ = [
     "conformal_disk_map",
     "equiareal_disk_map",
 ]
+
+
+#: the default equiareal map's fixed-point steps (2.7)-(2.10), then its L-BFGS steps
+EQUIAREAL_ITER = 5
+STRETCH_ITER = 30
+#: fixed-point steps in all when the L-BFGS stage folds faces and is discarded
+FALLBACK_ITER = 60
 
 
 class BetaAtBoundWarning(UserWarning):
@@ -153,12 +161,13 @@ def _prepare(mesh: TriMesh, opt: _Options) -> _Prepared:
 
 
 def _bem(mesh: TriMesh, opt: _Options, *, beta: float | str, xatol: float = 1e-4,
-         ratio: bool = False, refine_conformal: bool = False,
+         ratio: bool = False, stretch_iter: int = 0, refine_conformal: bool = False,
          callback: Callable[[GEvaluation], None] | None = None) -> DiskMap:
     """One BEM map: prepare, search beta* or take `beta`, refine, repair folds, report.
 
-    `ratio` drives the beta = 1 iteration by the scale-free stretch energy (the
-    default equiareal map); `refine_conformal` adds the conformal refinements of
+    `ratio` drives the beta = 1 iteration by the scale-free stretch energy and
+    `stretch_iter` L-BFGS steps then finish it (the default equiareal map,
+    `bemap.parameterization._stretch`); `refine_conformal` adds the conformal refinements of
     `bemap.parameterization._refine` to the beta = 0 map (the default conformal map).
     """
     prep = _prepare(mesh, opt)
@@ -185,6 +194,14 @@ def _bem(mesh: TriMesh, opt: _Options, *, beta: float | str, xatol: float = 1e-4
         if refine_conformal:
             z, info["conformal_refinement"] = _refine_conformal(prep, z)
             E = engine.weights(0.0, z)[1]
+        if ratio and stretch_iter:
+            z, info["stretch_refinement"] = finish_equiareal(
+                engine, z, lbfgs_iter=stretch_iter, rtol=opt.energy_rtol,
+                fallback_iter=max(FALLBACK_ITER - opt.max_iter, 0))
+            E = engine.weights(1.0, z)[1]
+            extra = info["stretch_refinement"].pop("e_beta")
+            best = replace(best, iterations=best.iterations + len(extra),
+                           energies=best.energies + tuple(extra))
         t2 = time.perf_counter()
         near = near_bound(xatol)
         if beta == "auto" and (beta_v < near or beta_v > 1.0 - near):
@@ -384,16 +401,22 @@ def conformal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int =
 def equiareal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int | None = None,
                        mass_centre: str = "vertex", boundary_init: str | None = None,
                        backend: str = "auto", allow_ears: bool = True,
-                       energy_rtol: float | None = None) -> DiskMap:
+                       energy_rtol: float | None = None,
+                       stretch_iter: int | None = None) -> DiskMap:
     """Equiareal disk map: BEM with beta = 1 (stretch energy minimization).
 
     By default (``paper=False``) the iteration (2.7)-(2.10) starts from the
     arc-length boundary (as SEM does; the dipole start of (2.5) is nearly conformal
-    and costs area accuracy at beta = 1), is driven by the scale-free stretch
+    and costs area accuracy at beta = 1) and is driven by the scale-free stretch
     energy ``E_S |M| / |f(M)|^2`` (>= 1, = 1 exactly when equiareal) instead of
     the Frobenius-normalised one (which is not minimised by equiareal maps, see
-    NOTES 6.7), and runs until a step removes less than `energy_rtol` of the
-    energy's excess over 1, at most `max_iter` steps. Folds are removed locally.
+    NOTES 6.7). After `max_iter` such steps (5) the energy is minimised further
+    by `stretch_iter` steps of L-BFGS over the interior and the boundary angles,
+    preconditioned by L_S (one factorization), and three more fixed-point steps
+    (``info["stretch_refinement"]``); the fixed-point iteration alone needs about
+    60 steps and ends with a higher area SD on 30 of the 31 benchmark meshes
+    (``docs/accuracy.md``). If that stage folds a face, the fixed-point iteration
+    goes on instead, to 60 steps in all. Folds are removed locally.
 
     Parameters
     ----------
@@ -413,11 +436,16 @@ def equiareal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int |
     allow_ears : bool, optional
         Accept boundary vertices with no interior neighbour (Definition 3.1 ii).
     energy_rtol : float, optional
-        Default mode's stop rule (default 2e-3). Ignored with ``paper=True``.
+        Default mode's stop rule for the fixed-point steps: a step that removes
+        less than this fraction of the excess ends them (default 2e-3). Ignored
+        with ``paper=True``.
+    stretch_iter : int, optional
+        L-BFGS steps after the fixed-point ones (default 30; 0 with ``paper=True``,
+        and 0 gives the fixed-point iteration alone).
 
     Notes
     -----
-    ``max_iter`` defaults to 10 with ``paper=True`` and 60 otherwise;
+    ``max_iter`` defaults to 10 with ``paper=True`` and 5 otherwise;
     ``boundary_init`` to ``"dipole"`` with ``paper=True`` and ``"arclength"`` otherwise.
 
     Returns
@@ -441,7 +469,7 @@ def equiareal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int |
     1.0
     """
     if max_iter is None:
-        max_iter = 10 if paper else 60
+        max_iter = 10 if paper else EQUIAREAL_ITER
     if boundary_init is None:
         boundary_init = "dipole" if paper else "arclength"
     if energy_rtol is None or paper:
@@ -449,4 +477,9 @@ def equiareal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int |
     opt = _options("equiareal", paper=paper, max_iter=max_iter, mass_centre=mass_centre,
                    boundary_init=boundary_init, backend=backend, allow_ears=allow_ears,
                    energy_rtol=energy_rtol)
-    return _bem(mesh, opt, beta=1.0, ratio=not opt.paper)
+    if stretch_iter is None:
+        stretch_iter = 0 if paper else STRETCH_ITER
+    if isinstance(stretch_iter, bool) or not isinstance(stretch_iter, int | np.integer) \
+            or stretch_iter < 0:
+        raise ValueError(f"stretch_iter must be an integer >= 0, got {stretch_iter!r}")
+    return _bem(mesh, opt, beta=1.0, ratio=not opt.paper, stretch_iter=int(stretch_iter))
