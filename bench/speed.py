@@ -3,7 +3,8 @@
 Per mesh, each in fresh subprocesses (so peak memory is per run): bemap's default
 balanced map with beta* (``seconds`` = loaded mesh to final map, as Table 4.1; and
 the whole ``bemap param`` command's wall time, reading and writing included), the
-same in ``--paper`` mode, libigl's harmonic disk map (boundary_loop +
+default conformal and equiareal maps (``--also``), the balanced map in ``--paper``
+mode, libigl's harmonic disk map (boundary_loop +
 map_vertices_to_circle + harmonic) and libigl ARAP (precomputation + 10 iterations
 from the harmonic map), all medians of ``--repeats`` runs measured in this one run.
 Large meshes are made here by 1-to-4 midpoint subdivision with a small normal
@@ -139,6 +140,9 @@ def main() -> int:
     ap.add_argument("--no-paper-mode", action="store_true",
                     help="skip the --paper runs (made on the paper's four meshes only)")
     ap.add_argument("--no-igl", action="store_true", help="skip libigl")
+    ap.add_argument("--also", nargs="*", default=["conformal", "equiareal"],
+                    help="other methods timed beside the balanced map (default: conformal "
+                         "equiareal; none: --also)")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "out")
     args = ap.parse_args()
     if not SHARED.is_dir():
@@ -158,6 +162,12 @@ def main() -> int:
                "peak_mib": max(r["peak_mib"] for r in runs), "beta": runs[0]["beta"],
                "angle_mean": runs[0]["angle_mean"], "area_sd": runs[0]["area_sd"],
                "folds": runs[0]["folds"], "all_seconds": [r["seconds"] for r in runs]}
+        for method in args.also:  # the conformal and equiareal maps, same mesh, same run
+            mr = [child(BEMAP, str(path), uv, "-m", method) for _ in range(args.repeats)]
+            rec[f"{method}_seconds"] = statistics.median(r["seconds"] for r in mr)
+            rec[f"{method}_angle_mean"] = mr[0]["angle_mean"]
+            rec[f"{method}_area_sd"] = mr[0]["area_sd"]
+            rec[f"{method}_folds"] = mr[0]["folds"]
         if not args.no_paper_mode and label in PAPER_SECONDS:  # the 4x target's meshes
             pr = [child(BEMAP, str(path), uv, "--paper") for _ in range(args.repeats)]
             rec.update(paper_mode_seconds=statistics.median(r["seconds"] for r in pr),
@@ -189,12 +199,34 @@ def main() -> int:
             f"{r['peak_mib']:.0f} | {r['beta']:.4f} | {r['angle_mean']:.3f} | "
             f"{r['area_sd']:.3f} | {r['folds']} | {r.get('igl_arap_area_sd', nan):.3f} | "
             f"{r.get('igl_arap_folds', '-')} |")
+    rows += ["", targets(records, args.also)]
     text = "\n".join(rows) + "\n"
     (args.out / "speed.md").write_text(text)
     (args.out / "speed.json").write_text(json.dumps(records, indent=1))
     plot(records, args.out / "scaling.png")
     print(text)
     return 0
+
+
+def targets(records: list[dict], also: list[str]) -> str:
+    """The speed targets (issue 20), each a ratio from this one run: balanced >= 20x the
+    paper's seconds, balanced <= 2x libigl's harmonic map, the other maps <= 3x."""
+    nan = float("nan")
+    head = "| mesh | balanced x paper (>= 20) | balanced / harmonic (<= 2) |"
+    for m in also:
+        measure = "angle mean" if m == "conformal" else "area SD"
+        head += f" {m} s | {m} / harmonic (<= 3) | {m} {measure} |"
+    out = [head, "|---|" + "---:|" * (2 + 3 * len(also))]
+    for r in records:
+        hs = r.get("igl_harmonic_s", nan)
+        row = (f"| {r['mesh']} | {PAPER_SECONDS.get(r['mesh'], nan) / r['seconds']:.1f} | "
+               f"{r['seconds'] / hs:.1f} |")
+        for m in also:
+            s = r.get(f"{m}_seconds", nan)
+            q = r.get(f"{m}_angle_mean" if m == "conformal" else f"{m}_area_sd", nan)
+            row += f" {s:.2f} | {s / hs:.1f} | {q:.4f} |"
+        out.append(row)
+    return "\n".join(out)
 
 
 def plot(records: list[dict], path: Path) -> None:
