@@ -83,3 +83,27 @@ def test_broadcast_with_the_scanned_faces(tmp_path, monkeypatch):
     assert main(["broadcast", "八衣", "-o", str(out), "--faces", str(tmp_path), "--fps", "8",
                  "--size", "128x128", "--vertices", "6000", "-q"]) == 0
     assert out.stat().st_size > 1000 and len(list((tmp_path / "cache").iterdir())) == 1
+
+
+@pytest.mark.parametrize("kind", ["a file", "read-only"])
+def test_a_cache_that_cannot_be_written_is_a_warning(face_dir, monkeypatch, kind):
+    """The defect: a read-only or non-folder BEMAP_CACHE failed the run after every
+    registration was done. Now the run finishes, warns, and the next run registers again."""
+    import os
+    import stat
+
+    cache = face_dir / "cache"
+    if kind == "a file":
+        cache.write_text("not a folder")
+    else:
+        cache.mkdir()
+        cache.chmod(stat.S_IRUSR | stat.S_IXUSR)
+        if os.access(cache, os.W_OK):  # root ignores permissions
+            pytest.skip("this user can write a read-only folder (root)")
+    try:
+        with pytest.warns(RuntimeWarning, match="carrying on without it"):
+            F, surfaces, hit = manifest_surfaces(load_manifest(face_dir), n_vertices=300)
+        assert not hit and set(surfaces) == set(ARTICULATION) and len(F)
+    finally:
+        if cache.is_dir():
+            cache.chmod(stat.S_IRWXU)

@@ -151,18 +151,32 @@ def manifest_surfaces(manifest: FaceManifest, *, n_vertices: int | None = None,
         lms.append(read_landmarks(lp, mesh, neutral_mesh, source_name=mp.stem,
                                   target_name=manifest.neutral[0].stem))
     morph = build_morph(meshes, lms, n_vertices=n_vertices, progress=progress)
-    path.parent.mkdir(parents=True, exist_ok=True)
     arrays = {f"shape_{i}": np.asarray(morph.keyframes[i], dtype=np.float64)
               for i in range(len(names))}
     faces = np.asarray(morph.faces, dtype=np.int64)
     name_arr = np.array(names)
-    digest = _cache_digest(faces, name_arr, arrays)
-    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        contents: dict[str, np.ndarray] = {"format": np.array(CACHE_FORMAT),
-                                           "digest": np.array(digest), "faces": faces,
-                                           "names": name_arr, **arrays}
-        np.savez(fh, **contents)  # type: ignore[arg-type]
+    _store_cache(path, faces, name_arr, arrays)
     return morph.faces, dict(zip(names, morph.keyframes, strict=True)), False
+
+
+def _store_cache(path: Path, faces: np.ndarray, names: np.ndarray,
+                 arrays: dict[str, np.ndarray]) -> None:
+    """Write the face-set cache; a cache that cannot be written (a read-only folder, a
+    file where the folder should be, a full disk) costs the next run its registrations,
+    not this run its result: it is a warning, never an error."""
+    digest = _cache_digest(faces, names, arrays)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+            contents: dict[str, np.ndarray] = {"format": np.array(CACHE_FORMAT),
+                                               "digest": np.array(digest), "faces": faces,
+                                               "names": names, **arrays}
+            np.savez(fh, **contents)  # type: ignore[arg-type]
+    except (OSError, MeshIOError) as exc:
+        first = " ".join(str(exc).split())[:160]
+        warnings.warn(f"the face-set cache could not be written to {path.parent} ({first}); "
+                      "carrying on without it: set BEMAP_CACHE to a writable folder to keep "
+                      "the registrations for the next run", RuntimeWarning, stacklevel=3)
 
 
 #: the layout version of the face-set cache files; a file of another version is rebuilt
