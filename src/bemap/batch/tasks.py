@@ -11,6 +11,7 @@ import functools
 import hashlib
 import os
 import re
+import unicodedata
 import time
 import traceback
 import warnings
@@ -55,18 +56,23 @@ class TaskSpec:
     max_bytes: int = 1 << 30
 
 
-_SAFE = re.compile(r"[^A-Za-z0-9._-]+")
+#: anything but letters and digits of any script, "_", "." and "-"
+_SAFE = re.compile(r"[^\w.-]+")
 
 
 def safe_name(path: str | os.PathLike[str]) -> str:
     """A file stem that is safe as an output name: no separators, no leading dot.
 
+    Letters of every script are kept (``café``, ``面``), in Unicode's composed form.
+
     Examples
     --------
     >>> safe_name("../../etc/pass wd.ply"), safe_name(".hidden.obj"), safe_name("面.ply")
-    ('pass_wd', 'hidden', 'mesh')
+    ('pass_wd', 'hidden', '面')
+    >>> safe_name("café.ply"), safe_name("...ply"), safe_name("a/b:c?.ply")
+    ('café', 'mesh', 'b_c')
     """
-    stem = _SAFE.sub("_", Path(path).stem).strip("._")
+    stem = _SAFE.sub("_", unicodedata.normalize("NFC", Path(path).stem)).strip("._")
     return stem if stem and stem.replace("_", "") else "mesh"
 
 
