@@ -11,9 +11,9 @@ import functools
 import hashlib
 import os
 import re
-import unicodedata
 import time
 import traceback
+import unicodedata
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
