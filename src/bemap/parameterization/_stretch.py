@@ -222,6 +222,9 @@ def finish_equiareal(engine: Engine, z: np.ndarray, *, lbfgs_iter: int, fallback
                      rtol: float) -> tuple[np.ndarray, dict[str, Any]]:
     """The default equiareal map after the first fixed-point steps: L-BFGS, then a polish.
 
+    ``info["energies"]`` is R at the start and after each step that followed (L-BFGS,
+    polish, or the fixed-point steps of a fallback).
+
     If the result folds any face (the stretch energy sees squared areas, so L-BFGS can
     flip triangles: on david_head_open it left 16 where the fixed-point iteration left
     5, and the repaired map's area SD was 18 % higher), it is discarded and the
@@ -246,6 +249,7 @@ def finish_equiareal(engine: Engine, z: np.ndarray, *, lbfgs_iter: int, fallback
             break
         out, polished = new, polished + 1
         info["e_beta"].append(engine.weights(1.0, out)[1])
+        info["energies"].append(engine.stretch_ratio(out)[1])
     info["polish_steps"] = polished
     info["excess_after"] = engine.stretch_ratio(out)[1] - 1.0
     info["folds_before"] = folds_in
@@ -258,5 +262,6 @@ def finish_equiareal(engine: Engine, z: np.ndarray, *, lbfgs_iter: int, fallback
         out = ev.map
         info["fallback_steps"] = ev.iterations
         info["e_beta"] = list(ev.energies[1:])
+        info["energies"] = list(more.objective)
         info["excess_after"] = engine.stretch_ratio(out)[1] - 1.0
     return out, info

@@ -200,6 +200,7 @@ def _bem(mesh: TriMesh, opt: _Options, *, beta: float | str, xatol: float = 1e-4
                 fallback_iter=max(FALLBACK_ITER - opt.max_iter, 0))
             E = engine.weights(1.0, z)[1]
             extra = info["stretch_refinement"].pop("e_beta")
+            info["objective"]["values"] += info["stretch_refinement"]["energies"][1:]
             best = replace(best, iterations=best.iterations + len(extra),
                            energies=best.energies + tuple(extra))
         t2 = time.perf_counter()
