@@ -134,3 +134,15 @@ def test_param_to_an_off_file_exits_with_the_reason(tmp_path):
                           str(tmp_path / "map.off")], capture_output=True, text=True)
     assert out.returncode != 0
     assert ".obj" in out.stderr and not (tmp_path / "map.off").exists()
+
+
+def test_a_texture_header_over_disk_values_is_refused(tmp_path, mapped):
+    """The defect: a CSV headed s,t whose values are disk coordinates was converted as if
+    they were texture coordinates, without a word."""
+    mesh, uv = mapped
+    np.savetxt(tmp_path / "m.csv", uv, delimiter=",", header="s,t", comments="")
+    with pytest.warns(UserWarning, match="s,t header .* but its values span"):
+        read_uv(tmp_path / "m.csv")
+    assert np.abs(read_uv(tmp_path / "m.csv", uv_space="disk") - uv).max() < 1e-12
+    write_map(tmp_path / "ok.csv", mesh, uv, uv_space="texture")  # a true s,t file still reads
+    assert np.abs(read_uv(tmp_path / "ok.csv") - uv).max() < 1e-12

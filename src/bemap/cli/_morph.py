@@ -31,6 +31,8 @@ HELP = "morph through surfaces registered by landmarks (linear for 2, pchip for 
 
 #: positions of the inner-lip points, in order around the mouth, in each landmark layout
 MOUTH_LAYOUTS = {"ibug51": list(range(43, 51)), "ibug68": list(range(60, 68))}
+#: the landmark-list length each layout is read from (another length is another layout)
+MOUTH_LIST_SIZES = {"ibug51": 51, "ibug68": 68}
 
 
 OPTIONS = ("json", "glb", "ply")
@@ -54,8 +56,8 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-frames", action="store_true", help="skip the per-frame mesh files")
     p.add_argument("--mp4", action="store_true", help="also render morph.mp4 off screen")
     p.add_argument("--fps", type=int_arg("fps"), default=25)
-    p.add_argument("--size", type=size_arg, default=(640, 480),
-                   help="video size WxH (default 640x480)")
+    p.add_argument("--size", type=size_arg, default=None,
+                   help="video size WxH, with --mp4 (default 640x480)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -75,7 +77,13 @@ def run(args: argparse.Namespace) -> int:
             check_output_suffix(args.glb, (".glb",), inputs=tuple(args.meshes))
         elif glb.suffix.lower() != ".glb":
             check_output_suffix(args.glb, (".glb",))
-    w, h = args.size
+    if args.size is not None and not args.mp4:
+        raise UsageError("--size sets the video's size: it goes with --mp4 (the frames are "
+                         "meshes, they have no size)")
+    if args.double and args.format != "ply":
+        raise UsageError(f"--double writes PLY frames in float64; --format {args.format} has no "
+                         "float32 / float64 choice: drop --double or use --format ply")
+    w, h = args.size or (640, 480)
     meshes = [read_mesh(p) for p in args.meshes]
     stems = [Path(p).stem for p in args.meshes]
     lms = [read_landmarks(args.landmarks, m, meshes[0], source_name=s, target_name=stems[0])
@@ -86,9 +94,12 @@ def run(args: argparse.Namespace) -> int:
 
         ordered = read_landmark_list(args.landmarks, meshes[0], name=stems[0])
         need = MOUTH_LAYOUTS[args.mouth]
-        if ordered.size <= max(need):
-            raise UsageError(f"--mouth {args.mouth} needs a landmark list of at least "
-                             f"{max(need) + 1} points for {stems[0]}, found {ordered.size}")
+        count = MOUTH_LIST_SIZES[args.mouth]
+        if ordered.size != count:
+            raise UsageError(f"--mouth {args.mouth} reads the inner lips of a {count}-point "
+                             f"landmark list, but {stems[0]}'s list has {ordered.size} points"
+                             + (": use --mouth ibug68" if ordered.size == 68 else
+                                ": use --mouth ibug51" if ordered.size == 51 else ""))
         mouth = ordered[need]
     morph = build_morph(meshes, lms, n_vertices=args.vertices, mouth=mouth, progress=log)
     t = np.linspace(morph.times[0], morph.times[-1], args.frames)

@@ -9,6 +9,7 @@ from typing import Any
 
 from bemap.cli._common import (
     Progress,
+    UsageError,
     apply_repairs,
     check_distinct_outputs,
     check_output_suffix,
@@ -89,6 +90,9 @@ def run(args: argparse.Namespace) -> int:
     log = Progress(args)
     check_output_suffix(args.output, OUTPUTS, inputs=(args.input,))
     check_distinct_outputs({"-o": args.output, "--plot": args.plot, "--texture": args.texture})
+    if args.double and not args.output.lower().endswith(".ply"):
+        raise UsageError(f"--double writes a PLY in float64; {Path(args.output).suffix or 'this'} "
+                         "output has no float32 / float64 choice: drop --double")
     for picture in (args.plot, args.texture):
         if picture:
             check_output_suffix(picture, (".png",), inputs=(args.input, args.output))

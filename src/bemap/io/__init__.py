@@ -723,9 +723,17 @@ def read_uv(path: str | os.PathLike[str], *, n_vertices: int | None = None,
                           f"found {len(U)}")
     space = uv_space
     if space == "auto":
-        space = _file_uv_space(p, suffix) or (
+        recorded = _file_uv_space(p, suffix)
+        space = recorded or (
             "texture" if U.size and np.isfinite(U).all() and U.min() >= 0.0 and U.max() <= 1.0
             else "disk")
+        if recorded == "texture" and U.size and not (U.min() >= -1e-6 and U.max() <= 1 + 1e-6):
+            label = "an s,t header" if suffix == ".csv" else "a 'bemap uv-space texture' record"
+            warnings.warn(
+                f"{p.name} has {label} (texture space, [0, 1]^2) but its values span "
+                f"[{U.min():.3g}, {U.max():.3g}]; read as texture space: if they are disk "
+                "coordinates, say so (uv_space='disk', --uv-space disk, or a u,v header)",
+                UserWarning, stacklevel=2)
     return from_texture_space(U) if space == "texture" else U
 
 
