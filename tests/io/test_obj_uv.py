@@ -146,3 +146,35 @@ def test_a_texture_header_over_disk_values_is_refused(tmp_path, mapped):
     assert np.abs(read_uv(tmp_path / "m.csv", uv_space="disk") - uv).max() < 1e-12
     write_map(tmp_path / "ok.csv", mesh, uv, uv_space="texture")  # a true s,t file still reads
     assert np.abs(read_uv(tmp_path / "ok.csv") - uv).max() < 1e-12
+
+
+def test_landmark_points_far_from_the_surface_are_refused():
+    """The defect: points 1e6 away from a surface of diagonal ~2 were snapped silently."""
+    from bemap.errors import LandmarkError
+    from bemap.io import landmark_vertices
+
+    mesh = bumpy_cap(rings=6)
+    near = mesh.vertices[[3, 7]] + 1e-3
+    assert landmark_vertices(near.tolist(), mesh.vertices, "points").tolist() == [3, 7]
+    far = near.copy()
+    far[1] += 1e6
+    with pytest.raises(LandmarkError, match="1 of 2 points farther than 5%") as err:
+        landmark_vertices(far.tolist(), mesh.vertices, "points")
+    assert err.value.indices.tolist() == [1]
+
+
+def test_register_refuses_landmarks_in_other_units(tmp_path, capsys):
+    import json
+
+    from bemap.cli import main
+
+    a, b = bumpy_cap(8, rng=1), bumpy_cap(8, rng=2)
+    write_mesh(tmp_path / "a.ply", a)
+    write_mesh(tmp_path / "b.ply", b)
+    interior = np.flatnonzero(~a.boundary_mask)[:6]
+    pts = (b.vertices[interior] * 1000.0).tolist()  # millimetres against metres
+    (tmp_path / "lm.json").write_text(json.dumps({"a": interior.tolist(), "b": pts}))
+    code = main(["register", str(tmp_path / "a.ply"), str(tmp_path / "b.ply"), "--landmarks",
+                 str(tmp_path / "lm.json"), "-o", str(tmp_path / "out.ply")])
+    assert code == 1 and "units and frame" in capsys.readouterr().err
+    assert not (tmp_path / "out.ply").exists()

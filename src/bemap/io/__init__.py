@@ -819,6 +819,11 @@ def read_json(path: str | os.PathLike[str], what: str) -> Any:
         raise MeshIOError(f"cannot read the {what} {p}: not valid JSON ({exc})") from None
 
 
+#: [x, y, z] landmarks farther than this fraction of the surface's bounding-box diagonal
+#: from every vertex are refused, not snapped (they are in other units or another frame)
+SNAP_LIMIT = 0.05
+
+
 def landmark_vertices(values: Any, vertices: FloatArray, what: str, *,
                       pool: IndexArray | None = None, unique: bool = False,
                       min_count: int = 0) -> IndexArray:
@@ -826,7 +831,8 @@ def landmark_vertices(values: Any, vertices: FloatArray, what: str, *,
 
     `values` is a list of vertex indices (integers: no booleans, no floats such as
     1.7) or a list of ``[x, y, z]`` points (finite numbers), each point snapped to
-    the nearest vertex of `pool` (default: every vertex) with a KD-tree.
+    the nearest vertex of `pool` (default: every vertex) with a KD-tree; a point
+    farther than `SNAP_LIMIT` of the surface's size from every vertex is refused.
 
     Raises
     ------
@@ -854,8 +860,17 @@ def landmark_vertices(values: Any, vertices: FloatArray, what: str, *,
         from scipy.spatial import cKDTree
 
         cand = np.arange(n) if pool is None else np.asarray(pool, dtype=np.int64)
-        _, k = cKDTree(np.asarray(vertices)[cand]).query(P)
+        V = np.asarray(vertices)
+        dist, k = cKDTree(V[cand]).query(P)
         arr = cand[np.asarray(k, dtype=np.int64)]
+        size = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
+        far = np.flatnonzero(np.asarray(dist) > SNAP_LIMIT * size)
+        if far.size:
+            raise LandmarkError(
+                f"expected {what} on the surface, found {far.size} of {len(P)} points farther "
+                f"than {SNAP_LIMIT:.0%} of its size (bounding-box diagonal {size:.3g}) from "
+                f"every vertex, first: point {int(far[0])} at {float(dist[far[0]]):.3g}; are "
+                "they in the mesh's units and frame?", indices=far)
     else:
         bad = [v for v in values if not (isinstance(v, int) and not isinstance(v, bool))]
         if bad:
