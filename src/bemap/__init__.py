@@ -30,6 +30,7 @@ from bemap.errors import (
     OrientationError,
     SolverError,
     TopologyError,
+    TriangulatedWarning,
     UnreferencedVerticesError,
 )
 from bemap.io import read_mesh, read_uv, write_map, write_mesh
@@ -85,6 +86,7 @@ __all__ = [
     "SolverError",
     "TopologyError",
     "TriMesh",
+    "TriangulatedWarning",
     "UnreferencedVerticesError",
     "__version__",
     "angle_distortion",

@@ -30,6 +30,7 @@ __all__ = [
     "ResourceLimitError",
     "SolverError",
     "TopologyError",
+    "TriangulatedWarning",
     "UnreferencedVerticesError",
     "require_extra",
 ]
@@ -187,3 +188,7 @@ class FoldoverWarning(UserWarning):
 
 class NotWellConditionedWarning(UserWarning):
     """The mesh has ears or other features outside the paper's Definition 3.1."""
+
+
+class TriangulatedWarning(UserWarning):
+    """A mesh file's polygons were split into triangles on reading (`bemap.read_mesh`)."""

@@ -79,7 +79,7 @@ def test_errors(tmp_path, cap):
         read_mesh(tmp_path / "broken.ply")
     (tmp_path / "quad.obj").write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n")
     with pytest.raises(MeshIOError, match="triangles only"):
-        read_mesh(tmp_path / "quad.obj")
+        read_mesh(tmp_path / "quad.obj", polygons="refuse")
     (tmp_path / "nan.obj").write_text("v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n")
     with pytest.raises(InvalidMeshArrayError, match="NaN"):
         read_mesh(tmp_path / "nan.obj")

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
-from bemap.errors import BemapError, LandmarkError, MeshIOError
+from bemap.errors import BemapError, LandmarkError, MeshIOError, TriangulatedWarning
 from bemap.mesh.core import TriMesh
 
 __all__ = [
@@ -52,26 +52,35 @@ UV_SUFFIXES = (".npy", ".csv")
 MAP_MESH_SUFFIXES = (".obj", ".ply")
 
 
-def read_mesh(path: str | os.PathLike[str]) -> TriMesh:
+def read_mesh(path: str | os.PathLike[str], *, polygons: str = "triangulate") -> TriMesh:
     """Read a triangle mesh (OBJ, PLY, OFF, STL) into a validated `TriMesh`.
 
     Parameters
     ----------
     path : str or path-like
+    polygons : {"triangulate", "refuse"}, optional
+        What to do with faces of more than three corners (Blender's quads, n-gons)
+        in OBJ and PLY files: split each into a fan of triangles from its first
+        corner, in file order, with a `TriangulatedWarning` that counts them
+        (default), or refuse the file.
 
     Returns
     -------
     TriMesh
-        Vertices and faces in file order.
+        Vertices in file order; faces in file order, a polygon's triangles in its
+        place.
 
     Raises
     ------
     MeshIOError
-        Missing or unreadable file, unknown suffix, no triangles, or polygons
-        other than triangles.
+        Missing or unreadable file, unknown suffix, no triangles, faces of fewer
+        than three corners, or polygons with ``polygons="refuse"`` (OFF polygons
+        are always refused).
     InvalidMeshArrayError
         NaN coordinates, bad indices (from `TriMesh`).
     """
+    if polygons not in ("triangulate", "refuse"):
+        raise ValueError(f"polygons must be 'triangulate' or 'refuse', got {polygons!r}")
     p = Path(path)
     suffix = p.suffix.lower()
     if p.is_dir():
@@ -88,7 +97,7 @@ def read_mesh(path: str | os.PathLike[str]) -> TriMesh:
         raise MeshIOError(f"cannot read {p}: permission denied")
     try:
         if suffix == ".obj":
-            return _read_obj(p)
+            return _read_obj(p, polygons=polygons)
         check_header(p)
     except BemapError:
         raise
@@ -108,13 +117,24 @@ def read_mesh(path: str | os.PathLike[str]) -> TriMesh:
         raise MeshIOError(f"cannot read {p.name}: malformed {suffix[1:].upper()} file ({msg})"
                           ) from None
     blocks = [c for c in m.cells if len(c.data)]
+    polygonal = {"quad", "polygon"} | {f"polygon{k}" for k in range(5, 64)}
     other = sorted({c.type for c in blocks if c.type != "triangle"})
-    if other:
+    if other and (polygons == "refuse" or not set(other) <= polygonal):
         raise MeshIOError(f"cannot read {p.name}: expected triangles only, found {other} cells; "
                           "triangulate the mesh first")
     if not blocks:
         raise MeshIOError(f"cannot read {p.name}: the file holds no triangles")
-    faces = np.concatenate([c.data for c in blocks]).astype(np.int64)
+    parts = []
+    for c in blocks:
+        data = np.asarray(c.data, dtype=np.int64)
+        if data.ndim != 2 or data.shape[1] < 3:
+            raise MeshIOError(f"cannot read {p.name}: malformed {suffix[1:].upper()} file (faces "
+                              f"of fewer than three corners in its {c.type} cells)")
+        parts.append(data if c.type == "triangle" else _fan(data))
+    faces = np.concatenate(parts)
+    if other:
+        _warn_triangulated(p, sum(len(c.data) for c in blocks if c.type != "triangle"),
+                           len(faces), stacklevel=3)
     points = np.asarray(m.points, dtype=np.float64)
     if points.ndim != 2 or points.shape[1] not in (2, 3):
         raise MeshIOError(f"cannot read {p.name}: expected 3D points, got shape {points.shape}")
@@ -274,7 +294,24 @@ def _numbers(buf: bytes, dtype: Any, count: int, p: Path, what: str) -> np.ndarr
     return out
 
 
-def _read_obj(p: Path) -> TriMesh:
+def _fan(polys: np.ndarray) -> np.ndarray:
+    """(n * (k - 2), 3) triangles of n k-gons, each a fan from its first corner."""
+    k = polys.shape[1]
+    i = np.arange(1, k - 1)
+    tris = np.stack([np.broadcast_to(polys[:, :1], (len(polys), k - 2)), polys[:, i],
+                     polys[:, i + 1]], axis=-1)
+    return tris.reshape(-1, 3)
+
+
+def _warn_triangulated(p: Path, n_polygons: int, n_triangles: int, *, stacklevel: int) -> None:
+    warnings.warn(f"{p.name}: {n_polygons} faces of more than three corners were split into "
+                  f"triangles (a fan from each one's first corner; vertices and their order "
+                  f"kept): {n_triangles} triangles in all. Pass polygons='refuse' to "
+                  "bemap.read_mesh to refuse such files instead", TriangulatedWarning,
+                  stacklevel=stacklevel)
+
+
+def _read_obj(p: Path, *, polygons: str = "triangulate") -> TriMesh:
     """Positions and position indices of an OBJ (any ``v/vt/vn`` face syntax).
 
     meshio's reader refuses OBJ files whose ``vt`` count differs from the ``v``
@@ -292,14 +329,27 @@ def _read_obj(p: Path) -> TriMesh:
     if not flines:
         raise MeshIOError(f"cannot read {p.name}: the file holds no faces")
     sizes = np.fromiter((len(f.split()) for f in flines), dtype=np.int64, count=len(flines))
-    if (sizes != 3).any():
+    few = np.flatnonzero(sizes < 3)
+    if few.size:
+        raise MeshIOError(f"cannot read {p.name}: {few.size} faces have fewer than three "
+                          f"corners, first face {int(few[0])}: every face needs three")
+    if polygons == "refuse" and (sizes != 3).any():
         bad = np.flatnonzero(sizes != 3)
         raise MeshIOError(f"cannot read {p.name}: expected triangles only, found {bad.size} "
                           f"faces with {sorted(set(sizes[bad].tolist()))[:4]} corners, first "
                           f"face {int(bad[0])}; triangulate the mesh first")
     joined = _OBJ_SLASH.sub(b"", b" ".join(flines))
     del flines
-    F = _numbers(joined, np.int64, 3 * len(sizes), p, "face").reshape(-1, 3)
+    flat = _numbers(joined, np.int64, int(sizes.sum()), p, "face")
+    if (sizes == 3).all():
+        F = flat.reshape(-1, 3)
+    else:  # fans, in file order: face j's triangles from its first corner
+        start = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        ntri = sizes - 2
+        first = np.repeat(start, ntri)
+        step = np.arange(int(ntri.sum())) - np.repeat(np.cumsum(ntri) - ntri, ntri) + 1
+        F = np.column_stack([flat[first], flat[first + step], flat[first + step + 1]])
+        _warn_triangulated(p, int((sizes > 3).sum()), len(F), stacklevel=4)
     n = len(V)
     bad = np.flatnonzero(((F == 0) | (F > n) | (F < -n)).any(axis=1))
     if bad.size:

@@ -1,0 +1,90 @@
+"""Polygon faces (Blender's quads, n-gons) triangulated on reading, vertex order kept."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from bemap.errors import MeshIOError, TriangulatedWarning
+from bemap.io import read_mesh, read_uv
+from bemap.mesh import require_disk
+
+
+def quad_grid(n: int = 6) -> tuple[np.ndarray, np.ndarray]:
+    """An n x n grid of quads on a bump: Blender's default export of a subdivided plane."""
+    x, y = np.meshgrid(np.linspace(-1, 1, n + 1), np.linspace(-1, 1, n + 1))
+    V = np.column_stack([x.ravel(), y.ravel(), 0.3 * np.exp(-(x ** 2 + y ** 2)).ravel()])
+    idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    Q = np.column_stack([idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, 1:].ravel(),
+                         idx[1:, :-1].ravel()])
+    return V, Q
+
+
+def write_obj(path, V, faces, *, vt: bool = False) -> None:
+    lines = [f"v {a:.17g} {b:.17g} {c:.17g}" for a, b, c in V]
+    if vt:
+        lines += [f"vt {(a + 1) / 2:.17g} {(b + 1) / 2:.17g}" for a, b, _ in V]
+    for f in faces:
+        lines.append("f " + " ".join(f"{i + 1}/{i + 1}" if vt else str(i + 1) for i in f))
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_a_quad_obj_is_triangulated_in_order(tmp_path):
+    V, Q = quad_grid(6)
+    write_obj(tmp_path / "q.obj", V, Q)
+    with pytest.warns(TriangulatedWarning, match="36 faces of more than three corners"):
+        m = read_mesh(tmp_path / "q.obj")
+    assert np.array_equal(m.vertices, V)                       # vertices and order kept
+    assert m.n_faces == 72
+    assert np.array_equal(m.faces[0::2], Q[:, [0, 1, 2]])      # quad j -> triangles 2j, 2j+1
+    assert np.array_equal(m.faces[1::2], Q[:, [0, 2, 3]])
+    assert require_disk(m).size == 24
+
+
+def test_mixed_triangles_and_an_ngon(tmp_path):
+    V = np.array([[np.cos(t), np.sin(t), 0.0] for t in np.linspace(0, 2 * np.pi, 7)[:-1]]
+                 + [[0.0, 0.0, 0.2]])
+    write_obj(tmp_path / "n.obj", V, [[6, 0, 1], [6, 1, 2], [6, 2, 3, 4, 5, 0]])
+    with pytest.warns(TriangulatedWarning, match="1 faces"):
+        m = read_mesh(tmp_path / "n.obj")
+    assert m.n_faces == 2 + 4
+    assert m.faces[2:].tolist() == [[6, 2, 3], [6, 3, 4], [6, 4, 5], [6, 5, 0]]
+
+
+def test_polygons_refuse_keeps_the_strict_behaviour(tmp_path):
+    V, Q = quad_grid(3)
+    write_obj(tmp_path / "q.obj", V, Q)
+    with pytest.raises(MeshIOError, match="triangles only"):
+        read_mesh(tmp_path / "q.obj", polygons="refuse")
+    with pytest.raises(ValueError, match="polygons must be"):
+        read_mesh(tmp_path / "q.obj", polygons="fan")
+
+
+def test_faces_of_two_corners_are_refused(tmp_path):
+    (tmp_path / "e.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2\n")
+    with pytest.raises(MeshIOError, match="fewer than three corners"):
+        read_mesh(tmp_path / "e.obj")
+
+
+def test_a_quad_ply_is_triangulated(tmp_path):
+    import meshio
+
+    V, Q = quad_grid(4)
+    meshio.write(str(tmp_path / "q.ply"), meshio.Mesh(V, [("quad", Q)]), binary=True)
+    with pytest.warns(TriangulatedWarning):
+        m = read_mesh(tmp_path / "q.ply")
+    assert m.n_faces == 32 and require_disk(m).size == 16
+
+
+def test_a_blender_quad_obj_maps_with_one_command(tmp_path):
+    V, Q = quad_grid(8)
+    write_obj(tmp_path / "q.obj", V, Q, vt=True)
+    out = subprocess.run([sys.executable, "-m", "bemap", "param", str(tmp_path / "q.obj"),
+                          "-o", str(tmp_path / "m.obj")], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "split into triangles" in out.stderr
+    uv = read_uv(tmp_path / "m.obj")
+    assert uv.shape == (len(V), 2) and np.allclose(np.abs(uv[[0, 8, 80]]).max(), 1.0, atol=0.3)
