@@ -16,7 +16,12 @@ from bemap.errors import MeshIOError, MethodOptionError
 from bemap.io import strict_json
 from bemap.mesh.core import TriMesh
 from bemap.mesh.fill import FilledMesh, fill_holes
-from bemap.mesh.repair import remove_ears, remove_unreferenced
+from bemap.mesh.repair import (
+    default_puncture_vertex,
+    puncture,
+    remove_ears,
+    remove_unreferenced,
+)
 from bemap.parameterization import (
     METHODS,
     DiskMap,
@@ -189,6 +194,12 @@ def _option_families() -> dict[str, argparse.ArgumentParser]:
                    help="drop vertices that belong to no face (else they are an error)")
     p.add_argument("--remove-ears", action="store_true",
                    help="drop leaf faces whose tip vertex has no interior neighbour")
+    p.add_argument("--puncture", nargs="?", type=int, const=-1, default=None, metavar="V",
+                   help="open a closed genus-0 surface into a disk first: cut out vertex V "
+                        "(default: the lowest along y) and its faces; outputs have the other "
+                        "vertices, in order")
+    p.add_argument("--puncture-rings", type=int, default=1, metavar="K",
+                   help="with --puncture: remove K rings of faces around the vertex (default 1)")
     return out
 
 
@@ -207,6 +218,23 @@ def apply_repairs(mesh: TriMesh, args: argparse.Namespace, log: Progress
         info["removed_ear_faces"] = mesh.n_faces - r.mesh.n_faces
         log(f"removed {info['removed_ear_faces']} ear faces")
         mesh = r.mesh
+    if getattr(args, "puncture", None) is not None:
+        v = None if args.puncture == -1 else args.puncture
+        try:
+            r = puncture(mesh, vertex=v, rings=args.puncture_rings)
+        except ValueError as exc:
+            raise UsageError(f"--puncture: {exc}") from None
+        info["punctured"] = {"vertex": default_puncture_vertex(mesh) if v is None else v,
+                             "rings": args.puncture_rings,
+                             "removed_vertices": mesh.n_vertices - r.mesh.n_vertices,
+                             "removed_faces": mesh.n_faces - r.mesh.n_faces,
+                             "kept_vertices": r.kept_vertices.tolist()
+                             if r.kept_vertices.size <= 64 else None}
+        log(f"punctured at vertex {info['punctured']['vertex']}: removed "
+            f"{plural(info['punctured']['removed_faces'], 'face')}")
+        mesh = r.mesh
+    elif getattr(args, "puncture_rings", 1) != 1:
+        raise UsageError("--puncture-rings needs --puncture")
     if args.fill_holes:
         filled = fill_holes(mesh, outer_vertex=getattr(args, "outer_vertex", None))
         info["filled_loops"] = [len(lp) for lp in filled.filled_loops]

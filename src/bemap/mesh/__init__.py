@@ -11,7 +11,13 @@ from bemap.mesh.checks import (
 )
 from bemap.mesh.core import TriMesh
 from bemap.mesh.fill import FilledMesh, fill_holes, loop_lengths
-from bemap.mesh.repair import Repaired, remove_ears, remove_unreferenced
+from bemap.mesh.repair import (
+    Repaired,
+    default_puncture_vertex,
+    puncture,
+    remove_ears,
+    remove_unreferenced,
+)
 from bemap.mesh.topology import (
     boundary_loops,
     connected_components,
@@ -26,10 +32,12 @@ __all__ = [
     "WellConditioning",
     "boundary_loops",
     "connected_components",
+    "default_puncture_vertex",
     "fill_holes",
     "find_degenerate_faces",
     "is_disk",
     "loop_lengths",
+    "puncture",
     "remove_ears",
     "remove_unreferenced",
     "require_disk",

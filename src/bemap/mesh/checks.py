@@ -182,8 +182,9 @@ def _require_disk_but_duplicates(mesh: TriMesh, area_tol: float) -> IndexArray:
     loops = boundary_loops(mesh)
     if not loops:
         raise NotADiskError(
-            "expected an open surface, found a closed one (no boundary loop); cut it open "
-            "before disk parameterization")
+            "expected an open surface, found a closed one (no boundary loop); open it first: "
+            "--puncture [VERTEX] on the command line, bemap.puncture(mesh) in Python (a "
+            "genus-0 surface)")
     if len(loops) > 1:
         loop_sizes = [len(loop) for loop in loops]
         raise MultipleBoundariesError(

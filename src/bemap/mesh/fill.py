@@ -162,7 +162,7 @@ def fill_holes(mesh: TriMesh, *, outer_vertex: int | None = None) -> FilledMesh:
     loops = boundary_loops(mesh)
     if not loops:
         raise NotADiskError("expected at least one boundary loop, found a closed surface; "
-                            "cut it open first")
+                            "open it first (--puncture, bemap.puncture)")
     if outer_vertex is None:
         keep = int(np.argmax(loop_lengths(mesh.vertices, loops)))
     else:

@@ -1,0 +1,101 @@
+"""Opening a closed genus-0 surface into a disk: bemap.puncture and --puncture."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from bemap import puncture
+from bemap.cli import main
+from bemap.errors import NotADiskError
+from bemap.io import read_uv, write_mesh
+from bemap.mesh import TriMesh, require_disk
+from bemap.mesh.repair import default_puncture_vertex
+from bemap.shapes import bumpy_cap
+from tests.conftest import shared_mesh
+
+
+def icosphere(subdivisions: int = 2) -> TriMesh:
+    """A closed genus-0 surface: the icosahedron subdivided, on the unit sphere."""
+    t = (1 + 5 ** 0.5) / 2
+    V = np.array([[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t],
+                  [0, -1, -t], [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]],
+                 dtype=float)
+    F = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9],
+                  [5, 11, 4], [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2],
+                  [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10],
+                  [8, 6, 7], [9, 8, 1]])
+    for _ in range(subdivisions):
+        e = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+        uniq, inv = np.unique(e, axis=0, return_inverse=True)
+        mid = len(V) + inv.reshape(3, -1).T
+        V = np.vstack([V, 0.5 * (V[uniq[:, 0]] + V[uniq[:, 1]])])
+        a, b, c = F.T
+        ab, bc, ca = mid.T
+        F = np.vstack([np.column_stack(x) for x in ((a, ab, ca), (ab, b, bc), (ca, bc, c),
+                                                    (ab, bc, ca))])
+    return TriMesh(V / np.linalg.norm(V, axis=1, keepdims=True), F)
+
+
+def test_a_puncture_leaves_a_disk_with_the_other_vertices_in_order():
+    sphere = icosphere(2)
+    r = puncture(sphere, vertex=7)
+    assert r.mesh.n_vertices == sphere.n_vertices - 1
+    assert r.kept_vertices.tolist() == [i for i in range(sphere.n_vertices) if i != 7]
+    assert np.array_equal(r.mesh.vertices, np.delete(sphere.vertices, 7, axis=0))
+    assert require_disk(r.mesh).size == 5  # an icosahedron vertex: valence 5
+    wider = puncture(sphere, vertex=7, rings=3)
+    assert wider.mesh.n_faces < r.mesh.n_faces and require_disk(wider.mesh).size > 5
+
+
+def test_the_default_puncture_is_the_lowest_vertex_along_y():
+    sphere = icosphere(1)
+    v = default_puncture_vertex(sphere)
+    assert sphere.vertices[v, 1] == sphere.vertices[:, 1].min()
+    assert v not in puncture(sphere).kept_vertices
+
+
+def test_what_a_puncture_refuses():
+    with pytest.raises(NotADiskError, match="boundary already"):
+        puncture(bumpy_cap(rings=4))
+    two = icosphere(0)
+    both = TriMesh(np.vstack([two.vertices, two.vertices + 5]),
+                   np.vstack([two.faces, two.faces + two.n_vertices]))
+    with pytest.raises(NotADiskError, match="2 component"):
+        puncture(both)
+    with pytest.raises(ValueError, match="vertex must be"):
+        puncture(icosphere(0), vertex=99)
+    with pytest.raises(ValueError, match="rings must be"):
+        puncture(icosphere(0), rings=0)
+
+
+def test_a_closed_mesh_maps_from_the_cli_with_one_command(tmp_path, capsys):
+    write_mesh(tmp_path / "sphere.ply", icosphere(3), double=True)
+    code = main(["param", str(tmp_path / "sphere.ply"), "-o", str(tmp_path / "m.obj"),
+                 "--puncture", "--puncture-rings", "3", "--json"])
+    report = json.loads(capsys.readouterr().out)
+    assert code == 0 and report["folds"] == 0
+    assert report["punctured"]["removed_vertices"] > 1
+    uv = read_uv(tmp_path / "m.obj")
+    assert np.allclose(np.linalg.norm(uv, axis=1).max(), 1.0)
+
+
+def test_without_puncture_the_closed_mesh_error_names_the_tool(tmp_path, capsys):
+    write_mesh(tmp_path / "sphere.ply", icosphere(1))
+    assert main(["param", str(tmp_path / "sphere.ply"), "-o", str(tmp_path / "m.obj")]) == 1
+    assert "--puncture" in capsys.readouterr().err
+    assert main(["param", str(tmp_path / "sphere.ply"), "-o", str(tmp_path / "m.obj"),
+                 "--puncture-rings", "2"]) == 2
+
+
+@pytest.mark.slow
+def test_the_shared_closed_heads_open_into_fold_free_disk_maps():
+    from bemap import balanced_disk_map, distortion_summary, read_mesh
+
+    for name in ("david_head", "bimba_50k"):
+        mesh = read_mesh(shared_mesh(f"closed/{name}.ply"))
+        opened = puncture(mesh, rings=4).mesh
+        s = distortion_summary(opened, balanced_disk_map(opened).uv)
+        assert s["folds"] == 0, name
