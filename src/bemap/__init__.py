@@ -13,7 +13,7 @@ Examples
 True
 """
 
-from bemap import shapes
+from bemap import examples, shapes
 from bemap.errors import (
     BemapError,
     ConvergenceError,
@@ -98,6 +98,7 @@ __all__ = [
     "cotangent_laplacian",
     "distortion_summary",
     "equiareal_disk_map",
+    "examples",
     "fill_holes",
     "folded_faces",
     "is_disk",

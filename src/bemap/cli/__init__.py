@@ -1,5 +1,5 @@
 """The ``bemap`` command line: param, metrics, remesh, register, morph, broadcast, fuse,
-batch, demo.
+batch, demo, example.
 
 Exit codes: 0 success, 1 a mesh, solver or file error (one line, no traceback
 unless ``--debug``), 2 a usage error.
@@ -13,7 +13,18 @@ import sys
 import warnings
 from typing import NoReturn
 
-from bemap.cli import _batch, _broadcast, _demo, _fuse, _metrics, _morph, _param, _register, _remesh
+from bemap.cli import (
+    _batch,
+    _broadcast,
+    _demo,
+    _example,
+    _fuse,
+    _metrics,
+    _morph,
+    _param,
+    _register,
+    _remesh,
+)
 from bemap.cli._common import OPTION_FAMILIES, UsageError
 from bemap.errors import BemapError
 
@@ -21,7 +32,7 @@ __all__ = ["build_parser", "describe_failure", "main"]
 
 SUBCOMMANDS = {"param": _param, "metrics": _metrics, "remesh": _remesh,
                "register": _register, "morph": _morph, "broadcast": _broadcast, "fuse": _fuse,
-               "batch": _batch, "demo": _demo}
+               "batch": _batch, "demo": _demo, "example": _example}
 
 
 class _Parser(argparse.ArgumentParser):
