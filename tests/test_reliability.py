@@ -19,9 +19,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from bemap.applications.landmarks import landmark_vertices
 from bemap.cli import main
 from bemap.errors import BemapError, LandmarkError, MeshIOError
-from bemap.io import landmark_vertices, read_json, remove_stale_temporaries, write_mesh
+from bemap.io import read_json, remove_stale_temporaries, write_mesh
 from bemap.shapes import bumpy_cap
 
 
@@ -278,8 +279,8 @@ SUPPRESS = [HealthCheck.too_slow, HealthCheck.function_scoped_fixture]
 @settings(max_examples=150, deadline=None, suppress_health_check=SUPPRESS)
 @given(json_values | valid_like)
 def test_fuzz_every_landmark_reader_gives_a_named_error_or_landmarks(tmp_path, value):
+    from bemap.applications.landmarks import read_landmark_list
     from bemap.applications.register import read_landmarks
-    from bemap.io import read_landmark_list
 
     m = bumpy_cap(rings=4)
     p = tmp_path / "fuzz.json"

@@ -21,9 +21,10 @@ from bemap.applications.fuse import (
     pair_landmarks,
     similarity_transform,
 )
+from bemap.applications.landmarks import read_landmark_list
 from bemap.cli import main
 from bemap.errors import LandmarkError, MeshIOError, TopologyError
-from bemap.io import read_landmark_list, read_mesh, write_mesh
+from bemap.io import read_mesh, write_mesh
 from bemap.mesh import TriMesh, require_disk
 from bemap.operators import geodesic_distance
 from bemap.shapes import bumpy_cap, planar_disk

@@ -146,7 +146,7 @@ def test_mouth_opening_cuts_only_the_torn_faces_near_the_lips():
 def test_a_closed_mouth_is_not_stretched_over_an_open_one(target):
     """The issue's check: in every frame of chy_1 -> an open mouth, no more faces with an edge
     over 6x the frame's median edge than the two scans have themselves, plus 10."""
-    from bemap.io import read_landmark_list
+    from bemap.applications.landmarks import read_landmark_list
 
     lm_file = shared_mesh("faces_scans/face_scan_landmarks.json")
     ref = read_mesh(shared_mesh("faces_scans/chy_1.ply"))

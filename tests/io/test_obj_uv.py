@@ -150,8 +150,8 @@ def test_a_texture_header_over_disk_values_is_refused(tmp_path, mapped):
 
 def test_landmark_points_far_from_the_surface_are_refused():
     """The defect: points 1e6 away from a surface of diagonal ~2 were snapped silently."""
+    from bemap.applications.landmarks import landmark_vertices
     from bemap.errors import LandmarkError
-    from bemap.io import landmark_vertices
 
     mesh = bumpy_cap(rings=6)
     near = mesh.vertices[[3, 7]] + 1e-3

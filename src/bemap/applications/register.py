@@ -24,9 +24,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from bemap._typing import FloatArray, IndexArray
+from bemap.applications.landmarks import landmark_vertices, read_landmark_sets
 from bemap.applications.remesh import locate_points
 from bemap.errors import LandmarkError, SolverError
-from bemap.io import landmark_vertices, read_landmark_sets
 from bemap.mesh.checks import require_disk
 from bemap.mesh.core import TriMesh
 from bemap.mesh.topology import uniform_laplacian

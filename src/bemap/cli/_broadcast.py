@@ -127,7 +127,8 @@ def run(args: argparse.Namespace) -> int:
     elif args.head is not None:
         if not args.head_landmarks:
             raise UsageError("--head HEAD needs --head-landmarks")
-        from bemap.io import read_landmark_list, read_mesh
+        from bemap.applications.landmarks import read_landmark_list
+        from bemap.io import read_mesh
 
         head = read_mesh(args.head)
         head_lm = read_landmark_list(args.head_landmarks, head, name=Path(args.head).stem)

@@ -48,7 +48,7 @@ def add_args(p: argparse.ArgumentParser) -> None:
 
 
 def _region(path: str, head: TriMesh, stem: str) -> np.ndarray:
-    from bemap.io import read_landmark_list
+    from bemap.applications.landmarks import read_landmark_list
 
     if path.lower().endswith(".json"):
         return read_landmark_list(path, head, name=stem)
@@ -64,7 +64,7 @@ def _region(path: str, head: TriMesh, stem: str) -> np.ndarray:
 
 def run(args: argparse.Namespace) -> int:
     from bemap.applications.fuse import fuse, pair_landmarks
-    from bemap.io import read_landmark_list
+    from bemap.applications.landmarks import read_landmark_list
 
     require_extra("potpourri3d", "fuse", "bemap fuse (geodesic distances)")
     log = Progress(args)

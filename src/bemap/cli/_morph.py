@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
            for m, s in zip(meshes[1:], stems[1:], strict=True)]
     mouth = None
     if args.mouth:
-        from bemap.io import read_landmark_list
+        from bemap.applications.landmarks import read_landmark_list
 
         ordered = read_landmark_list(args.landmarks, meshes[0], name=stems[0])
         need = MOUTH_LAYOUTS[args.mouth]

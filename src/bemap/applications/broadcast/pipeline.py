@@ -217,7 +217,8 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
 
 def _manifest_landmark_points(fm) -> FloatArray:
     """The neutral face's landmark positions from a manifest (its ordered list)."""
-    from bemap.io import read_landmark_list, read_mesh
+    from bemap.applications.landmarks import read_landmark_list
+    from bemap.io import read_mesh
 
     mesh_path, lm_path = fm.neutral
     mesh = read_mesh(mesh_path)

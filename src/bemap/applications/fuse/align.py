@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
+from bemap.applications.landmarks import landmark_vertices
 from bemap.errors import LandmarkError
-from bemap.io import landmark_vertices
 
 __all__ = ["Similarity", "pair_landmarks", "similarity_transform"]
 

@@ -1,0 +1,218 @@
+"""Landmark files: the one schema register, morph, fuse and broadcast read (docs/formats.md).
+
+Sets keyed by the mesh file's stem, each set an object of named lists; a list holds vertex
+indices or [x, y, z] points, which are snapped to the nearest vertex (and refused when far from
+the surface).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bemap._typing import FloatArray, IndexArray
+from bemap.errors import LandmarkError
+from bemap.io import read_json
+from bemap.mesh.core import TriMesh
+
+__all__ = ["MAX_LANDMARKS", "SNAP_LIMIT", "landmark_vertices", "read_landmark_list",
+           "read_landmark_sets"]
+
+#: the most landmarks one list may hold
+MAX_LANDMARKS = 100_000
+
+#: [x, y, z] landmarks farther than this fraction of the surface's bounding-box diagonal
+#: from every vertex are refused, not snapped (they are in other units or another frame)
+SNAP_LIMIT = 0.05
+
+
+def landmark_vertices(values: Any, vertices: FloatArray, what: str, *,
+                      pool: IndexArray | None = None, unique: bool = False,
+                      min_count: int = 0) -> IndexArray:
+    """Landmark vertex indices from a parsed JSON value, validated.
+
+    `values` is a list of vertex indices (integers: no booleans, no floats such as
+    1.7) or a list of ``[x, y, z]`` points (finite numbers), each point snapped to
+    the nearest vertex of `pool` (default: every vertex) with a KD-tree; a point
+    farther than `SNAP_LIMIT` of the surface's size from every vertex is refused.
+
+    Raises
+    ------
+    LandmarkError
+        Anything else: the message names what was expected and what was found.
+    """
+    n = int(np.asarray(vertices).shape[0])
+    if not isinstance(values, list):
+        raise LandmarkError(f"expected {what} as a JSON list, got {_json_kind(values)}")
+    if len(values) > MAX_LANDMARKS:
+        raise LandmarkError(f"expected at most {MAX_LANDMARKS} {what}, got {len(values)}")
+    if len(values) < min_count:
+        raise LandmarkError(f"expected at least {min_count} {what}, got {len(values)}")
+    if not values:
+        return np.zeros(0, dtype=np.int64)
+    if all(isinstance(v, list) for v in values):
+        ok = all(len(v) == 3 and all(_is_number(x) for x in v) for v in values)
+        if not ok:
+            raise LandmarkError(f"expected {what} as [x, y, z] points of three numbers each; "
+                                "found a row that is not")
+        P = np.array(values, dtype=np.float64)
+        if not np.isfinite(P).all() or np.abs(P).max() > 1e150:
+            raise LandmarkError(f"expected {what} as finite [x, y, z] points, found NaN, "
+                                "infinite or absurdly large coordinates")
+        from scipy.spatial import cKDTree
+
+        cand = np.arange(n) if pool is None else np.asarray(pool, dtype=np.int64)
+        V = np.asarray(vertices)
+        dist, k = cKDTree(V[cand]).query(P)
+        arr = cand[np.asarray(k, dtype=np.int64)]
+        size = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
+        far = np.flatnonzero(np.asarray(dist) > SNAP_LIMIT * size)
+        if far.size:
+            raise LandmarkError(
+                f"expected {what} on the surface, found {far.size} of {len(P)} points farther "
+                f"than {SNAP_LIMIT:.0%} of its size (bounding-box diagonal {size:.3g}) from "
+                f"every vertex, first: point {int(far[0])} at {float(dist[far[0]]):.3g}; are "
+                "they in the mesh's units and frame?", indices=far)
+    else:
+        bad = [v for v in values if not (isinstance(v, int) and not isinstance(v, bool))]
+        if bad:
+            raise LandmarkError(f"expected {what} as vertex indices (integers) or [x, y, z] "
+                                f"points, found {_json_kind(bad[0])} {bad[0]!r:.40}")
+        big = [v for v in values if not 0 <= v < n]
+        if big:
+            arr_bad = np.array([v for v in big if abs(v) < 2**62], dtype=np.int64)
+            raise LandmarkError(f"expected {what} in [0, {n}), found {len(big)} out of range, "
+                                f"first: {big[:5]}", indices=arr_bad)
+        arr = np.array(values, dtype=np.int64)
+    if unique and np.unique(arr).size != arr.size:
+        raise LandmarkError(f"{what} repeat a vertex; give each landmark its own vertex")
+    return arr
+
+
+def _pair_columns(entry: Any, kind: str) -> tuple[list[Any], list[Any]]:
+    """The source and target columns of one kind of the pairs layout."""
+    if isinstance(entry, dict):
+        return entry.get("source", []), entry.get("target", [])
+    if isinstance(entry, list) and all(isinstance(x, list) and len(x) == 2 for x in entry):
+        return [x[0] for x in entry], [x[1] for x in entry]
+    raise LandmarkError(f"expected the {kind} landmarks as [[source, target], ...] pairs "
+                        "or {\"source\": [...], \"target\": [...]}")
+
+
+def read_landmark_sets(path: str | os.PathLike[str], names: tuple[str | None, ...]
+                       ) -> list[dict[str, list[Any]]]:
+    """The named landmark lists of each mesh in `names`, from one landmark file.
+
+    The landmark file format (``docs/formats.md``): a JSON object of landmark
+    *sets* keyed by the mesh file's stem, each set an object of named lists of
+    vertex indices or ``[x, y, z]`` points; keys starting with ``_`` are comments::
+
+        {"chy_1": {"landmarks51": [...], "boundary16": [...]}, "chy_6": {...}}
+
+    Lists of the same name in two sets correspond entry by entry; lists whose name
+    starts with ``boundary`` hold boundary vertices. Two shorter spellings: a file
+    holding one set (``{"landmarks": [...]}``) or one bare list (a set with the list
+    ``"landmarks"``) gives that set to every mesh; and for two meshes (a source and a
+    target) the pairs layout ``{"interior": [[s, t], ...], "boundary": [[s, t], ...]}``
+    (or ``{"source": [...], "target": [...]}`` per kind) is read as the two sets
+    ``{"interior": [s, ...], "boundary": [s, ...]}`` and ``{... t ...}``. ``FILE#NAME``
+    keeps only the list NAME of each set.
+
+    Parameters
+    ----------
+    path : str or path
+        The JSON file, optionally with ``#NAME``.
+    names : tuple of str or None
+        The meshes' names (their file stems), in the order the sets are returned.
+
+    Returns
+    -------
+    list of dict
+        One set per name: list name -> the list as parsed (validate its entries with
+        `landmark_vertices`).
+
+    Raises
+    ------
+    MeshIOError
+        Unreadable or not JSON.
+    LandmarkError
+        A file without a set for one of `names`, a malformed pairs layout, or a
+        missing ``#NAME``.
+    """
+    spath, _, key = str(path).partition("#")
+    fname = Path(spath).name
+    data = read_json(spath, "landmark file")
+    if isinstance(data, list):
+        sets: list[dict[str, list[Any]]] = [{"landmarks": data} for _ in names]
+    elif not isinstance(data, dict):
+        raise LandmarkError(f"expected a JSON object or list in the landmark file {fname}, "
+                            f"got {_json_kind(data)}")
+    elif ("interior" in data or "boundary" in data) and len(names) == 2:
+        cols = {kind: _pair_columns(data[kind], kind) for kind in ("interior", "boundary")
+                if kind in data}
+        sets = [{kind: c[side] for kind, c in cols.items()} for side in (0, 1)]
+    else:
+        body = {k: v for k, v in data.items() if not k.startswith("_")}
+        if all(isinstance(v, list) for v in body.values()) and body:
+            sets = [body for _ in names]
+        else:
+            missing = [n for n in names if not isinstance(body.get(str(n)), dict)]
+            if None in missing:
+                raise LandmarkError(f"found no list of landmark vertices in {fname}; expected a "
+                                    "list of vertex indices, {\"name\": [...]}, or sets keyed "
+                                    "by the meshes' file stems")
+            if missing:
+                found = sorted(k for k, v in body.items() if isinstance(v, dict))
+                raise LandmarkError(f"expected landmark sets for {', '.join(map(repr, missing))} "
+                                    f"(the meshes' file stems) in {fname}, found sets for "
+                                    f"{found[:10]}")
+            sets = [{k: v for k, v in body[str(n)].items() if not k.startswith("_")}
+                    for n in names]
+    if key:
+        for name, s in zip(names, sets, strict=True):
+            if key not in s:
+                raise LandmarkError(f"the landmark file {fname} has no list {key!r}"
+                                    + (f" for {name!r}" if name else "") + f"; lists: "
+                                    f"{sorted(s)[:10]}")
+        sets = [{key: s[key]} for s in sets]
+    return sets
+
+
+def read_landmark_list(path: str | os.PathLike[str], mesh: TriMesh, *,
+                       name: str | None = None) -> IndexArray:
+    """One ordered list of landmark vertices of `mesh`, from a landmark file.
+
+    The mesh's set is found as `read_landmark_sets` finds it (`name`: the mesh
+    file's stem); from it the list ``FILE#NAME`` names, else the first list whose
+    name starts with ``landmarks``, else the first list.
+
+    Raises
+    ------
+    MeshIOError
+        Unreadable or not JSON.
+    LandmarkError
+        No landmark list for this mesh, or entries out of range or repeated.
+    """
+    spath = str(path).partition("#")[0]
+    (lists,) = read_landmark_sets(path, (name,))
+    order = [k for k in lists if k.startswith("landmarks")] + list(lists)
+    chosen = next((k for k in order if isinstance(lists[k], list) and lists[k]), None)
+    if chosen is None:
+        raise LandmarkError(f"found no list of landmark vertices in {spath}"
+                            + (f" for {name!r}" if name else "") + "; expected a list of "
+                            "vertex indices, {\"name\": [...]}, or sets keyed by file stem")
+    return landmark_vertices(lists[chosen], mesh.vertices,
+                             f"landmarks {chosen!r} from {Path(spath).name}", unique=True,
+                             min_count=1)
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _json_kind(v: Any) -> str:
+    return {dict: "an object", list: "a list", str: "a string", bool: "a boolean",
+            type(None): "null", int: "an integer", float: "a number"}.get(type(v), type(v).__name__)
