@@ -477,7 +477,8 @@ def test_a_method_refuses_options_it_does_not_take(mesh_file, tmp_path, capsys):
     for cmd, out in (("param", "o.obj"), ("remesh", "o.ply")):
         rc, _, err = _run([cmd, mesh_file, "-o", tmp_path / out, "-m", "conformal", "--beta",
                            "0.3"], capsys)
-        assert rc == 2 and "takes no option beta" in err
+        # the CLI names its own options, not the Python keywords (issue 21)
+        assert rc == 2 and "-m conformal takes no --beta" in err and "max_iter" not in err
         assert not (tmp_path / out).exists()
 
 

@@ -114,8 +114,10 @@ def check_beta_option(args: argparse.Namespace) -> None:
         return
     try:
         check_method_options(args.method, {"beta": args.beta})
-    except MethodOptionError as exc:
-        raise UsageError(f"{exc} (drop --beta, or use -m balanced)") from None
+    except MethodOptionError:
+        fixed = {"conformal": " (its beta is 0)", "equiareal": " (its beta is 1)"}
+        raise UsageError(f"-m {args.method} takes no --beta{fixed.get(args.method, '')}: drop "
+                         "--beta, or use -m balanced") from None
 
 
 def method_call_options(args: argparse.Namespace, log: Progress | None = None
