@@ -88,3 +88,21 @@ def test_a_blender_quad_obj_maps_with_one_command(tmp_path):
     assert "split into triangles" in out.stderr
     uv = read_uv(tmp_path / "m.obj")
     assert uv.shape == (len(V), 2) and np.allclose(np.abs(uv[[0, 8, 80]]).max(), 1.0, atol=0.3)
+
+
+def test_a_ply_header_longer_than_64_kib_reads(tmp_path):
+    """The defect: a valid PLY whose comments made its header longer than 64 KiB was refused
+    as malformed (an undocumented limit); the limit is now 16 MiB, named in the message."""
+    from bemap.io import write_mesh
+    from bemap.shapes import bumpy_cap
+
+    write_mesh(tmp_path / "a.ply", bumpy_cap(4))
+    head, rest = (tmp_path / "a.ply").read_bytes().split(b"end_header\n", 1)
+    lines = head.split(b"\n")
+    long = b"\n".join([*lines[:2], *[b"comment " + b"x" * 100] * 2000, *lines[2:]])
+    (tmp_path / "b.ply").write_bytes(long + b"end_header\n" + rest)
+    assert len(long) > 65536
+    assert read_mesh(tmp_path / "b.ply").n_faces == read_mesh(tmp_path / "a.ply").n_faces
+    (tmp_path / "c.ply").write_bytes(b"ply\nformat ascii 1.0\n" + b"comment x\n" * 100)
+    with pytest.raises(MeshIOError, match="first 16 MiB"):
+        read_mesh(tmp_path / "c.ply")

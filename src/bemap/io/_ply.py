@@ -14,6 +14,9 @@ from bemap.io._uvspace import _uv_comment
 
 __all__ = ["PLY_UV_NAMES", "check_header"]
 
+#: the longest PLY header read (comments and obj_info lines included); longer is refused
+PLY_HEADER_MAX = 16 * 2**20
+
 _PLY_SIZES = {"char": 1, "uchar": 1, "int8": 1, "uint8": 1, "short": 2, "ushort": 2, "int16": 2,
               "uint16": 2, "int": 4, "uint": 4, "int32": 4, "uint32": 4, "float": 4,
               "float32": 4, "double": 8, "float64": 8}
@@ -24,7 +27,7 @@ def _ply_elements(p: Path, data: bytes) -> tuple[str, list[tuple[str, int, int]]
     end = data.find(b"end_header")
     if not data.startswith(b"ply") or end < 0:
         raise MeshIOError(f"cannot read {p.name}: malformed PLY file (no 'ply' ... 'end_header' "
-                          "header in its first 64 KiB)")
+                          f"header in its first {PLY_HEADER_MAX // 2**20} MiB)")
     nl = data.find(b"\n", end)
     header_size = (nl + 1) if nl >= 0 else len(data)
     fmt = ""
@@ -88,6 +91,12 @@ def check_header(path: str | os.PathLike[str]) -> tuple[int, int] | None:
         size = p.stat().st_size
         with open(p, "rb") as fh:
             head = fh.read(65536)
+            if suffix == ".ply":  # a long header (comments, obj_info): read on to its end
+                while b"end_header" not in head and len(head) < PLY_HEADER_MAX:
+                    more = fh.read(1 << 20)
+                    if not more:
+                        break
+                    head += more
     except OSError as exc:
         raise MeshIOError(f"cannot read {p}: {exc.strerror}") from None
     if suffix == ".ply":
