@@ -107,3 +107,22 @@ def test_a_cache_that_cannot_be_written_is_a_warning(face_dir, monkeypatch, kind
     finally:
         if cache.is_dir():
             cache.chmod(stat.S_IRWXU)
+
+
+def test_a_truncated_cache_is_rebuilt_without_leaking_its_file(tmp_path):
+    """The defect: np.load left the file of a truncated cache open (ResourceWarning)."""
+    import gc
+    import warnings
+
+    from bemap.applications.broadcast.manifest import _CacheInvalidError, _load_cache
+
+    with open(tmp_path / "ok.npz", "wb") as fh:
+        np.savez(fh, a=np.arange(10))
+    data = (tmp_path / "ok.npz").read_bytes()
+    (tmp_path / "cut.npz").write_bytes(data[: len(data) // 2])
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        with pytest.raises(_CacheInvalidError, match="unreadable"):
+            _load_cache(tmp_path / "cut.npz")
+        gc.collect()
+    assert not [w for w in seen if issubclass(w.category, ResourceWarning)]

@@ -206,7 +206,8 @@ def _load_cache(path: Path) -> tuple[IndexArray, dict[str, FloatArray]]:
     instead of crashing a run (or the renderer).
     """
     try:
-        with np.load(path, allow_pickle=False) as z:
+        # our own file object: np.load leaks the one it opens when a truncated zip fails
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
             data = {k: z[k] for k in z.files}
     except Exception as exc:  # truncated zip, garbage, a folder: all mean "rebuild"
         raise _CacheInvalidError(f"unreadable: {type(exc).__name__}") from None
