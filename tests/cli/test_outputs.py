@@ -50,3 +50,20 @@ def test_a_glb_may_not_overwrite_the_text_file(tmp_path, capsys):
                  "--glb", str(text)])
     assert code == 1 and "overwrite your data" in capsys.readouterr().err
     assert text.read_text(encoding="utf-8") == "你好"
+
+
+def test_param_says_what_plot_and_texture_cost(tmp_path, capsys):
+    """The defect: --plot maps the mesh with all three methods while the summary quoted the
+    one map's seconds (7.5 s against 70 s of wall time under load)."""
+    import json
+
+    write_mesh(tmp_path / "cap.ply", bumpy_cap(5))
+    assert main(["param", str(tmp_path / "cap.ply"), "-o", str(tmp_path / "m.obj"), "--plot",
+                 str(tmp_path / "p.png")]) == 0
+    line = capsys.readouterr().out
+    assert "--plot mapped it with the other two methods too" in line and "s in all" in line
+    assert main(["param", str(tmp_path / "cap.ply"), "-o", str(tmp_path / "m.obj"), "--plot",
+                 str(tmp_path / "p.png"), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["plot_seconds"] > 0 and report["texture_seconds"] is None
+    assert report["wall_seconds"] >= report["plot_seconds"] + report["seconds"]

@@ -80,6 +80,9 @@ def report(result: DiskMap, summary: dict[str, Any]) -> dict[str, Any]:
     # the same keys every time: null where a step did not run
     out["fold_repair"] = info.get("fold_repair")  # its "path": boundary | local | tutte
     out["conformal_refinement"] = info.get("conformal_refinement")
+    stretch = info.get("stretch_refinement")  # its energies per step are in "energies"
+    out["stretch_refinement"] = None if stretch is None else {
+        k: v for k, v in stretch.items() if k != "energies"}
     out["solver_recovered"] = info.get("solver_recovered", [])
     out["note"] = info.get("note")
     return out
@@ -108,8 +111,11 @@ def run(args: argparse.Namespace) -> int:
     if filled is not None and not args.keep_filled:  # the input's own vertices and faces
         out_mesh, out_uv = filled.original_mesh, filled.trim(result.uv)
     summary = distortion_summary(out_mesh, out_uv, boundary=result.boundary)
+    extra: dict[str, float] = {}
     if args.plot:  # first: a plot that fails leaves no output behind
         from bemap.viz import plot_disk_maps
+
+        t_plot = time.perf_counter()
 
         common = {"backend": args.backend, "paper": args.paper}
         trio = ("conformal", "balanced", "equiareal")
@@ -118,13 +124,17 @@ def run(args: argparse.Namespace) -> int:
         if result.method not in trio:
             maps.insert(1, result)
         plot_disk_maps(args.plot, maps, title=f"{Path(args.input).name}: {mesh.n_faces} faces")
+        extra["plot_seconds"] = time.perf_counter() - t_plot
         log(f"wrote {args.plot}")
     if args.texture:  # first too
         from bemap.viz import plot_checkerboard
 
+        t_tex = time.perf_counter()
+
         label = result.method if result.beta is None else \
             f"{result.method}, beta = {result.beta:.3f}"
         plot_checkerboard(args.texture, out_mesh.vertices, out_mesh.faces, [(label, out_uv)])
+        extra["texture_seconds"] = time.perf_counter() - t_tex
         log(f"wrote {args.texture}")
     write_map(args.output, out_mesh, out_uv, flat=args.flat, uv_space=args.uv_space,
               double=args.double)
@@ -134,12 +144,21 @@ def run(args: argparse.Namespace) -> int:
     out.update(repairs)
     out["input"] = args.input
     out["output"] = args.output
+    out["plot_seconds"] = extra.get("plot_seconds")
+    out["texture_seconds"] = extra.get("texture_seconds")
     out["wall_seconds"] = time.perf_counter() - t0
     if args.json:
         emit_json(out)
     elif not args.quiet:
+        also = ""
+        if "plot_seconds" in extra:  # the picture maps the mesh twice more: say so, and its cost
+            also += (f"; --plot mapped it with the other two methods too and drew them: "
+                     f"{extra['plot_seconds']:.2f} s")
+        if "texture_seconds" in extra:
+            also += f"; --texture rendered in {extra['texture_seconds']:.2f} s"
         print(f"{describe_map(result)} of {args.input}: angle distortion mean "
               f"{out['angle_mean']:.3f} / SD {out['angle_sd']:.3f} deg, area ratio mean "
               f"{out['area_mean']:.4f} / SD {out['area_sd']:.4f}, "
-              f"{plural(out['folds'], 'fold')}, {out['seconds']:.2f} s -> {args.output}")
+              f"{plural(out['folds'], 'fold')}, {out['seconds']:.2f} s -> {args.output}{also}; "
+              f"{out['wall_seconds']:.2f} s in all")
     return 0
