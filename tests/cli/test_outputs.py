@@ -67,3 +67,10 @@ def test_param_says_what_plot_and_texture_cost(tmp_path, capsys):
     report = json.loads(capsys.readouterr().out)
     assert report["plot_seconds"] > 0 and report["texture_seconds"] is None
     assert report["wall_seconds"] >= report["plot_seconds"] + report["seconds"]
+
+
+def test_a_map_suffix_on_a_mesh_command_says_which_command_writes_maps(tmp_path, capsys):
+    write_mesh(tmp_path / "cap.ply", bumpy_cap(5))
+    code = main(["remesh", str(tmp_path / "cap.ply"), "-o", str(tmp_path / "r.npy")])
+    err = capsys.readouterr().err
+    assert code == 1 and "use one of .obj" in err and "what `bemap param` writes" in err

@@ -294,8 +294,12 @@ def check_output_suffix(path: str, allowed: tuple[str, ...], *, inputs: tuple[st
     """
     low = path.lower()
     if not low.endswith(allowed):
+        hint = ""
+        if low.endswith((".npy", ".csv")) and ".obj" in allowed and ".npy" not in allowed:
+            hint = ("; .npy and .csv hold a map alone, which is what `bemap param` writes: this "
+                    "command writes a mesh")
         raise MeshIOError(f"cannot write {path}: the suffix picks the format, use one of "
-                          f"{', '.join(allowed)}")
+                          f"{', '.join(allowed)}{hint}")
     target = Path(path)
     folder = target.parent
     if not folder.is_dir():
