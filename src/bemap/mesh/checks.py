@@ -284,6 +284,7 @@ def require_well_conditioned(mesh: TriMesh, boundary: IndexArray, *,
         raise NotWellConditionedError(
             f"expected every boundary vertex to have an interior neighbour (Definition 3.1 ii), "
             f"found {wc.ears.size} ear vertices in a single boundary face, first: "
-            f"{_first(wc.ears)}; remove them explicitly (--remove-ears, bemap.mesh.remove_ears)",
+            f"{_first(wc.ears)}; remove them explicitly (bemap.remove_ears; --remove-ears on "
+            "param and remesh)",
             vertices=wc.ears)
     return wc

@@ -151,7 +151,7 @@ def _prepare(mesh: TriMesh, opt: _Options) -> _Prepared:
         warnings.warn(
             f"{wc.ears.size} boundary vertices have no interior neighbour (ears, outside the "
             f"paper's Definition 3.1), first: {wc.ears[:5].tolist()}; they are kept; remove "
-            "them with --remove-ears (bemap.mesh.remove_ears) if they fold",
+            "them with bemap.remove_ears (--remove-ears on param and remesh) if they fold",
             NotWellConditionedWarning, stacklevel=4)
     system = DiskSystem(mesh, boundary, backend=opt.backend)
     f0 = initial_map(mesh, system, mass_centre=opt.mass_centre, boundary_init=opt.boundary_init)
