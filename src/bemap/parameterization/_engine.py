@@ -78,7 +78,7 @@ def initial_disk_map(mesh: TriMesh, system: DiskSystem, *, mass_centre: str = "v
 
 
 def initial_map(mesh: TriMesh, system: DiskSystem, *, mass_centre: str,
-             boundary_init: str) -> np.ndarray:
+                boundary_init: str) -> np.ndarray:
     B = system.B
     z = np.zeros(mesh.n_vertices, dtype=np.complex128)
     if boundary_init == "dipole":
@@ -101,7 +101,6 @@ def initial_map(mesh: TriMesh, system: DiskSystem, *, mass_centre: str,
     if loop_area(zb) < 0:
         z = np.conj(z)
     return z
-
 
 
 #: conformal shares tried, in turn, when L_beta(f) does not factor

@@ -238,20 +238,21 @@ def finish_equiareal(engine: Engine, z: np.ndarray, *, lbfgs_iter: int, fallback
     out, info = minimise_stretch(s, z, ws, engine.surface_area, max_iter=lbfgs_iter, rtol=0.0,
                                  failures=engine.failures)
     polished = 0
+    w, R = engine.stretch_ratio(out)
     for _ in range(POLISH_ITER):
-        w, R = engine.stretch_ratio(out)
         try:
             new = _step(s, w, out, engine.failures)
         except SolverError as exc:
             engine.failures.append(str(exc))
             break
-        if not engine.stretch_ratio(new)[1] <= R:
+        w_new, R_new = engine.stretch_ratio(new)
+        if not R_new <= R:
             break
-        out, polished = new, polished + 1
+        out, w, R, polished = new, w_new, R_new, polished + 1
         info["e_beta"].append(engine.weights(1.0, out)[1])
-        info["energies"].append(engine.stretch_ratio(out)[1])
+        info["energies"].append(R)
     info["polish_steps"] = polished
-    info["excess_after"] = engine.stretch_ratio(out)[1] - 1.0
+    info["excess_after"] = R - 1.0
     info["folds_before"] = folds_in
     info["folds_after"] = count_folds(to_uv(out), F)
     info["fallback"] = info["folds_after"] > 0

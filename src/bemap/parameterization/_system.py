@@ -240,7 +240,6 @@ class DiskSystem:
         b = np.zeros((self.n, 2))
         b[self.I, 0] = np.take(g.real, self.I)
         b[self.I, 1] = np.take(g.imag, self.I)
-        b[self.B] = 0.0
         X = blk.pattern.solve(b)
         return X[:, 0] + 1j * X[:, 1]
 
@@ -284,9 +283,9 @@ class DiskSystem:
         """
         sq = self.edge_sq(z)
         ws = self.stretch_weights(z, sq)
-        KTsq = np.asarray(self._stretch_t @ sq)
+        grad_s = self.stretch_gradient_weights(sq, ws)  # dE_S / dsq
         if ratio:
-            return 0.5 * (ws + KTsq)
+            return grad_s
         g = (1.0 - beta) / (2.0 * self.norm_d) * self.w_d
         if beta == 0.0:
             return g
@@ -294,7 +293,7 @@ class DiskSystem:
         ns = self.norm(ws)
         es = 0.5 * float(np.dot(ws, sq))
         dn = np.asarray(self._stretch_t @ (2.0 * ws + self._incidence.T @ d)) / ns
-        return g + beta * (0.5 * (ws + KTsq) / ns - es / ns ** 2 * dn)
+        return g + beta * (grad_s / ns - es / ns ** 2 * dn)
 
     def solve_pinned(self, w: np.ndarray, rhs: np.ndarray, pinned: int) -> ComplexArray:
         """(n,) complex solution of ``L f = rhs[:, 0] + i rhs[:, 1]`` with ``f[pinned] = 0``.
