@@ -26,7 +26,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "src" / "bemap" / "data" / "ict_talking_head.npz"
 
-#: FaceKit part -> bemap material (bemap.applications.morph.MATERIALS)
+#: FaceKit part -> bemap material (bemap.applications.palette.MATERIALS)
 PARTS = {"face": "skin", "head_and_neck": "skin", "mouth_socket": "mouth",
          "eye_socket_left": "skin", "eye_socket_right": "skin", "gums_and_tongue": "gums",
          "teeth": "teeth", "eyeball_left": "sclera", "eyeball_right": "sclera",

@@ -14,11 +14,11 @@ from bemap.applications import (
     build_morph,
     interpolate_frames,
     write_frames,
-    write_glb,
 )
+from bemap.applications.palette import MATERIALS
 from bemap.applications.register import read_landmarks
 from bemap.cli import main
-from bemap.io import read_mesh, write_mesh
+from bemap.io import CLAY, Material, read_mesh, write_glb, write_mesh
 from bemap.shapes import bumpy_cap
 from tests.conftest import shared_mesh
 
@@ -87,10 +87,44 @@ def test_glb_has_morph_targets_and_an_animation(tmp_path):
     assert len(paths) == 4 and np.allclose(read_mesh(paths[2]).vertices, frames[2])
 
 
+def test_glb_materials_come_from_the_palette_given_and_are_checked(tmp_path):
+    mesh = bumpy_cap(5)
+    frames = np.stack([mesh.vertices, mesh.vertices * 1.1])
+    m = mesh.n_faces
+    parts = {"skin": np.arange(m - 10), "mouth": np.arange(m - 10, m)}
+    write_glb(tmp_path / "p.glb", mesh.faces, frames, np.arange(2) / 10, parts=parts,
+              materials=MATERIALS)
+    doc = _read_glb(tmp_path / "p.glb")[4]
+    got = {g["name"]: g["pbrMetallicRoughness"] for g in doc["materials"]}
+    assert list(got) == ["skin", "mouth"]
+    for name, pbr in got.items():
+        assert pbr["baseColorFactor"] == pytest.approx(list(MATERIALS[name].color))
+        assert pbr["roughnessFactor"] == pytest.approx(MATERIALS[name].roughness)
+        assert pbr["metallicFactor"] == 0.0
+    write_glb(tmp_path / "d.glb", mesh.faces, frames, np.arange(2) / 10)   # no palette: clay
+    (only,) = _read_glb(tmp_path / "d.glb")[4]["materials"]
+    assert only["name"] == "surface"
+    assert only["pbrMetallicRoughness"]["baseColorFactor"] == pytest.approx(list(CLAY.color))
+    with pytest.raises(ValueError, match=r"no material for parts \['mouth'\]"):
+        write_glb(tmp_path / "x.glb", mesh.faces, frames, np.arange(2) / 10, parts=parts,
+                  materials={"skin": CLAY})
+    with pytest.raises(ValueError, match="10 faces belong to no part"):
+        write_glb(tmp_path / "x.glb", mesh.faces, frames, np.arange(2) / 10,
+                  parts={"skin": parts["skin"]}, materials=MATERIALS)
+    with pytest.raises(ValueError, match="outside"):
+        write_glb(tmp_path / "x.glb", mesh.faces, frames, np.arange(2) / 10,
+                  parts={"skin": np.arange(m + 1)}, materials=MATERIALS)
+    assert not (tmp_path / "x.glb").exists()
+    with pytest.raises(ValueError, match="RGBA"):
+        Material((1.2, 0.0, 0.0, 1.0), 0.5)
+    with pytest.raises(ValueError, match="roughness"):
+        Material((1.0, 0.0, 0.0, 1.0), 2.0)
+
+
 def test_mp4_is_rendered(tmp_path):
     pytest.importorskip("pyvista")
     imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
-    from bemap.applications import render_mp4
+    from bemap.viz import render_mp4
 
     mesh = bumpy_cap(6)
     frames = np.stack([mesh.vertices * [1, 1, s] for s in np.linspace(1, 2, 6)])

@@ -20,9 +20,9 @@ import numpy as np
 import pytest
 
 from bemap import balanced_disk_map, read_mesh
-from bemap.applications.morph import render_mp4, write_glb
-from bemap.io import read_uv, to_texture_space, write_map, write_mesh
+from bemap.io import read_uv, to_texture_space, write_glb, write_map, write_mesh
 from bemap.shapes import bumpy_cap
+from bemap.viz import render_mp4
 from tests.conftest import shared_mesh
 
 INTEROP = Path(__file__).resolve().parents[1] / "interop"
@@ -155,7 +155,7 @@ def _check_glb(path: Path, frames: int) -> dict:
 
 def test_the_morph_glb_validates_with_normals_and_materials(lion):
     g = _check_glb(lion[2] / "lion.glb", 3)
-    assert [m["name"] for m in g["materials"]] == ["skin"]
+    assert [m["name"] for m in g["materials"]] == ["surface"]
 
 
 def test_the_broadcast_glbs_validate_face_and_head(tmp_path, capsys):

@@ -1,13 +1,7 @@
 """Applications on the disk map (Section 5): remeshing, registration and morphing."""
 
-from bemap.applications.morph import (
-    Morph,
-    build_morph,
-    interpolate_frames,
-    render_mp4,
-    write_frames,
-    write_glb,
-)
+from bemap.applications.morph import Morph, build_morph, interpolate_frames, write_frames
+from bemap.applications.palette import MATERIALS
 from bemap.applications.register import (
     DEFAULT_SCHEDULE,
     Landmarks,
@@ -21,6 +15,7 @@ from bemap.applications.remesh import Remesh, disk_lattice, locate_points, remes
 
 __all__ = [
     "DEFAULT_SCHEDULE",
+    "MATERIALS",
     "Landmarks",
     "Morph",
     "Registration",
@@ -34,8 +29,6 @@ __all__ = [
     "register_landmarks",
     "remesh",
     "remesh_quality",
-    "render_mp4",
     "surface_points",
     "write_frames",
-    "write_glb",
 ]

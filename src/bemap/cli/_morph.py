@@ -7,13 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from bemap.applications.morph import (
-    build_morph,
-    interpolate_frames,
-    render_mp4,
-    write_frames,
-    write_glb,
-)
+from bemap.applications.morph import build_morph, interpolate_frames, write_frames
+from bemap.applications.palette import MATERIALS
 from bemap.applications.register import read_landmarks
 from bemap.cli._common import (
     GLB_MAX_FRAMES,
@@ -25,7 +20,7 @@ from bemap.cli._common import (
     plural,
     size_arg,
 )
-from bemap.io import read_mesh
+from bemap.io import read_mesh, write_glb
 
 HELP = "morph through surfaces registered by landmarks (linear for 2, pchip for 3 or more)"
 
@@ -108,17 +103,22 @@ def run(args: argparse.Namespace) -> int:
     written = []
     surface = morph.surface_faces
     # the face surface and, with --mouth, the opening as a part of its own
-    parts = {"skin": surface, "mouth": morph.opening} if morph.opening.size else None
+    parts = ({"skin": surface, "mouth": morph.opening} if morph.opening.size
+             else {"skin": np.arange(len(morph.faces))})
     if not args.no_frames:   # frame files hold the face surface only
         used = np.unique(morph.faces[surface])
         written += [str(p) for p in write_frames(
             out, np.searchsorted(used, morph.faces[surface]), frames[:, used],
             suffix=f".{args.format}", double=args.double)]
     if args.glb:
-        write_glb(args.glb, morph.faces, frames, np.arange(len(t)) / args.fps, parts=parts)
+        write_glb(args.glb, morph.faces, frames, np.arange(len(t)) / args.fps, parts=parts,
+                  materials=MATERIALS)
         written.append(str(args.glb))
     if args.mp4:
+        from bemap.viz import render_mp4
+
         render_mp4(out / "morph.mp4", morph.faces, frames, fps=args.fps, size=(w, h), parts=parts,
+                   materials=MATERIALS,
                    progress=lambda i, n: log(f"rendered frame {i}/{n}") if i % 10 == 0 or i == n
                    else None)
         written.append(str(out / "morph.mp4"))

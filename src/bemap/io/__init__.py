@@ -16,14 +16,19 @@ into place. One room per concern:
 ``_atomic``
     the temporary-file lifecycle;
 ``_json``
-    strict JSON for reports, manifests and landmark files.
+    strict JSON for reports, manifests and landmark files;
+``_gltf``, ``_material``
+    animated surfaces as glTF binaries, and the material model they share with the
+    videos of `bemap.viz.render_mp4`.
 
 The landmark-file schema lives with the applications that read it
 (`bemap.applications.landmarks`).
 """
 
 from bemap.io._atomic import atomic_path, remove_stale_temporaries
+from bemap.io._gltf import write_glb
 from bemap.io._json import MAX_JSON_BYTES, read_json, strict_json
+from bemap.io._material import CLAY, Material
 from bemap.io._mesh import (
     MAP_MESH_SUFFIXES,
     MESH_SUFFIXES,
@@ -37,12 +42,14 @@ from bemap.io._ply import PLY_UV_NAMES, check_header
 from bemap.io._uvspace import UV_SPACES, from_texture_space, to_texture_space
 
 __all__ = [
+    "CLAY",
     "MAP_MESH_SUFFIXES",
     "MAX_JSON_BYTES",
     "MESH_SUFFIXES",
     "PLY_UV_NAMES",
     "UV_SPACES",
     "UV_SUFFIXES",
+    "Material",
     "atomic_path",
     "check_header",
     "from_texture_space",
@@ -52,6 +59,7 @@ __all__ = [
     "remove_stale_temporaries",
     "strict_json",
     "to_texture_space",
+    "write_glb",
     "write_map",
     "write_mesh",
 ]

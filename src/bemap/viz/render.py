@@ -14,7 +14,7 @@ from bemap.operators.geometry import facing_rotation
 __all__ = ["checkerboard", "plot_checkerboard", "plot_fusion"]
 
 
-def _pyvista():
+def load_pyvista():
     try:
         import pyvista as pv
     except ImportError as exc:
@@ -77,7 +77,7 @@ def plot_checkerboard(path: str | os.PathLike[str], vertices: FloatArray, faces:
     ImportError
         Without pyvista (``pip install 'bemap[morph]'``).
     """
-    pv = _pyvista()
+    pv = load_pyvista()
     V = np.asarray(vertices, dtype=np.float64)
     F = np.asarray(faces, dtype=np.int64)
     cells = np.hstack([np.full((len(F), 1), 3), F]).astype(np.int64).ravel()
@@ -137,7 +137,7 @@ def plot_fusion(path: str | os.PathLike[str], faces: IndexArray, before: FloatAr
     ImportError
         Without pyvista (``pip install 'bemap[morph]'``).
     """
-    pv = _pyvista()
+    pv = load_pyvista()
     cells = np.hstack([np.full((len(faces), 1), 3), faces]).astype(np.int64).ravel()
     wfull = np.full(len(after), np.nan)
     wfull[region] = weights

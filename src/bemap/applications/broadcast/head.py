@@ -62,7 +62,7 @@ class TalkingHead:
     faces : (m, 3) int array
     parts : dict of str to (m_i,) int arrays
         Face indices per material (``skin``, ``teeth``, ``gums``, ``mouth``, ``sclera``,
-        ``iris``, ``lashes``; `bemap.applications.morph.MATERIALS`).
+        ``iris``, ``lashes``; `bemap.applications.palette.MATERIALS`).
     shape_names : tuple of str
     offsets : (s, n, 3) float array
         Blendshape minus neutral, per vertex, in the order of `shape_names`.

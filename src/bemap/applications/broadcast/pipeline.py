@@ -21,7 +21,8 @@ from bemap.applications.broadcast.text import (
     text_to_units,
     write_srt,
 )
-from bemap.applications.morph import Morph, build_morph, interpolate_frames, render_mp4, write_glb
+from bemap.applications.morph import Morph, build_morph, interpolate_frames
+from bemap.applications.palette import MATERIALS
 from bemap.applications.register import Landmarks
 from bemap.errors import LandmarkError
 from bemap.mesh.core import TriMesh
@@ -187,9 +188,15 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
             infos.append(finfo)
     if progress is not None:
         progress(f"{len(frames)} frames of {frames.shape[1]} vertices, {timeline.duration:.1f} s")
+    from bemap.io import write_glb
+    from bemap.viz import render_mp4
+
+    builtin_head = video_parts is not None   # closed and outward: back faces can be culled
+    if parts is None:   # a face scan, or a scan fused into a head: all skin
+        parts = video_parts = {"skin": np.arange(len(F))}
     render_mp4(output, F, frames, fps=fps, size=size, view=view, parts=video_parts,
-               frame_vertices=frame_vertices, zoom=zoom, cull_back=video_parts is not None,
-               multi_samples=1 if video_parts is not None else None,
+               materials=MATERIALS, frame_vertices=frame_vertices, zoom=zoom,
+               cull_back=builtin_head, multi_samples=1 if builtin_head else None,
                progress=(lambda i, n: progress(f"rendered {i}/{n}") if i % 25 == 0 or i == n
                          else None) if progress is not None else None)
     srt_path = Path(output).with_suffix(".srt")
@@ -211,7 +218,8 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
                 write_srt(srt, timeline)
             mux(output, wav=wav, srt=srt)
     if glb is not None:
-        write_glb(glb, F, frames, np.arange(len(frames)) / fps, parts=parts, view=view)
+        write_glb(glb, F, frames, np.arange(len(frames)) / fps, parts=parts, materials=MATERIALS,
+                  view=view)
     return Broadcast(timeline, F, frames, fps, infos, audio=clips is not None, note=note)
 
 

@@ -1,0 +1,25 @@
+"""The colours of the faces bemap animates: one non-metal PBR material per part.
+
+The talking head's parts (`bemap.applications.broadcast.head.TalkingHead.parts`) and the
+morph's skin and mouth opening are drawn with these, in the glTF (`bemap.io.write_glb`)
+and in the video (`bemap.viz.render_mp4`) alike.
+"""
+
+from __future__ import annotations
+
+from bemap.io import Material
+
+__all__ = ["MATERIALS"]
+
+#: non-metal PBR materials (glTF ``pbrMetallicRoughness``) of the parts bemap animates
+MATERIALS: dict[str, Material] = {
+    "skin": Material((0.80, 0.62, 0.50, 1.0), 0.55),
+    "teeth": Material((0.93, 0.90, 0.82, 1.0), 0.35),
+    "gums": Material((0.45, 0.19, 0.20, 1.0), 0.5),
+    "tongue": Material((0.60, 0.30, 0.31, 1.0), 0.5),
+    "mouth": Material((0.15, 0.05, 0.05, 1.0), 0.9),
+    "sclera": Material((0.95, 0.94, 0.92, 1.0), 0.3),
+    "iris": Material((0.30, 0.19, 0.11, 1.0), 0.3),
+    "pupil": Material((0.02, 0.02, 0.02, 1.0), 0.2),
+    "lashes": Material((0.20, 0.14, 0.11, 0.25), 0.8),
+}

@@ -1,0 +1,125 @@
+"""Videos of animated surfaces: off-screen renders (pyvista) encoded as H.264 MP4."""
+
+from __future__ import annotations
+
+import copy
+import os
+from collections.abc import Callable, Mapping
+
+import numpy as np
+
+from bemap._typing import FloatArray, IndexArray
+from bemap.io import Material, atomic_path
+from bemap.io._material import resolve_parts
+from bemap.operators.geometry import facing_rotation, vertex_normals
+from bemap.viz.render import load_pyvista
+
+__all__ = ["render_mp4"]
+
+
+def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArray, *,
+               fps: int = 25, size: tuple[int, int] = (640, 480),
+               view: FloatArray | None = None, parts: Mapping[str, IndexArray] | None = None,
+               materials: Mapping[str, Material] | None = None,
+               frame_vertices: IndexArray | None = None, zoom: float = 1.0,
+               cull_back: bool = False, multi_samples: int | None = None,
+               progress: Callable[[int, int], None] | None = None) -> None:
+    """Render frames off screen (lit, smooth-shaded, fixed camera) into an H.264 MP4.
+
+    Parameters
+    ----------
+    path : str or path
+    faces : (m, 3) int array
+    frames : (k, n, 3) float array
+    fps : int, optional
+    size : (int, int), optional
+        Width and height in pixels.
+    view : (3,) float array, optional
+        The direction the surface looks; the camera sits there, +y up (default: the
+        first frame's area-weighted mean normal, right for an open face).
+    parts : dict of str to (m_i,) int arrays, optional
+        Face indices per part (default: every face in one part), each drawn in its own
+        material; faces in no part are not drawn.
+    materials : dict of str to Material, optional
+        A material per part (default: `bemap.io.CLAY`; as in `bemap.io.write_glb`).
+    frame_vertices : (j,) int array, optional
+        The vertices the camera frames over all frames (default: all).
+    zoom : float, optional
+        > 1 moves the camera closer.
+    cull_back : bool, optional
+        Skip faces turned away from the camera (a closed, outward-oriented model such
+        as the built-in head: about a third faster in software rendering).
+    multi_samples : int, optional
+        MSAA samples per pixel (default: pyvista's theme, 8). 1 renders about 30 %
+        faster in software (Mesa llvmpipe) at the price of slightly jagged edges.
+    progress : callable, optional
+        Called with (frames done, frames).
+
+    Raises
+    ------
+    ValueError
+        A part with no material, or a face index out of range.
+    ImportError
+        If pyvista or imageio-ffmpeg is missing (``pip install 'bemap[morph]'``).
+    """
+    F = np.asarray(faces, dtype=np.int64)
+    parts_, mats = resolve_parts(len(F), parts, materials, cover=False)
+    try:
+        import imageio_ffmpeg
+    except ImportError as exc:
+        raise ImportError("rendering needs pyvista and imageio-ffmpeg: "
+                          "pip install 'bemap[morph]'") from exc
+    pv = load_pyvista()
+    theme = copy.deepcopy(pv.global_theme)
+    if multi_samples is not None:
+        theme.multi_samples = multi_samples
+    plotter = pv.Plotter(off_screen=True, window_size=list(size), theme=theme)
+    plotter.set_background("white")
+    surfaces = []   # one surface per part, on its own vertices: (surface, vertices, faces)
+    for name, idx in parts_.items():
+        Fi = F[idx]
+        vi = np.unique(Fi)
+        local = np.searchsorted(vi, Fi)
+        cells = np.hstack([np.full((len(local), 1), 3), local]).astype(np.int64).ravel()
+        surf = pv.PolyData(np.asarray(frames[0][vi], dtype=np.float64), cells)
+        surf.point_data.set_array(vertex_normals(frames[0][vi], local), "Normals")
+        surf.point_data.active_normals_name = "Normals"   # VTK uses ours, computes none
+        m = mats[name]
+        plotter.add_mesh(surf, color=m.color[:3], smooth_shading=True,
+                         specular=0.5 * (1.0 - m.roughness), specular_power=20.0,
+                         culling="back" if cull_back else None, opacity=float(m.color[3]))
+        # a part that never moves (the eyeballs while the mouth speaks) is uploaded once
+        moves = bool(np.ptp(frames[:, vi], axis=0).max() > 0) if len(frames) > 1 else False
+        if moves:
+            surfaces.append((surf, vi, local))
+    used = np.unique(F) if frame_vertices is None else np.asarray(frame_vertices, dtype=np.int64)
+    lo, hi = frames[:, used].min(axis=(0, 1)), frames[:, used].max(axis=(0, 1))
+    centre = (lo + hi) / 2
+    # fixed camera on the view direction, framing the chosen faces in all frames
+    R = facing_rotation(frames[0], F, view=view)
+    dist = 1.7 * float(np.linalg.norm(hi - lo)) / zoom
+    plotter.camera_position = [tuple(centre + dist * R[2]), tuple(centre), tuple(R[1])]
+    w, h = size
+    with atomic_path(path) as tmp:
+        # the index (moov) first: players start before the whole file has arrived
+        writer = imageio_ffmpeg.write_frames(os.fspath(tmp), (w, h), fps=fps, codec="libx264",
+                                             pix_fmt_out="yuv420p", macro_block_size=8,
+                                             quality=7,
+                                             output_params=["-y", "-preset", "veryfast",
+                                                            "-movflags", "+faststart"])
+        writer.send(None)
+        try:
+            for i, X in enumerate(frames):  # loop over frames
+                for surf, vi, local in surfaces:   # in place: the GPU buffers are reused
+                    P = np.asarray(X[vi], dtype=np.float64)
+                    surf.points[:] = P
+                    surf.point_data["Normals"][:] = vertex_normals(P, local)
+                    surf.Modified()
+                plotter.render()
+                img = np.asarray(plotter.screenshot(return_img=True))
+                writer.send(np.ascontiguousarray(img[:h, :w, :3]))
+                if progress is not None:
+                    progress(i + 1, len(frames))
+        finally:
+            writer.close()
+            plotter.close()
