@@ -1,5 +1,5 @@
 """Import direction: solvers -> mesh -> operators -> parameterization -> metrics -> applications
--> batch -> cli (sparse linear algebra knows nothing of meshes)."""
+-> jobs -> batch -> cli (sparse linear algebra knows nothing of meshes)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "bemap"
-ORDER = ["solvers", "mesh", "operators", "parameterization", "metrics", "applications", "batch",
-         "cli"]
+ORDER = ["solvers", "mesh", "operators", "parameterization", "metrics", "applications", "jobs",
+         "batch", "cli"]
 
 
 def _imports(path: Path) -> set[str]:

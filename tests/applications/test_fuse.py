@@ -349,7 +349,9 @@ def test_cli_fills_the_holes_of_a_face_when_asked(files, capsys, tmp_path):
             str(d / "head.json"), "--face-landmarks", str(tmp_path / "holed.json"), "-o",
             str(tmp_path / "fused.ply"), "-q"]
     assert main(argv) == 1 and "fill the holes" in capsys.readouterr().err
-    assert main([*argv, "--fill-holes"]) == 0 and (tmp_path / "fused.ply").is_file()
+    assert main([*argv, "--fill-holes", "--json"]) == 0 and (tmp_path / "fused.ply").is_file()
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["face_filled_loops"] == [len(f.mesh.faces[fan])] and rep["face_added_vertices"] >= 1
 
 
 def test_cli_refuses_a_face_that_is_not_a_disk(files, capsys, tmp_path):

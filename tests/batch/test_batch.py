@@ -317,3 +317,63 @@ def test_a_readable_single_triangle_is_refused_by_the_disk_checks(tmp_path, clie
     s = run_batch([folder], "param", tmp_path / "o", client=client)
     assert s.rows[0]["status"] == "failed" and s.rows[0]["error_type"].endswith("Error")
     assert TriMesh(np.eye(3), [[0, 1, 2]]).n_faces == 1
+
+
+def _holed_cap(rings: int = 8, rng: int = 0) -> TriMesh:
+    """A bumpy cap with the fan of its centre vertex cut out: two boundary loops."""
+    from bemap.mesh import remove_unreferenced
+
+    disk = bumpy_cap(rings, jitter=0.1, rng=rng)
+    return remove_unreferenced(TriMesh(disk.vertices, disk.faces[~(disk.faces == 0).any(1)])).mesh
+
+
+#: keys whose values are clocks or process facts, not the map
+_CLOCKS = {"seconds", "timings", "plot_seconds", "texture_seconds", "wall_seconds"}
+
+
+def test_batch_param_reports_what_bemap_param_reports(tmp_path, client, capsys):
+    """One param workflow: the batch's row holds the CLI's --json report, the same keys and
+    the same map, holes filled and trimmed the same way."""
+    folder = tmp_path / "in"
+    folder.mkdir()
+    write_mesh(folder / "holed.ply", _holed_cap())
+    s = run_batch([folder], "param", tmp_path / "o", client=client,
+                  options={"fill_holes": True})
+    assert s.done == 1, s.rows
+    row = s.rows[0]["metrics"]
+    assert main(["param", str(folder / "holed.ply"), "-o", str(tmp_path / "cli.obj"),
+                 "--fill-holes", "--json"]) == 0
+    cli = json.loads(capsys.readouterr().out)
+    assert set(row) <= set(cli)
+    assert set(cli) - set(row) <= {"input", "output", "plot_seconds", "texture_seconds",
+                                   "wall_seconds"}
+    same = {k for k in row if k not in _CLOCKS}
+    assert {k: row[k] for k in same} == {k: cli[k] for k in same}
+    assert row["added_vertices"] > 0 and row["n_vertices"] == _holed_cap().n_vertices
+    batch_uv = read_mesh(tmp_path / "o" / "holed.obj")
+    assert batch_uv.n_vertices == row["n_vertices"]
+    assert (tmp_path / "o" / "holed.obj").read_bytes() == (tmp_path / "cli.obj").read_bytes()
+
+
+def test_batch_register_fills_holes_as_bemap_register_does(tmp_path, client, capsys):
+    folder = tmp_path / "in"
+    folder.mkdir()
+    write_mesh(folder / "s.ply", _holed_cap(8, rng=1))
+    template = tmp_path / "template.ply"
+    write_mesh(template, _holed_cap(10, rng=5))
+    (tmp_path / "lm.json").write_text(json.dumps({"s": {"p": [1]}, "template": {"p": [1]}}))
+    s = run_batch([folder], "register", tmp_path / "o", client=client,
+                  options={"template": template, "landmarks": tmp_path / "lm.json",
+                           "fill_holes": True})
+    assert s.done == 1, s.rows
+    assert main(["register", str(folder / "s.ply"), str(template), "--landmarks",
+                 str(tmp_path / "lm.json"), "-o", str(tmp_path / "cli.ply"), "--fill-holes",
+                 "--json"]) == 0
+    cli = json.loads(capsys.readouterr().out)
+    row = s.rows[0]["metrics"]
+    assert row["filled_loops"] == cli["filled_loops"] and row["added_vertices"] > 0
+    assert row["folds"] == cli["folds"] == 0
+    a, b = read_mesh(tmp_path / "o" / "s_on_template.ply"), read_mesh(tmp_path / "cli.ply")
+    assert a.n_vertices == _holed_cap(8, rng=1).n_vertices
+    assert np.array_equal(a.faces, b.faces)
+    assert np.allclose(a.vertices, b.vertices, atol=1e-6)

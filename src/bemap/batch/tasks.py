@@ -116,82 +116,61 @@ def _load(spec: TaskSpec):
 
 def _param(spec: TaskSpec, mesh, out: Path) -> tuple[list[Path], dict[str, Any]]:
     from bemap.io import write_map
-    from bemap.metrics.distortion import distortion_summary
+    from bemap.jobs import param_job
 
-    filled = _prepared(spec, mesh)
-    r = _disk_map(spec, mesh if filled is None else filled.mesh)
-    uv = filled.trim(r.uv) if filled is not None else r.uv  # the input's own vertices
-    summary = distortion_summary(mesh, uv)
+    job = param_job(mesh, spec.options.get("method", "balanced"),
+                    fill_holes=bool(spec.options.get("fill_holes")), **_method_options(spec))
     path = _inside(out, f"{spec.name}.obj")
-    write_map(path, mesh, uv)
-    return [path], {"beta": r.beta, "seconds_map": r.seconds["total"], **summary}
+    write_map(path, job.mesh, job.uv)
+    return [path], job.report   # the keys of bemap param --json
 
 
-def _disk_map(spec: TaskSpec, mesh):
-    from bemap.parameterization import parameterize_disk
-
-    method = spec.options.get("method", "balanced")
-    # the method options the batch carries; parameterize_disk refuses one the method lacks
-    opts = {k: spec.options[k] for k in ("beta", "paper", "backend") if k in spec.options}
-    return parameterize_disk(mesh, method, **opts)
-
-
-def _prepared(spec: TaskSpec, mesh):
-    """The hole filling (a FilledMesh) when the batch fills holes, else None."""
-    if not spec.options.get("fill_holes"):
-        return None
-    from bemap.mesh.fill import fill_holes
-
-    return fill_holes(mesh)
+def _method_options(spec: TaskSpec) -> dict[str, Any]:
+    """The method options the batch carries; the method refuses one it lacks."""
+    return {k: spec.options[k] for k in ("beta", "paper", "backend") if k in spec.options}
 
 
 def _remesh(spec: TaskSpec, mesh, out: Path) -> tuple[list[Path], dict[str, Any]]:
     from bemap.applications.remesh import remesh, remesh_quality
     from bemap.io import write_mesh
+    from bemap.jobs import fill_report, prepare_holes
+    from bemap.parameterization import parameterize_disk
 
-    filled = _prepared(spec, mesh)
-    target = mesh if filled is None else filled.mesh
-    r = remesh(_disk_map(spec, target), n_vertices=spec.options.get("vertices"))
+    target, filled = prepare_holes(mesh, fill=bool(spec.options.get("fill_holes")))
+    g = parameterize_disk(target, spec.options.get("method", "balanced"), **_method_options(spec))
+    r = remesh(g, n_vertices=spec.options.get("vertices"))
     path = _inside(out, f"{spec.name}_remesh.ply")
     write_mesh(path, r.mesh)
     q = remesh_quality(r.mesh)
     return [path], {"vertices": r.mesh.n_vertices, "faces": r.mesh.n_faces,
-                    **{k: v for k, v in q.items() if isinstance(v, int | float)}}
+                    **{k: v for k, v in q.items() if isinstance(v, int | float)},
+                    **fill_report(filled)}
 
 
 @functools.lru_cache(maxsize=4)
 def _template(path: str, sha256: str, fill: bool):
-    """The template and its balanced disk map, once per worker process (keyed by content)."""
+    """The template's balanced disk map (on the filled template with ``fill``), once per
+    worker process (keyed by content)."""
     from bemap.io import read_mesh
+    from bemap.jobs import prepare_holes
     from bemap.parameterization import balanced_disk_map
 
-    target = read_mesh(path)
-    if fill:
-        from bemap.mesh.fill import fill_holes
-
-        target = fill_holes(target).mesh
-    return target, balanced_disk_map(target)
+    target, _ = prepare_holes(read_mesh(path), fill=fill)
+    return balanced_disk_map(target)
 
 
 def _register(spec: TaskSpec, mesh, out: Path) -> tuple[list[Path], dict[str, Any]]:
-    from bemap.applications.register import read_landmarks, register_landmarks
     from bemap.io import write_mesh
-    from bemap.mesh.core import TriMesh
+    from bemap.jobs import register_job
 
     template = Path(spec.options["template"])
-    filled = _prepared(spec, mesh)
-    source = mesh if filled is None else filled.mesh
-    target, g = _template(str(template), file_sha256(template), filled is not None)
-    lm = read_landmarks(spec.options["landmarks"], source, target,
-                        source_name=Path(spec.input).stem, target_name=template.stem)
-    reg = register_landmarks(source, target, lm, g=g)
-    moved = reg.mesh if filled is None else \
-        TriMesh(filled.trim(reg.mesh.vertices), filled.original_mesh.faces)
+    fill = bool(spec.options.get("fill_holes"))
+    g = _template(str(template), file_sha256(template), fill)
+    job = register_job(mesh, g.mesh, spec.options["landmarks"], source_name=Path(spec.input).stem,
+                       target_name=template.stem, fill_holes=fill, g=g)
     path = _inside(out, f"{spec.name}_on_{safe_name(template)}.ply")
-    write_mesh(path, moved)
-    keep = ("folds", "iterations", "interior_residual_max", "interior_residual_mean",
-            "boundary_residual_max", "angle_distortion_mean")
-    return [path], {k: reg.info[k] for k in keep}
+    write_mesh(path, job.mesh)
+    return [path], job.report   # the keys of bemap register --json
 
 
 _RUN = {"param": _param, "remesh": _remesh, "register": _register}

@@ -14,8 +14,9 @@ import numpy as np
 
 from bemap.errors import MeshIOError, MethodOptionError
 from bemap.io import strict_json
+from bemap.jobs import fill_report, prepare_holes
 from bemap.mesh.core import TriMesh
-from bemap.mesh.fill import FilledMesh, fill_holes
+from bemap.mesh.fill import FilledMesh
 from bemap.mesh.repair import (
     default_puncture_vertex,
     puncture,
@@ -205,9 +206,13 @@ def _option_families() -> dict[str, argparse.ArgumentParser]:
     return out
 
 
-def apply_repairs(mesh: TriMesh, args: argparse.Namespace, log: Progress
+def apply_repairs(mesh: TriMesh, args: argparse.Namespace, log: Progress, *, fill: bool = True
                   ) -> tuple[TriMesh, dict[str, Any], FilledMesh | None]:
-    """Run the repairs the user asked for; return the mesh, a report and the hole filling."""
+    """Run the repairs the user asked for; return the mesh, a report and the hole filling.
+
+    With ``fill=False`` the holes are left to the caller's job (`bemap.jobs.param_job`
+    fills them itself); the option checks are the same.
+    """
     info: dict[str, Any] = {}
     filled = None
     if getattr(args, "remove_unreferenced", False):
@@ -237,16 +242,13 @@ def apply_repairs(mesh: TriMesh, args: argparse.Namespace, log: Progress
         mesh = r.mesh
     elif getattr(args, "puncture_rings", 1) != 1:
         raise UsageError("--puncture-rings needs --puncture")
-    if args.fill_holes:
-        filled = fill_holes(mesh, outer_vertex=getattr(args, "outer_vertex", None))
-        info["filled_loops"] = [len(lp) for lp in filled.filled_loops]
-        info["added_vertices"] = int(filled.added_vertices.size)
-        info["added_faces"] = int(filled.added_faces.size)
-        log(f"filled {plural(len(filled.filled_loops), 'hole')} with "
-            f"{plural(info['added_vertices'], 'vertex', 'vertices')}")
-        mesh = filled.mesh
-    elif getattr(args, "outer_vertex", None) is not None or getattr(args, "keep_filled", False):
+    if not args.fill_holes and (getattr(args, "outer_vertex", None) is not None
+                                or getattr(args, "keep_filled", False)):
         raise UsageError("--outer-vertex and --keep-filled need --fill-holes")
+    if fill:
+        mesh, filled = prepare_holes(mesh, fill=args.fill_holes,
+                                     outer_vertex=getattr(args, "outer_vertex", None), log=log)
+        info.update(fill_report(filled))
     return mesh, info, filled
 
 

@@ -17,6 +17,7 @@ from bemap.cli._common import (
 )
 from bemap.errors import MeshIOError, require_extra
 from bemap.io import MESH_SUFFIXES, read_mesh, write_mesh
+from bemap.jobs import fill_report, prepare_holes
 from bemap.mesh.core import TriMesh
 
 HELP = "fuse a scanned face into a head model (alignment, deformation, registration, blend)"
@@ -88,13 +89,11 @@ def run(args: argparse.Namespace) -> int:
         if args.face is None or not args.head_landmarks or not args.face_landmarks:
             raise UsageError("with a HEAD, give the FACE, --head-landmarks and --face-landmarks")
         head, face = read_mesh(args.head), read_mesh(args.face)
-        if args.fill_holes:  # the face's own vertices keep their indices; patches come after
-            from bemap.mesh.fill import fill_holes
-
-            face = fill_holes(face).mesh
         P = read_landmark_list(args.head_landmarks, head, name=Path(args.head).stem)
         Q = read_landmark_list(args.face_landmarks, face, name=Path(args.face).stem)
         P, Q, note = pair_landmarks(P, Q)
+    # the face's own vertices keep their indices (its landmarks stay true); patches after
+    face, face_filled = prepare_holes(face, fill=args.fill_holes, log=log)
     region = _region(args.region, head, Path(args.head or "head").stem) if args.region else None
     log(f"{P.size} landmark pairs ({note})")
     fu = fuse(head, face, P, Q, lam2=args.lambda2, iterations=args.iterations,
@@ -108,7 +107,8 @@ def run(args: argparse.Namespace) -> int:
     write_mesh(args.output, fu.mesh, double=args.double)
     r = fu.report
     report = {"head": args.head or "builtin", "face": args.face or "builtin",
-              "output": args.output, "landmarks": int(P.size), "pairing": note, **r}
+              "output": args.output, "landmarks": int(P.size), "pairing": note, **r,
+              **{f"face_{k}": v for k, v in fill_report(face_filled).items()}}
     if args.json:
         emit_json(report)
     elif not args.quiet:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
-from typing import Any
 
 from bemap.cli._common import (
     Progress,
@@ -20,8 +19,8 @@ from bemap.cli._common import (
 )
 from bemap.errors import require_extra
 from bemap.io import read_mesh, write_map
-from bemap.metrics.distortion import distortion_summary
-from bemap.parameterization import METHODS, DiskMap
+from bemap.jobs import param_job
+from bemap.parameterization import METHODS
 
 HELP = "disk map (balanced, conformal or equiareal) of a simply connected open mesh"
 OUTPUTS = (".obj", ".ply", ".npy", ".csv")
@@ -47,47 +46,6 @@ def add_args(p: argparse.ArgumentParser) -> None:
                    help="write the flattened disk itself as the mesh (z = 0)")
 
 
-def report(result: DiskMap, summary: dict[str, Any]) -> dict[str, Any]:
-    """The JSON report of one map (keys documented in the README)."""
-    info = result.info
-    out: dict[str, Any] = {
-        "method": result.method,
-        "mode": info.get("mode"),
-        "beta": result.beta,
-        "energy": result.energy,
-        "angle_mean": summary["angle_mean"],
-        "angle_sd": summary["angle_sd"],
-        "area_mean": summary["area_mean"],
-        "area_sd": summary["area_sd"],
-        "log_area_mean": summary["log_area_mean"],
-        "folds": summary["folds"],
-        "folds_before_repair": info.get("folds_bem"),
-        "iterations": result.iterations,
-        "energies": list(result.energies),
-        "evaluations": [{"beta": e.beta, "g": e.energy, "iterations": e.iterations}
-                        for e in result.evaluations],
-        "beta_at_bound": info.get("beta_at_bound", False),
-        "seconds": result.seconds["total"],
-        "timings": result.seconds,
-        "factorizations": info.get("factorizations"),
-        "backend": info.get("backend"),
-        "n_vertices": result.mesh.n_vertices,
-        "n_faces": result.mesh.n_faces,
-        "boundary_vertices": int(result.boundary.size),
-        "boundary_radius_min": summary.get("boundary_radius_min"),
-        "boundary_radius_max": summary.get("boundary_radius_max"),
-    }
-    # the same keys every time: null where a step did not run
-    out["fold_repair"] = info.get("fold_repair")  # its "path": boundary | local | tutte
-    out["conformal_refinement"] = info.get("conformal_refinement")
-    stretch = info.get("stretch_refinement")  # its energies per step are in "energies"
-    out["stretch_refinement"] = None if stretch is None else {
-        k: v for k, v in stretch.items() if k != "energies"}
-    out["solver_recovered"] = info.get("solver_recovered", [])
-    out["note"] = info.get("note")
-    return out
-
-
 def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     log = Progress(args)
@@ -103,14 +61,12 @@ def run(args: argparse.Namespace) -> int:
         require_extra("pyvista", "morph", "--texture (the checkerboard render)")
     mesh = read_mesh(args.input)
     log(f"read {args.input}: {mesh.n_vertices} vertices, {mesh.n_faces} faces")
-    mesh, repairs, filled = apply_repairs(mesh, args, log)
-    opts = method_call_options(args, log)
-    result = METHODS[args.method](mesh, **opts)
+    mesh, repairs, _ = apply_repairs(mesh, args, log, fill=False)
+    job = param_job(mesh, args.method, fill_holes=args.fill_holes, outer_vertex=args.outer_vertex,
+                    keep_filled=args.keep_filled, log=log, **method_call_options(args, log))
+    result, out_mesh, out_uv = job.result, job.mesh, job.uv
+    mesh = result.mesh   # what was mapped: the filled mesh with --fill-holes
     log(f"{describe_map(result)}, {result.seconds['total']:.2f} s")
-    out_mesh, out_uv = mesh, result.uv
-    if filled is not None and not args.keep_filled:  # the input's own vertices and faces
-        out_mesh, out_uv = filled.original_mesh, filled.trim(result.uv)
-    summary = distortion_summary(out_mesh, out_uv, boundary=result.boundary)
     extra: dict[str, float] = {}
     if args.plot:  # first: a plot that fails leaves no output behind
         from bemap.viz import plot_disk_maps
@@ -139,8 +95,7 @@ def run(args: argparse.Namespace) -> int:
     write_map(args.output, out_mesh, out_uv, flat=args.flat, uv_space=args.uv_space,
               double=args.double)
     log(f"wrote {args.output}")
-    out = report(result, summary)
-    out["n_vertices"], out["n_faces"] = out_mesh.n_vertices, out_mesh.n_faces
+    out = dict(job.report)
     out.update(repairs)
     out["input"] = args.input
     out["output"] = args.output

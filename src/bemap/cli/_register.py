@@ -5,11 +5,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from bemap.applications.register import read_landmarks, register_landmarks
 from bemap.cli._common import Progress, check_output_suffix, emit_json, plural
 from bemap.io import MESH_SUFFIXES, read_mesh, write_mesh
-from bemap.mesh.core import TriMesh
-from bemap.mesh.fill import fill_holes
+from bemap.jobs import register_job
 
 HELP = "register a source surface onto a target through their disk maps and landmarks"
 
@@ -33,27 +31,18 @@ def run(args: argparse.Namespace) -> int:
     check_output_suffix(args.output, MESH_SUFFIXES, inputs=(args.source, args.target))
     if args.plot:
         check_output_suffix(args.plot, (".png",), inputs=(args.source, args.target, args.output))
-    source, target = read_mesh(args.source), read_mesh(args.target)
-    filled = None
-    if args.fill_holes:
-        filled = fill_holes(source)
-        source, target = filled.mesh, fill_holes(target).mesh
-    lm = read_landmarks(args.landmarks, source, target, source_name=Path(args.source).stem,
-                        target_name=Path(args.target).stem)
-    log(f"{lm.interior_source.size} interior and {lm.boundary_source.size} boundary landmarks")
-    reg = register_landmarks(source, target, lm, backend=args.backend)
+    job = register_job(read_mesh(args.source), read_mesh(args.target), args.landmarks,
+                       source_name=Path(args.source).stem, target_name=Path(args.target).stem,
+                       fill_holes=args.fill_holes, backend=args.backend, log=log)
+    reg = job.registration
     log(f"registered in {plural(reg.info['iterations'], 'step')}, "
         f"{plural(reg.info['folds'], 'fold')}")
-    out_mesh = reg.mesh
-    if filled is not None:  # the source's own vertices and faces, placed on the target
-        out_mesh = TriMesh(filled.trim(reg.mesh.vertices), filled.original_mesh.faces)
     if args.plot:  # first: a failed picture leaves no output behind
         from bemap.viz import plot_registration
 
-        plot_registration(args.plot, reg, lm)
-    write_mesh(args.output, out_mesh, double=args.double)
-    report = {"source": args.source, "target": args.target, "output": args.output,
-              **{k: v for k, v in reg.info.items() if k not in ("disk_residual",)}}
+        plot_registration(args.plot, reg, job.landmarks)
+    write_mesh(args.output, job.mesh, double=args.double)
+    report = {"source": args.source, "target": args.target, "output": args.output, **job.report}
     if args.json:
         emit_json(report)
     elif not args.quiet:

@@ -28,7 +28,7 @@ The landmark-file schema lives with the applications that read it
 from bemap.io._atomic import atomic_path, remove_stale_temporaries
 from bemap.io._gltf import write_glb
 from bemap.io._json import MAX_JSON_BYTES, read_json, strict_json
-from bemap.io._material import CLAY, Material
+from bemap.io._material import CLAY, Material, resolve_parts
 from bemap.io._mesh import (
     MAP_MESH_SUFFIXES,
     MESH_SUFFIXES,
@@ -57,6 +57,7 @@ __all__ = [
     "read_mesh",
     "read_uv",
     "remove_stale_temporaries",
+    "resolve_parts",
     "strict_json",
     "to_texture_space",
     "write_glb",

@@ -9,8 +9,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
-from bemap.io import Material, atomic_path
-from bemap.io._material import resolve_parts
+from bemap.io import Material, atomic_path, resolve_parts
 from bemap.operators.geometry import facing_rotation, vertex_normals
 from bemap.viz.render import load_pyvista
 
