@@ -377,3 +377,36 @@ def test_batch_register_fills_holes_as_bemap_register_does(tmp_path, client, cap
     assert a.n_vertices == _holed_cap(8, rng=1).n_vertices
     assert np.array_equal(a.faces, b.faces)
     assert np.allclose(a.vertices, b.vertices, atol=1e-6)
+
+
+def test_a_second_batch_into_the_same_folder_is_refused_while_the_first_runs(tmp_path, capsys):
+    """Two runs into one folder used to both report ok while one overwrote the other's
+    outputs; the folder's lock now refuses the second, which writes nothing."""
+    import subprocess
+    import sys
+
+    from bemap.batch.runner import LOCK
+
+    folder, out = tmp_path / "in", tmp_path / "out"
+    folder.mkdir()
+    out.mkdir()
+    write_mesh(folder / "a.ply", bumpy_cap(6))
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time; from pathlib import Path; "
+         "from bemap.batch.runner import output_lock\n"
+         "with output_lock(Path(sys.argv[1])):\n    print('held', flush=True); time.sleep(60)",
+         str(out)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout is not None and holder.stdout.readline().strip() == "held"
+        assert main(["batch", str(folder), "--task", "param", "-o", str(out), "-q"]) == 1
+        err = capsys.readouterr().err.strip()
+        assert f"process {holder.pid}" in err and "another output folder" in err
+        assert len(err.splitlines()) == 1
+        assert sorted(p.name for p in out.iterdir()) == [LOCK]   # no manifest, no output
+    finally:
+        holder.kill()
+        holder.wait()
+    # the lock went with its process: the next batch runs
+    assert main(["batch", str(folder), "--task", "param", "-o", str(out), "-q",
+                 "--workers", "1"]) == 0
+    assert load_results(out / "results.jsonl")[str((folder / "a.ply").resolve())]["status"] == "ok"

@@ -12,6 +12,7 @@ row.
 
 from __future__ import annotations
 
+import contextlib
 import glob
 import hashlib
 import json
@@ -19,7 +20,7 @@ import logging
 import os
 import time
 import uuid
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,10 +29,13 @@ from bemap.batch.tasks import TASKS, TaskSpec, execute, file_sha256, safe_name
 from bemap.errors import BatchError, MeshIOError, require_extra
 from bemap.io import MESH_SUFFIXES, read_json, strict_json
 
-__all__ = ["MANIFEST", "BatchSummary", "collect_inputs", "load_results", "run_batch"]
+__all__ = ["LOCK", "MANIFEST", "BatchSummary", "collect_inputs", "load_results", "output_lock",
+           "run_batch"]
 
 #: the results manifest's file name inside the output folder
 MANIFEST = "results.jsonl"
+#: the lock a running batch holds in its output folder (one batch per folder at a time)
+LOCK = ".bemap-batch.lock"
 
 
 @dataclass
@@ -233,6 +237,9 @@ def run_batch(inputs: Sequence[str | os.PathLike[str]], task: str,
     ------
     MeshIOError
         Bad inputs list, an unwritable output folder.
+    BatchError
+        Another batch is writing into `out_dir` now (it holds the folder's lock), or the
+        scheduler cannot be reached.
     ValueError
         An unknown task, a register task without template and landmarks.
     """
@@ -253,6 +260,72 @@ def run_batch(inputs: Sequence[str | os.PathLike[str]], task: str,
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise MeshIOError(f"cannot create the output folder {out}: {exc.strerror}") from None
+    with output_lock(out):
+        return _run_locked(files, task, out, options, workers=workers, scheduler=scheduler,
+                           client=client, memory_limit=memory_limit, retries=retries,
+                           max_faces=max_faces, max_bytes=max_bytes, retry_failed=retry_failed,
+                           dashboard=dashboard, function=function, progress=progress,
+                           on_result=on_result, t0=t0)
+
+
+@contextlib.contextmanager
+def output_lock(out: Path) -> Iterator[None]:
+    """Hold the output folder's batch lock (an OS file lock on `LOCK`) for the block.
+
+    The lock goes with the process: a batch that is killed leaves no stale lock.
+
+    Raises
+    ------
+    BatchError
+        Another batch holds it.
+    """
+    path = out / LOCK
+    try:
+        fh = open(path, "a+", encoding="utf-8")
+    except OSError as exc:
+        raise MeshIOError(f"cannot write into the output folder {out}: {exc.strerror}") from None
+    with fh:
+        try:
+            _try_lock(fh)
+        except BlockingIOError:
+            fh.seek(0)
+            holder = fh.read().strip() or "another process"
+            raise BatchError(f"another bemap batch ({holder}) is writing into {out}: wait for it "
+                             "to finish, or give another output folder") from None
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"process {os.getpid()}")
+        fh.flush()
+        try:
+            yield
+        finally:
+            fh.seek(0)
+            fh.truncate()
+            fh.flush()
+
+
+def _try_lock(fh: Any) -> None:
+    """An exclusive, non-blocking lock on an open file; BlockingIOError when it is held."""
+    try:
+        import fcntl
+    except ImportError:  # Windows
+        import msvcrt
+
+        fh.seek(0)
+        try:
+            msvcrt.locking(fh.fileno(), msvcrt.LK_NBLCK, 1)  # type: ignore[attr-defined]
+        except OSError:
+            raise BlockingIOError from None
+        return
+    fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+
+
+def _run_locked(files: list[Path], task: str, out: Path, options: dict[str, Any], *,
+                workers: int, scheduler: str | None, client: Any, memory_limit: str | int,
+                retries: int, max_faces: int, max_bytes: int, retry_failed: bool,
+                dashboard: str | None, function: Callable[[TaskSpec], dict[str, Any]],
+                progress: Callable[[BatchSummary, int], None] | None,
+                on_result: Callable[[dict[str, Any]], None] | None, t0: float) -> BatchSummary:
     manifest = out / MANIFEST
     previous = load_results(manifest)
     summary = BatchSummary(total=len(files), manifest=manifest)
