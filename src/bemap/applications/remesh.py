@@ -15,7 +15,7 @@ import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
 from bemap.errors import InvalidMeshArrayError, MeshError
-from bemap.mesh.core import TriMesh
+from bemap.mesh.core import TriMesh, extreme_exponent, unit_scaled
 from bemap.metrics.distortion import triangle_quality
 from bemap.operators.geometry import corner_angles, face_areas, flipped_faces
 from bemap.parameterization import DiskMap
@@ -207,9 +207,12 @@ def remesh_quality(mesh: TriMesh) -> dict[str, Any]:
     0 for equilateral), ``angle_min``, ``area_cv`` (SD / mean of face areas),
     ``n_vertices``, ``n_faces``.
     """
-    Q, Qr = triangle_quality(mesh.vertices, mesh.faces)
-    ang = np.degrees(corner_angles(mesh.vertices, mesh.faces))
-    a = face_areas(mesh.vertices, mesh.faces)
+    e = extreme_exponent(mesh)   # a mesh in units of 1e200: exactly scaled, no overflow
+    V = unit_scaled(mesh).vertices
+    Q, Qr = triangle_quality(V, mesh.faces)
+    Q = np.ldexp(Q, e)
+    ang = np.degrees(corner_angles(V, mesh.faces))
+    a = face_areas(V, mesh.faces)
     return {"n_vertices": mesh.n_vertices, "n_faces": mesh.n_faces,
             "quality_mean": float(Q.mean()), "quality_rel_mean": float(Qr.mean()),
             "angle_sd": float(ang.std(ddof=1)), "angle_min": float(ang.min()),

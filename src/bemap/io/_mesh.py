@@ -14,7 +14,7 @@ from bemap._typing import FloatArray
 from bemap.errors import BemapError, MeshIOError
 from bemap.io._atomic import atomic_path
 from bemap.io._obj import _fan, _read_obj, _read_obj_uv, _warn_triangulated, _write_obj
-from bemap.io._ply import PLY_UV_NAMES, _write_ply, check_header
+from bemap.io._ply import PLY_UV_NAMES, _write_ply, check_header, require_float32
 from bemap.io._uvspace import (
     UV_SPACES,
     _csv_header_rows,
@@ -166,8 +166,8 @@ def write_mesh(path: str | os.PathLike[str], mesh: TriMesh, *,
     Raises
     ------
     MeshIOError
-        Unknown suffix, unwritable folder, or a `uv` for a format that cannot carry
-        it (``.off``, ``.stl``).
+        Unknown suffix, unwritable folder, a `uv` for a format that cannot carry it
+        (``.off``, ``.stl``), or float32 PLY positions out of float32's range.
     ValueError
         A `uv` that is not one row per vertex, or an unknown `uv_space`.
     """
@@ -187,6 +187,8 @@ def write_mesh(path: str | os.PathLike[str], mesh: TriMesh, *,
     if U is not None and U.shape != (mesh.n_vertices, 2):
         raise ValueError(f"uv must be an ({mesh.n_vertices}, 2) array (one row per vertex), "
                          f"got shape {U.shape}")
+    if suffix == ".ply" and not double:
+        require_float32(mesh.vertices, p)
     with atomic_path(p) as tmp:
         _WRITERS[suffix](tmp, mesh.vertices, mesh.faces, U, uv_space=uv_space, double=double)
 

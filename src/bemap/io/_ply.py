@@ -146,6 +146,31 @@ def check_header(path: str | os.PathLike[str]) -> tuple[int, int] | None:
 
 
 
+def require_float32(V: FloatArray, path: Path | str) -> None:
+    """Refuse positions that float32 would turn into inf, or a mesh so small that its
+    edges would fall into float32's subnormals or to 0 (a lost mesh).
+
+    Raises
+    ------
+    MeshIOError
+        Naming the extreme size and what to write instead.
+    """
+    P = np.asarray(V, dtype=np.float64)
+    f32 = np.finfo(np.float32)
+    largest = float(f32.max)
+    big = float(np.abs(P).max())
+    extent = float(np.ptp(P, axis=0).max())
+    smallest = float(f32.tiny) / float(f32.eps)   # below it, edges keep fewer than 23 bits
+    if big > largest:
+        what = f"its coordinates reach {big:.3g}, over float32's largest {largest:.3g}"
+    elif 0 < extent < smallest:
+        what = f"its extent is {extent:.3g}, under the {smallest:.3g} float32 keeps exactly"
+    else:
+        return
+    raise MeshIOError(f"cannot write {Path(path).name} in float32: {what}; write float64 "
+                      "(--double, double=True) or .obj")
+
+
 def _write_ply(path: Path, V: FloatArray, F: np.ndarray, uv: FloatArray | None,
                uv_space: str | None = None, double: bool = False) -> None:
     """Binary little-endian PLY with a header of bemap's own: the same bytes for the same

@@ -24,7 +24,7 @@ from bemap.errors import (
     OrientationError,
     UnreferencedVerticesError,
 )
-from bemap.mesh.core import TriMesh
+from bemap.mesh.core import TriMesh, unit_scaled
 from bemap.mesh.topology import boundary_loops, connected_components, vertex_fan_counts
 
 __all__ = [
@@ -45,11 +45,14 @@ def _first(idx: np.ndarray, k: int = 5) -> list[int]:
 def find_degenerate_faces(mesh: TriMesh, *, area_tol: float = 1e-12) -> IndexArray:
     """Faces whose area is at most ``area_tol`` times the mean face area.
 
+    Scale-free: a surface in any unit (1e-300 to 1e300) is judged as the same surface
+    at unit size (`bemap.mesh.core.unit_scaled`).
+
     Returns
     -------
     faces : (k,) int array
     """
-    double_area = mesh.double_areas
+    double_area = unit_scaled(mesh).double_areas
     mean = double_area.mean()
     if mean == 0.0:
         return np.arange(mesh.n_faces, dtype=np.int64)

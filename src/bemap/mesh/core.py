@@ -16,7 +16,44 @@ import numpy as np
 from bemap._typing import ArrayLike, FloatArray, IndexArray
 from bemap.errors import InvalidMeshArrayError
 
-__all__ = ["TriMesh"]
+__all__ = ["SAFE_EXPONENT", "TriMesh", "extreme_exponent", "unit_exponent", "unit_scaled"]
+
+
+def unit_exponent(x: float) -> int:
+    """The power of two that brings `x` to [0.5, 1): ``x * 2**-e``; 0 for 0, inf or NaN.
+
+    Examples
+    --------
+    >>> unit_exponent(1e100), unit_exponent(0.75), unit_exponent(0.0)
+    (333, 0, 0)
+    """
+    if not np.isfinite(x) or x == 0:
+        return 0
+    return int(np.frexp(x)[1])
+
+
+#: extents within 2**-SAFE_EXPONENT .. 2**SAFE_EXPONENT square and multiply without
+#: over- or underflow in double precision (with ample room); `unit_scaled` leaves them be
+SAFE_EXPONENT = 60
+
+
+def unit_scaled(mesh: TriMesh) -> TriMesh:
+    """`mesh` scaled by a power of two to unit extent when its extent is extreme.
+
+    Exact (a power of two changes exponents only), so every scale-free quantity
+    computed on it (angles, normalised areas, bemap's maps: tested bit for bit) is
+    that of `mesh`, while a surface in units of 1e100 or 1e-100 no longer over- or
+    underflows in squared lengths and areas. `mesh` itself (its topology already
+    computed, nothing copied) when its extent is within ``2**±SAFE_EXPONENT``.
+    """
+    e = extreme_exponent(mesh)
+    return mesh if e == 0 else TriMesh(np.ldexp(mesh.vertices, -e), mesh.faces)
+
+
+def extreme_exponent(mesh: TriMesh) -> int:
+    """The power of two `unit_scaled` divides `mesh` by: 0 unless its extent is extreme."""
+    e = unit_exponent(float(np.ptp(mesh.vertices, axis=0).max()))
+    return e if abs(e) > SAFE_EXPONENT else 0
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -166,16 +203,30 @@ class TriMesh:
 
     @cached_property
     def double_areas(self) -> np.ndarray:
-        """(m,) twice the area of each face, ``|(v1 - v0) x (v2 - v0)|``."""
+        """(m,) twice the area of each face, ``|(v1 - v0) x (v2 - v0)|``.
+
+        The edges are scaled by a power of two to about unit length first and the
+        areas scaled back, which is exact: a surface of any size whose areas are
+        representable gets them, where the squared cross products would over- or
+        underflow (a mesh in units of 1e100 or 1e-100); areas over float64's range
+        are inf (`unit_scaled` gives the same surface at unit size).
+        """
         V, F = self.vertices, self.faces
         p0 = np.take(V, F[:, 0], axis=0)
         a = np.take(V, F[:, 1], axis=0) - p0
         b = np.take(V, F[:, 2], axis=0) - p0
+        e = unit_exponent(max(np.abs(a).max(initial=0.0), np.abs(b).max(initial=0.0)))
+        if e:
+            a, b = np.ldexp(a, -e), np.ldexp(b, -e)
         c = np.empty_like(a)  # the cross product, without np.cross's generic overhead
         c[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
         c[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
         c[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-        return _frozen(np.sqrt(np.einsum("ij,ij->i", c, c)))
+        d = np.sqrt(np.einsum("ij,ij->i", c, c))
+        if e:
+            with np.errstate(over="ignore", under="ignore"):   # inf past 1e308: the truth
+                d = np.ldexp(d, 2 * e)
+        return _frozen(d)
 
     @cached_property
     def vertex_face_counts(self) -> IndexArray:

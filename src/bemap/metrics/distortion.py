@@ -9,7 +9,7 @@ import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
 from bemap.errors import InvalidMeshArrayError
-from bemap.mesh.core import TriMesh
+from bemap.mesh.core import TriMesh, extreme_exponent, unit_scaled
 from bemap.operators.geometry import (
     corner_angles,
     flipped_faces,
@@ -55,6 +55,7 @@ def angle_distortion(mesh: TriMesh, uv: FloatArray) -> FloatArray:
     0.0
     """
     U = _check_uv(mesh, uv)
+    mesh = unit_scaled(mesh)   # the same angles; no overflow for a mesh in units of 1e100
     d = corner_angles(mesh.vertices, mesh.faces) - corner_angles(U, mesh.faces)
     return np.degrees(np.abs(d))
 
@@ -73,6 +74,7 @@ def area_ratios(mesh: TriMesh, uv: FloatArray) -> FloatArray:
                       "area ratios are undefined (NaN, null in JSON)", RuntimeWarning,
                       stacklevel=2)
         return np.full(mesh.n_vertices, np.nan)
+    mesh = unit_scaled(mesh)   # the same ratios; no overflow for a mesh in units of 1e100
     return vertex_area_ratios(mesh.vertices, mesh.faces, U)
 
 
@@ -121,7 +123,9 @@ def distortion_summary(mesh: TriMesh, uv: FloatArray, *, boundary: IndexArray | 
     ar = area_ratios(mesh, uv)
     with np.errstate(invalid="ignore", divide="ignore"):
         Q, Qr = triangle_quality(np.asarray(uv, dtype=np.float64), mesh.faces)
-    Q3, Q3r = triangle_quality(mesh.vertices, mesh.faces)
+    e = extreme_exponent(mesh)   # Q of a mesh in units of 1e200 without overflow
+    Q3, Q3r = triangle_quality(unit_scaled(mesh).vertices, mesh.faces)
+    Q3 = np.ldexp(Q3, e)
     out: dict[str, Any] = {
         "angle_mean": float(ang.mean()),
         "angle_sd": float(ang.std(ddof=1)) if ang.size > 1 else 0.0,

@@ -29,7 +29,7 @@ import numpy as np
 
 from bemap.errors import FoldoverWarning, NotWellConditionedWarning
 from bemap.mesh.checks import require_disk, require_well_conditioned
-from bemap.mesh.core import TriMesh
+from bemap.mesh.core import TriMesh, unit_scaled
 from bemap.operators.geometry import count_folds
 from bemap.parameterization._engine import STOPS, Engine, initial_map
 from bemap.parameterization._folds import fold_free
@@ -145,6 +145,7 @@ class _Prepared:
 def _prepare(mesh: TriMesh, opt: _Options) -> _Prepared:
     """Validate the mesh, build its systems once and the initial map (2.4)-(2.6)."""
     t0 = time.perf_counter()
+    mesh = unit_scaled(mesh)   # the maps are scale-free: a mesh in units of 1e100 maps too
     boundary = require_disk(mesh)
     wc = require_well_conditioned(mesh, boundary, allow_ears=opt.allow_ears)
     if wc.ears.size:
@@ -222,10 +223,10 @@ def _bem(mesh: TriMesh, opt: _Options, *, beta: float | str, xatol: float = 1e-4
         if not opt.paper and folds:
             w, _ = engine.weights(beta_v, z)
             # the barrier keeps the shape (MIPS) term for the conformal end, adds area for beta > 0
-            before = map_measures(mesh, z)
+            before = map_measures(prep.mesh, z)
             z, repair = fold_free(system, z, w, theta=min(beta_v, 0.9))
             repair["measures_before"] = before
-            repair["measures_after"] = map_measures(mesh, z)
+            repair["measures_after"] = map_measures(prep.mesh, z)
             info["fold_repair"] = repair
             _, E = engine.weights(beta_v, z)
             folds = repair["folds_after"]
