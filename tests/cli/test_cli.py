@@ -173,3 +173,45 @@ def test_shared_option_names_are_the_same_in_every_command():
     with_json = {n for n in SUBCOMMANDS if "json" in SUBCOMMANDS[n].OPTIONS}
     assert with_json == set(SUBCOMMANDS) - {"demo"}
     assert OPTION_FAMILIES["glb"]._actions[0].metavar == "OUT.glb"
+
+
+def test_every_option_says_what_it_does_and_where_its_format_is():
+    """No option without a description; formats are documented in docs/formats.md, which
+    the help names (it used to send users to a README that does not hold them)."""
+    import argparse
+    import re
+    from pathlib import Path
+
+    from bemap.cli import build_parser
+
+    formats = (Path(__file__).resolve().parents[2] / "docs" / "formats.md").read_text()
+    sections = set(re.findall(r"^## (.+?)(?: \(|$)", formats, flags=re.M))
+    parser = build_parser()
+    (sub,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    for name, sp in sub.choices.items():
+        for action in sp._actions:
+            if isinstance(action, argparse._HelpAction):
+                continue
+            what = (name, action.option_strings or action.dest)
+            assert action.help and len(action.help) > 10, what
+            assert "README" not in action.help, what
+            for section in re.findall(r"docs/formats\.md, ([A-Z][a-z]+(?: [a-z]+)*)",
+                                      action.help):
+                assert section in sections, (what, section)
+
+
+def test_the_docs_cli_reference_fits_its_boxes_whatever_the_terminal(monkeypatch):
+    import importlib.util
+    import os
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "tools" / "docs_hooks.py"
+    spec = importlib.util.spec_from_file_location("docs_hooks", path)
+    assert spec is not None and spec.loader is not None
+    hooks = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(hooks)
+    monkeypatch.setenv("COLUMNS", "220")   # a wide terminal used to widen the page's text
+    page = hooks.on_page_markdown(f"intro\n{hooks.MARKER}\n", None, None, None)
+    assert hooks.MARKER not in page and "### bemap broadcast" in page
+    assert max(len(line) for line in page.splitlines()) <= hooks.WIDTH
+    assert os.environ["COLUMNS"] == "220"   # restored

@@ -18,12 +18,14 @@ OPTIONS = ("method", "solver", "json", "fill")
 def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("inputs", nargs="+", help="mesh files, folders, globs ('scans/*.ply') or "
                    "lists (.txt: one path per line; .json: a list of paths)")
-    p.add_argument("--task", required=True, choices=("param", "remesh", "register"))
+    p.add_argument("--task", required=True, choices=("param", "remesh", "register"),
+                   help="what to run on every input: param (a disk map, .obj), remesh (.ply) or "
+                        "register (onto --template, with --landmarks)")
     p.add_argument("-o", "--output", required=True, metavar="DIR",
                    help="output folder; results.jsonl in it records every input")
     p.add_argument("--template", help="register: the mesh every input is registered onto")
     p.add_argument("--landmarks", metavar="LM.json",
-                   help="register: landmark sets keyed by file stem (format in the README)")
+                   help="register: landmark sets keyed by file stem (format: docs/formats.md, Landmark files)")
     p.add_argument("--vertices", type=int_arg("vertices"), default=None,
                    help="remesh: lattice vertices")
     p.add_argument("--workers", type=int_arg("workers"), default=2,

@@ -33,17 +33,20 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("text", nargs="?", help="the Chinese text ('-' or nothing: standard input)")
     p.add_argument("--text-file", metavar="FILE", help="read the text from a UTF-8 file")
     p.add_argument("-o", "--output", required=True, help="the video (.mp4); subtitles go beside")
-    p.add_argument("--fps", type=int_arg("fps"), default=25)
+    p.add_argument("--fps", type=int_arg("fps"), default=25,
+                   help="video frames per second (default 25)")
     p.add_argument("--size", type=size_arg, default=(640, 640),
                    help="video size WxH (default 640x640)")
-    p.add_argument("--syllable-seconds", type=float_arg("syllable_seconds"), default=0.3)
+    p.add_argument("--syllable-seconds", type=float_arg("syllable_seconds"), default=0.3,
+                   help="seconds per syllable without --audio (default 0.3); with --audio "
+                        "the synthesizer times every syllable")
     p.add_argument("--latin", choices=("refuse", "skip"), default="refuse",
                    help="what to do with Latin letters (default: refuse)")
     p.add_argument("--vertices", type=int_arg("vertices"), default=None,
                    help="with --faces: vertices of the common face mesh (the built-in head's "
                         "mesh is fixed)")
     p.add_argument("--faces", metavar="DIR", help="a scanned face set: a folder with faces.json, "
-                   "or the manifest itself (format in the README)")
+                   "or the manifest itself (format: docs/formats.md, Face manifest)")
     p.add_argument("--subtitles", choices=("srt", "embed", "none"), default="srt",
                    help="an .srt beside the video (default), a text track inside the MP4, or "
                         "none")

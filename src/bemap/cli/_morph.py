@@ -36,11 +36,14 @@ OPTIONS = ("json", "glb", "ply")
 def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("meshes", nargs="+", help="two or more surfaces; the first is the reference")
     p.add_argument("--landmarks", required=True, metavar="LM.json",
-                   help="landmark sets keyed by file stem (format in the README)")
+                   help="landmark sets keyed by file stem (format: docs/formats.md, Landmark files)")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder")
     p.add_argument("--frames", type=int_arg("frames"), default=50,
                    help="frames in the sequence (default 50)")
-    p.add_argument("--interpolation", choices=("auto", "linear", "pchip"), default="auto")
+    p.add_argument("--interpolation", choices=("auto", "linear", "pchip"), default="auto",
+                   help="in-between surfaces: linear homotopies, or pchip (piecewise cubic, no "
+                        "overshoot) through all keyframes; auto: linear for two surfaces, pchip "
+                        "for more")
     p.add_argument("--mouth", choices=sorted(MOUTH_LAYOUTS), default=None,
                    help="make the mouth a real opening: the first surface's landmark list is in "
                         "this layout (ibug51: the 68-point layout without the jaw, as the chy "
@@ -50,7 +53,8 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--format", choices=("ply", "obj"), default="ply", help="frame files")
     p.add_argument("--no-frames", action="store_true", help="skip the per-frame mesh files")
     p.add_argument("--mp4", action="store_true", help="also render morph.mp4 off screen")
-    p.add_argument("--fps", type=int_arg("fps"), default=25)
+    p.add_argument("--fps", type=int_arg("fps"), default=25,
+                   help="frames per second of the video and the glTF animation (default 25)")
     p.add_argument("--size", type=size_arg, default=None,
                    help="video size WxH, with --mp4 (default 640x480)")
 

@@ -21,7 +21,7 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("source", help="the surface to move (its connectivity is kept)")
     p.add_argument("target", help="the surface to land on")
     p.add_argument("--landmarks", required=True, metavar="LM.json",
-                   help="corresponding landmarks (format in the README)")
+                   help="corresponding landmarks (format: docs/formats.md, Landmark files)")
     p.add_argument("-o", "--output", required=True,
                    help="the source's connectivity placed on the target (.obj .ply .off .stl)")
 
