@@ -25,7 +25,8 @@ def add_args(p: argparse.ArgumentParser) -> None:
                    help="output folder; results.jsonl in it records every input")
     p.add_argument("--template", help="register: the mesh every input is registered onto")
     p.add_argument("--landmarks", metavar="LM.json",
-                   help="register: landmark sets keyed by file stem (format: docs/formats.md, Landmark files)")
+                   help="register: landmark sets keyed by file stem (format: docs/formats.md, "
+                        "Landmark files)")
     p.add_argument("--vertices", type=int_arg("vertices"), default=None,
                    help="remesh: lattice vertices")
     p.add_argument("--workers", type=int_arg("workers"), default=2,

@@ -32,7 +32,8 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("head", nargs="?", help="the head model (default: bemap's own head)")
     p.add_argument("face", nargs="?", help="the scanned face, a disk (default: bemap's own face)")
     p.add_argument("--head-landmarks", metavar="A.json",
-                   help="the head's landmark vertices (FILE or FILE#key; format: docs/formats.md, Landmark files)")
+                   help="the head's landmark vertices (FILE or FILE#key; format: "
+                        "docs/formats.md, Landmark files)")
     p.add_argument("--face-landmarks", metavar="B.json", help="the face's, in the same order")
     p.add_argument("-o", "--output", required=True,
                    help="the fused head, with the head's connectivity (.obj .ply .off .stl)")

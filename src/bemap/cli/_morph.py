@@ -36,7 +36,8 @@ OPTIONS = ("json", "glb", "ply")
 def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("meshes", nargs="+", help="two or more surfaces; the first is the reference")
     p.add_argument("--landmarks", required=True, metavar="LM.json",
-                   help="landmark sets keyed by file stem (format: docs/formats.md, Landmark files)")
+                   help="landmark sets keyed by file stem (format: docs/formats.md, Landmark "
+                        "files)")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder")
     p.add_argument("--frames", type=int_arg("frames"), default=50,
                    help="frames in the sequence (default 50)")
