@@ -99,3 +99,105 @@ def test_the_shared_closed_heads_open_into_fold_free_disk_maps():
         opened = puncture(mesh, rings=4).mesh
         s = distortion_summary(opened, balanced_disk_map(opened).uv)
         assert s["folds"] == 0, name
+
+
+# ---- a cut along a seam ----------------------------------------------------------------------
+
+def _geodesic_path(mesh: TriMesh, a: int, b: int) -> np.ndarray:
+    """The shortest edge path from a to b (Dijkstra on edge lengths)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    E = mesh.edges
+    w = np.linalg.norm(mesh.vertices[E[:, 0]] - mesh.vertices[E[:, 1]], axis=1)
+    G = coo_matrix((w, (E[:, 0], E[:, 1])), shape=(mesh.n_vertices,) * 2).tocsr()
+    _, pred = dijkstra(G, directed=False, indices=a, return_predecessors=True)
+    path = [b]
+    while path[-1] != a:
+        path.append(int(pred[path[-1]]))
+    return np.array(path[::-1])
+
+
+def _check_cut(mesh: TriMesh, seam: np.ndarray):
+    from bemap import cut_seam
+
+    r = cut_seam(mesh, seam)
+    k = len(seam)
+    n = mesh.n_vertices
+    assert r.mesh.n_vertices == n + k - 2 and r.mesh.n_faces == mesh.n_faces
+    assert r.kept_vertices.tolist() == [*range(n), *seam[1:-1].tolist()]
+    assert np.array_equal(r.mesh.vertices, mesh.vertices[r.kept_vertices])
+    assert np.array_equal(r.kept_vertices[r.mesh.faces], mesh.faces)   # the same faces
+    B = require_disk(r.mesh)
+    assert len(B) == 2 * (k - 1)
+    assert sorted(set(r.kept_vertices[B].tolist())) == sorted(seam.tolist())
+    right = r.mesh.faces >= n               # the copies sit on one side of the path only
+    faces_right = np.flatnonzero(right.any(axis=1))
+    left_of = {(int(seam[i]), int(seam[i + 1])) for i in range(k - 1)}
+    H = mesh.faces[faces_right]
+    directed = {(int(x), int(y)) for f in H for x, y in zip(f, np.roll(f, -1), strict=True)}
+    assert not directed & left_of             # no face right of the path runs along it forward
+    return r
+
+
+@pytest.mark.parametrize(("a", "b"), [(0, 3), (5, 40), (7, 100)])
+def test_a_seam_cut_opens_a_sphere_into_a_disk_keeping_every_face(a, b):
+    sphere = icosphere(2)
+    _check_cut(sphere, _geodesic_path(sphere, a, b))
+
+
+def test_a_seam_cut_sphere_maps_fold_free_with_its_boundary_on_the_seam():
+    from bemap import balanced_disk_map, distortion_summary
+
+    sphere = icosphere(3)
+    seam = _geodesic_path(sphere, 0, 3)       # pole to pole, about half the sphere
+    r = _check_cut(sphere, seam)
+    uv = balanced_disk_map(r.mesh).uv
+    assert distortion_summary(r.mesh, uv)["folds"] == 0
+    B = require_disk(r.mesh)
+    assert np.allclose(np.linalg.norm(uv[B], axis=1), 1.0)
+    # a seam vertex's two copies land on two different points of the circle
+    inner = seam[1:-1]
+    copies = sphere.n_vertices + np.arange(inner.size)
+    assert np.linalg.norm(uv[inner] - uv[copies], axis=1).min() > 1e-3
+
+
+def test_what_a_seam_cut_refuses():
+    from bemap import cut_seam
+
+    sphere = icosphere(1)
+    path = _geodesic_path(sphere, 0, 3)
+    with pytest.raises(ValueError, match="at least 3"):
+        cut_seam(sphere, path[:2])
+    with pytest.raises(ValueError, match="share no edge"):
+        cut_seam(sphere, np.array([path[0], path[2], path[1]]) if len(path) > 2 else path)
+    with pytest.raises(ValueError, match="once"):
+        cut_seam(sphere, np.r_[path, path[0]])
+    with pytest.raises(ValueError, match=r"in \[0, "):
+        cut_seam(sphere, np.r_[path, 10_000])
+    with pytest.raises(NotADiskError, match="boundary already"):
+        cut_seam(bumpy_cap(rings=4), [0, 1, 2])
+
+
+def test_a_closed_mesh_maps_along_a_seam_from_the_cli(tmp_path, capsys):
+    sphere = icosphere(3)
+    seam = _geodesic_path(sphere, 0, 3)
+    write_mesh(tmp_path / "sphere.ply", sphere, double=True)
+    (tmp_path / "seam.txt").write_text("\n".join(map(str, seam)) + "\n")
+    (tmp_path / "seam.json").write_text(json.dumps(seam.tolist()))
+    for name in ("seam.txt", "seam.json"):
+        out = tmp_path / f"{name}.obj"
+        assert main(["param", str(tmp_path / "sphere.ply"), "-o", str(out), "--seam",
+                     str(tmp_path / name), "--json"]) == 0
+        report = json.loads(capsys.readouterr().out)
+        assert report["folds"] == 0 and report["seam"]["vertices"] == len(seam)
+        assert report["n_vertices"] == sphere.n_vertices + len(seam) - 2
+        assert len(read_uv(out)) == report["n_vertices"]
+    (tmp_path / "bad.txt").write_text(f"{seam[0]} {seam[2]}\n{seam[1]}")
+    assert main(["param", str(tmp_path / "sphere.ply"), "-o", str(tmp_path / "x.obj"),
+                 "--seam", str(tmp_path / "bad.txt")]) == 2
+    assert "share no edge" in capsys.readouterr().err
+    assert main(["param", str(tmp_path / "sphere.ply"), "-o", str(tmp_path / "x.obj"),
+                 "--seam", str(tmp_path / "seam.txt"), "--puncture"]) == 2
+    assert "give one" in capsys.readouterr().err
+    assert not (tmp_path / "x.obj").exists()

@@ -18,6 +18,7 @@ from bemap.jobs import fill_report, prepare_holes
 from bemap.mesh.core import TriMesh
 from bemap.mesh.fill import FilledMesh
 from bemap.mesh.repair import (
+    cut_seam,
     default_puncture_vertex,
     puncture,
     remove_ears,
@@ -203,7 +204,39 @@ def _option_families() -> dict[str, argparse.ArgumentParser]:
                         "vertices, in order")
     p.add_argument("--puncture-rings", type=int, default=1, metavar="K",
                    help="with --puncture: remove K rings of faces around the vertex (default 1)")
+    p.add_argument("--seam", metavar="IDX",
+                   help="open a closed genus-0 surface into a disk by cutting it along a path "
+                        "of its edges: the path's vertex indices in order (whitespace- or "
+                        "comma-separated, or a JSON list); outputs have the input's vertices, "
+                        "then a copy of each inner seam vertex")
     return out
+
+
+def read_vertex_list(path: str, mesh: TriMesh, *, name: str, what: str) -> np.ndarray:
+    """Vertex indices from a file: a JSON list (or a landmark file's ``FILE.json#key``,
+    keyed by `name`), or integers separated by whitespace or commas.
+
+    Raises
+    ------
+    MeshIOError
+        An unreadable file, something other than integers, or indices outside `mesh`.
+    """
+    from bemap.applications.landmarks import read_landmark_list
+
+    if path.lower().split("#")[0].endswith(".json"):
+        return read_landmark_list(path, mesh, name=name)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+        idx = np.array(text.replace(",", " ").split()).astype(np.int64)
+    except (OSError, UnicodeDecodeError) as exc:
+        raise MeshIOError(f"cannot read the {what} file {path}: {exc}") from None
+    except ValueError:
+        raise MeshIOError(f"the {what} file {path} holds something other than integers; give "
+                          "vertex indices separated by whitespace, or a JSON list") from None
+    if idx.size and (idx.min() < 0 or idx.max() >= mesh.n_vertices):
+        raise MeshIOError(f"the {what} file {path} names vertices outside 0..{mesh.n_vertices - 1}"
+                          f" (found {idx.min()}..{idx.max()}); indices are zero-based")
+    return idx
 
 
 def apply_repairs(mesh: TriMesh, args: argparse.Namespace, log: Progress, *, fill: bool = True
@@ -242,6 +275,19 @@ def apply_repairs(mesh: TriMesh, args: argparse.Namespace, log: Progress, *, fil
         mesh = r.mesh
     elif getattr(args, "puncture_rings", 1) != 1:
         raise UsageError("--puncture-rings needs --puncture")
+    if getattr(args, "seam", None) is not None:
+        if args.puncture is not None:
+            raise UsageError("--puncture and --seam both open a closed surface: give one")
+        path = read_vertex_list(args.seam, mesh, name="seam", what="seam")
+        try:
+            r = cut_seam(mesh, path)
+        except ValueError as exc:
+            raise UsageError(f"--seam: {exc}") from None
+        info["seam"] = {"vertices": int(path.size),
+                        "added_vertices": r.mesh.n_vertices - mesh.n_vertices,
+                        "boundary_vertices": int(2 * (path.size - 1))}
+        log(f"cut along a seam of {plural(path.size - 1, 'edge')}")
+        mesh = r.mesh
     if not args.fill_holes and (getattr(args, "outer_vertex", None) is not None
                                 or getattr(args, "keep_filled", False)):
         raise UsageError("--outer-vertex and --keep-filled need --fill-holes")

@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import numpy as np
-
 from bemap.cli._common import (
     Progress,
     UsageError,
@@ -14,11 +12,11 @@ from bemap.cli._common import (
     emit_json,
     float_arg,
     int_arg,
+    read_vertex_list,
 )
-from bemap.errors import MeshIOError, require_extra
+from bemap.errors import require_extra
 from bemap.io import MESH_SUFFIXES, read_mesh, write_mesh
 from bemap.jobs import fill_report, prepare_holes
-from bemap.mesh.core import TriMesh
 
 HELP = "fuse a scanned face into a head model (alignment, deformation, registration, blend)"
 
@@ -47,21 +45,6 @@ def add_args(p: argparse.ArgumentParser) -> None:
                    help="lambda^2 of (5.4) (default 0.03)")
     p.add_argument("--iterations", type=int_arg("iterations"), default=30,
                    help="steps of (5.4) at most")
-
-
-def _region(path: str, head: TriMesh, stem: str) -> np.ndarray:
-    from bemap.applications.landmarks import read_landmark_list
-
-    if path.lower().endswith(".json"):
-        return read_landmark_list(path, head, name=stem)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-        return np.array([int(t) for t in text.split()], dtype=np.int64)
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MeshIOError(f"cannot read the region file {path}: {exc}") from None
-    except ValueError:
-        raise MeshIOError(f"the region file {path} holds something other than integers; give "
-                          "vertex indices separated by whitespace, or a JSON list") from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -95,7 +78,8 @@ def run(args: argparse.Namespace) -> int:
         P, Q, note = pair_landmarks(P, Q)
     # the face's own vertices keep their indices (its landmarks stay true); patches after
     face, face_filled = prepare_holes(face, fill=args.fill_holes, log=log)
-    region = _region(args.region, head, Path(args.head or "head").stem) if args.region else None
+    region = read_vertex_list(args.region, head, name=Path(args.head or "head").stem,
+                              what="region") if args.region else None
     log(f"{P.size} landmark pairs ({note})")
     fu = fuse(head, face, P, Q, lam2=args.lambda2, iterations=args.iterations,
               margin=args.margin, region_vertices=region, backend=args.backend, progress=log)

@@ -13,6 +13,7 @@ from bemap.mesh.core import TriMesh
 from bemap.mesh.fill import FilledMesh, fill_holes, loop_lengths
 from bemap.mesh.repair import (
     Repaired,
+    cut_seam,
     default_puncture_vertex,
     puncture,
     remove_ears,
@@ -32,6 +33,7 @@ __all__ = [
     "WellConditioning",
     "boundary_loops",
     "connected_components",
+    "cut_seam",
     "default_puncture_vertex",
     "fill_holes",
     "find_degenerate_faces",

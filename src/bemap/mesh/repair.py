@@ -5,11 +5,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bemap._typing import IndexArray
 from bemap.mesh.core import TriMesh
 
-__all__ = ["Repaired", "default_puncture_vertex", "puncture", "remove_ears", "remove_unreferenced"]
+__all__ = ["Repaired", "cut_seam", "default_puncture_vertex", "puncture", "remove_ears",
+           "remove_unreferenced"]
 
 
 @dataclass(frozen=True)
@@ -92,6 +94,25 @@ def default_puncture_vertex(mesh: TriMesh) -> int:
     return int(np.argmin(mesh.vertices[:, 1]))
 
 
+def _require_sphere(mesh: TriMesh, what: str) -> None:
+    """A closed, connected, genus-0 manifold, or NotADiskError saying which it is not."""
+    from bemap.errors import NotADiskError
+    from bemap.mesh.checks import require_manifold
+    from bemap.mesh.topology import connected_components
+
+    if np.any(mesh.edge_face_counts == 1):
+        raise NotADiskError(f"expected a closed surface to {what}, found one with a boundary "
+                            "already; map it as it is (or --fill-holes)")
+    require_manifold(mesh)
+    n_comp, _ = connected_components(mesh)
+    chi = mesh.euler_characteristic
+    if n_comp != 1 or chi != 2:
+        raise NotADiskError(f"expected a closed surface of genus 0 (one component, Euler "
+                            f"characteristic 2), found {n_comp} component(s) with "
+                            f"characteristic {chi}; a {what} opens a sphere, not a torus: "
+                            "cut the handles first")
+
+
 def puncture(mesh: TriMesh, *, vertex: int | None = None, rings: int = 1) -> Repaired:
     """Open a closed genus-0 surface into a disk: remove the faces within `rings` rings of
     `vertex` (and the vertices left in no face), keeping the order of all the others.
@@ -134,7 +155,6 @@ def puncture(mesh: TriMesh, *, vertex: int | None = None, rings: int = 1) -> Rep
     """
     from bemap.errors import NotADiskError
     from bemap.mesh.checks import require_disk
-    from bemap.mesh.topology import connected_components
 
     if isinstance(rings, bool) or not isinstance(rings, int | np.integer) or rings < 1:
         raise ValueError(f"rings must be an integer >= 1, got {rings!r}")
@@ -144,16 +164,7 @@ def puncture(mesh: TriMesh, *, vertex: int | None = None, rings: int = 1) -> Rep
             or not 0 <= vertex < mesh.n_vertices:
         raise ValueError(f"vertex must be a vertex index in [0, {mesh.n_vertices}), got "
                          f"{vertex!r}")
-    if np.any(mesh.edge_face_counts == 1):
-        raise NotADiskError("expected a closed surface to puncture, found one with a boundary "
-                            "already; map it as it is (or --fill-holes)")
-    n_comp, _ = connected_components(mesh)
-    chi = mesh.euler_characteristic
-    if n_comp != 1 or chi != 2:
-        raise NotADiskError(f"expected a closed surface of genus 0 (one component, Euler "
-                            f"characteristic 2), found {n_comp} component(s) with "
-                            f"characteristic {chi}; a puncture opens a sphere, not a torus: "
-                            "cut the handles first")
+    _require_sphere(mesh, "puncture")
     near = np.zeros(mesh.n_vertices, dtype=bool)
     near[int(vertex)] = True
     E = mesh.edges
@@ -167,3 +178,114 @@ def puncture(mesh: TriMesh, *, vertex: int | None = None, rings: int = 1) -> Rep
     out = _subset(mesh, ~remove)
     require_disk(out.mesh)
     return out
+
+
+def cut_seam(mesh: TriMesh, seam: ArrayLike) -> Repaired:
+    """Open a closed genus-0 surface into a disk along a seam: a path of its edges.
+
+    The surface is cut along the path: every vertex strictly inside it is split in
+    two, the copy taking the faces on the path's right (its faces are oriented
+    counter-clockwise seen from outside, and the path runs from ``seam[0]`` to
+    ``seam[-1]``). The two ends stay single. The cut surface is a disk whose boundary
+    runs along the path and back: where the seam is, a disk map has its boundary, as
+    a UV seam. Nothing is removed: unlike `puncture`, every face is kept.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+        A closed, connected manifold surface of genus 0 (Euler characteristic 2).
+    seam : (k,) int array-like
+        Distinct vertices, each joined to the next by an edge of `mesh`; k >= 3 (the
+        boundary of the disk then has ``2 (k - 1)`` vertices).
+
+    Returns
+    -------
+    Repaired
+        The input's vertices in order, then one copy of each of ``seam[1:-1]``, in
+        path order; ``kept_vertices`` gives the input vertex of every output vertex
+        (``seam[1:-1]`` for the copies), ``kept_faces`` is every face, in order.
+
+    Raises
+    ------
+    NotADiskError
+        If `mesh` has a boundary already, several components or handles.
+    MeshError
+        If `mesh` is not a manifold (`require_manifold`).
+    ValueError
+        A seam that is too short, repeats a vertex, leaves the mesh, or steps
+        between vertices that share no edge.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> V = np.array([[0, 0, 1], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0], [0, 0, -1.0]])
+    >>> F = [[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 1], [5, 2, 1], [5, 3, 2], [5, 4, 3],
+    ...      [5, 1, 4]]
+    >>> r = cut_seam(TriMesh(V, F), [0, 1, 5])       # an octahedron cut pole to pole
+    >>> r.mesh.n_vertices, r.mesh.n_faces, r.kept_vertices.tolist()
+    (7, 8, [0, 1, 2, 3, 4, 5, 1])
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components as graph_components
+
+    from bemap.mesh.checks import require_disk
+
+    path = np.asarray(seam)
+    n = mesh.n_vertices
+    if path.ndim != 1 or path.size < 3 or (path.size and path.dtype.kind not in "iu"):
+        raise ValueError(f"a seam is a list of at least 3 vertex indices (2 edges), got "
+                         f"{path.tolist() if path.size <= 8 else path.shape}")
+    path = path.astype(np.int64)
+    if path.min() < 0 or path.max() >= n:
+        raise ValueError(f"seam vertices must be in [0, {n}), got {path.min()}..{path.max()}")
+    if np.unique(path).size != path.size:
+        raise ValueError("a seam visits each vertex once (a simple path, not a loop); "
+                         f"{path.size - np.unique(path).size} vertices repeat")
+    _require_sphere(mesh, "cut")
+    a, b = path[:-1], path[1:]
+    E = mesh.edges
+    codes = E[:, 0] * n + E[:, 1]                     # sorted: the edges come from a sort
+    want = np.minimum(a, b) * n + np.maximum(a, b)
+    at = np.minimum(np.searchsorted(codes, want), len(codes) - 1)
+    missing = codes[at] != want
+    if missing.any():
+        k = int(np.flatnonzero(missing)[0])
+        raise ValueError(f"a seam steps along edges of the mesh; vertices {a[k]} and {b[k]} "
+                         f"(seam positions {k}, {k + 1}) share no edge")
+    on_seam = np.zeros(len(E), dtype=bool)
+    on_seam[at] = True
+    inner = path[1:-1]
+    # the corners ("wedges") at the seam's inner vertices, joined across every edge at
+    # that vertex that is not on the seam: two fans per vertex, one each side of the path
+    H = mesh.halfedges
+    pairs = mesh.halfedge_order.reshape(-1, 2)        # a closed manifold: two per edge
+    twin = np.empty(len(H), dtype=np.int64)
+    twin[pairs[:, 0]], twin[pairs[:, 1]] = pairs[:, 1], pairs[:, 0]
+    is_inner = np.zeros(n, dtype=bool)
+    is_inner[inner] = True
+    h = np.flatnonzero(is_inner[H[:, 0]])             # halfedge v -> w, its corner at v
+    keep = ~on_seam[mesh.halfedge_edges[h]]
+    t = twin[h[keep]]
+    across = 3 * (t // 3) + (t % 3 + 1) % 3           # the twin's face, its corner at v
+    node = np.full(len(H), -1, dtype=np.int64)
+    node[h] = np.arange(h.size)
+    adj = coo_matrix((np.ones(int(keep.sum())), (node[h[keep]], node[across])),
+                     shape=(h.size, h.size))
+    _, label = graph_components(adj, directed=False)
+    # the right side of step v_i -> v_(i+1): the face of the halfedge v_(i+1) -> v_i, whose
+    # corner at v_i ends it; that corner's fan gets the copy of v_i (i = 1 .. k-2)
+    hv = pairs[at[1:]]                                # both halfedges of step i -> i+1
+    back = np.where(H[hv[:, 0], 0] == b[1:], hv[:, 0], hv[:, 1])
+    right_label = np.full(n, -1, dtype=np.int64)
+    right_label[inner] = label[node[3 * (back // 3) + (back % 3 + 1) % 3]]
+    corner_vertex = H[h, 0]
+    gets_copy = label == right_label[corner_vertex]
+    copy_of = np.full(n, -1, dtype=np.int64)
+    copy_of[inner] = n + np.arange(inner.size)
+    F = mesh.faces.copy().ravel()
+    F[h[gets_copy]] = copy_of[corner_vertex[gets_copy]]
+    V = np.vstack([mesh.vertices, mesh.vertices[inner]])
+    out = TriMesh(V, F.reshape(-1, 3))
+    require_disk(out)
+    return Repaired(out, np.concatenate([np.arange(n), inner]).astype(np.int64),
+                    np.arange(mesh.n_faces, dtype=np.int64))
