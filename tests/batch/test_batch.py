@@ -385,8 +385,6 @@ def test_a_second_batch_into_the_same_folder_is_refused_while_the_first_runs(tmp
     import subprocess
     import sys
 
-    from bemap.batch.runner import LOCK
-
     folder, out = tmp_path / "in", tmp_path / "out"
     folder.mkdir()
     out.mkdir()
@@ -400,9 +398,10 @@ def test_a_second_batch_into_the_same_folder_is_refused_while_the_first_runs(tmp
         assert holder.stdout is not None and holder.stdout.readline().strip() == "held"
         assert main(["batch", str(folder), "--task", "param", "-o", str(out), "-q"]) == 1
         err = capsys.readouterr().err.strip()
-        assert f"process {holder.pid}" in err and "another output folder" in err
+        assert "another bemap batch" in err and "another output folder" in err
         assert len(err.splitlines()) == 1
-        assert sorted(p.name for p in out.iterdir()) == [LOCK]   # no manifest, no output
+        assert sorted(p.name for p in out.iterdir()) == [MANIFEST]   # no output
+        assert (out / MANIFEST).read_text() == ""                      # and no row
     finally:
         holder.kill()
         holder.wait()

@@ -29,13 +29,11 @@ from bemap.batch.tasks import TASKS, TaskSpec, execute, file_sha256, safe_name
 from bemap.errors import BatchError, MeshIOError, require_extra
 from bemap.io import MESH_SUFFIXES, read_json, strict_json
 
-__all__ = ["LOCK", "MANIFEST", "BatchSummary", "collect_inputs", "load_results", "output_lock",
+__all__ = ["MANIFEST", "BatchSummary", "collect_inputs", "load_results", "output_lock",
            "run_batch"]
 
 #: the results manifest's file name inside the output folder
 MANIFEST = "results.jsonl"
-#: the lock a running batch holds in its output folder (one batch per folder at a time)
-LOCK = ".bemap-batch.lock"
 
 
 @dataclass
@@ -270,38 +268,31 @@ def run_batch(inputs: Sequence[str | os.PathLike[str]], task: str,
 
 @contextlib.contextmanager
 def output_lock(out: Path) -> Iterator[None]:
-    """Hold the output folder's batch lock (an OS file lock on `LOCK`) for the block.
+    """Hold the output folder's batch lock for the block: an OS file lock on its manifest
+    (`MANIFEST`), the file every run of the folder appends to.
 
-    The lock goes with the process: a batch that is killed leaves no stale lock.
+    The lock goes with the process: a batch that is killed leaves none behind, and no
+    lock file is left in the folder.
 
     Raises
     ------
     BatchError
         Another batch holds it.
+    MeshIOError
+        The manifest cannot be opened for appending.
     """
-    path = out / LOCK
+    path = out / MANIFEST
     try:
-        fh = open(path, "a+", encoding="utf-8")
+        fh = open(path, "a", encoding="utf-8")
     except OSError as exc:
         raise MeshIOError(f"cannot write into the output folder {out}: {exc.strerror}") from None
     with fh:
         try:
             _try_lock(fh)
         except BlockingIOError:
-            fh.seek(0)
-            holder = fh.read().strip() or "another process"
-            raise BatchError(f"another bemap batch ({holder}) is writing into {out}: wait for it "
-                             "to finish, or give another output folder") from None
-        fh.seek(0)
-        fh.truncate()
-        fh.write(f"process {os.getpid()}")
-        fh.flush()
-        try:
-            yield
-        finally:
-            fh.seek(0)
-            fh.truncate()
-            fh.flush()
+            raise BatchError(f"another bemap batch is writing into {out} now: wait for it to "
+                             "finish, or give another output folder") from None
+        yield
 
 
 def _try_lock(fh: Any) -> None:
