@@ -58,7 +58,7 @@ def test_video_has_the_timeline_length_and_size(small_broadcast):
     assert np.abs(a - c).max() > 30  # the picture changes between 八 (open) and 衣 (spread)
 
 
-def test_mouth_moves_between_visemes_and_stays_still_in_the_pause(small_broadcast):
+def test_mouth_moves_between_visemes_and_rests_in_the_pause(small_broadcast):
     _, b = small_broadcast
     X = b.frames
     mouth = np.linalg.norm(X[0][:, :2] - [0.0, -0.52], axis=1) < 0.2
@@ -66,10 +66,12 @@ def test_mouth_moves_between_visemes_and_stays_still_in_the_pause(small_broadcas
     motion = np.abs(np.diff(X[:, mouth], axis=0)).max(axis=(1, 2))
     (s0, e0, _), (s1, _, _) = b.timeline.cues
     in_syllable = (t[1:] > s0) & (t[1:] < e0)
-    pause_keys = [k.time for k in b.timeline.keyframes if e0 <= k.time <= s1]
-    in_pause = (t[:-1] >= min(pause_keys)) & (t[1:] <= max(pause_keys))
     assert motion[in_syllable].max() > 0.01
-    assert in_pause.any() and motion[in_pause].max() < 1e-6
+    # the line starts at rest, and the pause rests the mouth: a frame of it is that surface
+    pause = (t > e0) & (t < s1)
+    rest = np.abs(X[pause] - X[0]).max(axis=(1, 2))
+    assert pause.any() and rest.min() < 1e-9
+    assert np.abs(X[-1] - X[0]).max() < 1e-9
 
 
 def test_broadcast_cli_errors_leave_no_video(tmp_path, capsys):

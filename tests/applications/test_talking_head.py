@@ -57,19 +57,57 @@ def test_mouth_shapes_do_what_the_phonetics_says(head):
     assert head.vertices[teeth][lower, 1].mean() < head.vertices[teeth][~lower, 1].mean()
 
 
-def test_weights_follow_the_keyframes_and_blink(head):
+def test_weights_blend_the_table_and_blink(head):
     tl = make_timeline(text_to_units("啊木"))
-    keys = [k for k in tl.keyframes if k.symbol]
-    W = head_weights(tl, np.array([k.time for k in keys]), head.shape_names, blink=False)
-    for k, w in zip(keys, W, strict=True):
-        for name, target in VISEME_WEIGHTS[k.viseme].items():
-            assert w[head.shape_names.index(name)] == pytest.approx(target, abs=1e-9)
+    t = np.arange(int(np.ceil(tl.duration * 25))) / 25
+    W = head_weights(tl, t, head.shape_names, blink=False)
+    from bemap.applications.broadcast.motion import mouth_weights
+
+    shapes, w = mouth_weights(tl, t)
+    assert np.all(w >= 0) and np.allclose(w.sum(axis=1), 1.0)      # convex
+    K = np.array([[VISEME_WEIGHTS[v].get(s, 0.0) for s in head.shape_names] for v in shapes])
+    assert np.allclose(W, np.clip(w @ K, 0, 1))        # the table, blended by the trajectory
+    assert np.all(W[0] == 0) and np.all(W[-1] == 0)    # at rest before and after the line
     t = np.linspace(0, 10, 1001)
     blink = head_weights(make_timeline(text_to_units("啊" * 30)), t, head.shape_names)[
         :, head.shape_names.index("eyeBlink_L")]
     assert 2 <= (np.diff((blink > 0.5).astype(int)) == 1).sum() <= 4   # a blink every 3.7 s
     X = talking_head_frames(tl, 25)
     assert X.shape == (int(np.ceil(tl.duration * 25)), len(head.vertices), 3)
+
+
+#: the largest change of the inner-lip distance from one frame to the next at 25 fps, m
+#: (0.3 m/s: a fast bilabial release; the old keyframe holds jumped 15 mm)
+MAX_LIP_STEP = 0.012
+
+
+@pytest.mark.parametrize("line", ["白日依山尽，黄河入海流。", "八百标兵奔北坡，炮兵并排北边跑。",
+                                  "妈妈骂马，马慢。"])
+def test_the_mouth_moves_like_speech_not_from_pose_to_pose(head, line):
+    """The issue's measures on the inner-lip distance per frame: no plateau of more than 3
+    equal frames (0.05 mm) inside a voiced syllable, no jump over MAX_LIP_STEP, the lips
+    within 3 mm on every b/p/m, and still at rest in the middle of every pause."""
+    tl = make_timeline(text_to_units(line))
+    X = talking_head_frames(tl, 25, blink=False)
+    gap = np.linalg.norm(X[:, head.landmarks[62]] - X[:, head.landmarks[66]], axis=1)
+    t = np.arange(len(X)) / 25
+    step = np.abs(np.diff(gap))
+    assert step.max() <= MAX_LIP_STEP, step.max()
+    voiced = np.zeros(len(t), dtype=bool)
+    for a, b, _ in tl.cues:
+        voiced |= (t >= a) & (t < b)
+    equal = (step < 5e-5) & voiced[1:] & voiced[:-1]
+    runs = np.diff(np.flatnonzero(np.diff(np.r_[0, equal.astype(int), 0])))[::2]
+    assert runs.size == 0 or runs.max() + 1 <= 3, runs
+    for k in tl.keyframes:
+        if k.symbol and k.symbol in "ㄅㄆㄇ":
+            near = np.abs(t - k.time) <= 0.04
+            assert gap[near].min() < 0.003, (k, gap[near].min())
+    # the middle of each pause: the neutral mouth, not moving
+    for a, b in zip([c[1] for c in tl.cues[:-1]], [c[0] for c in tl.cues[1:]], strict=True):
+        if b - a > 0.2:
+            mid = np.abs(t - (a + 0.45 * (b - a))) <= 0.02
+            assert np.abs(X[mid] - head.vertices).max() < 1e-6
 
 
 def _middle_frames(path, timeline, fps):

@@ -7,6 +7,7 @@ from bemap.applications.broadcast.faces import (
     builtin_face_set,
     face_surface,
 )
+from bemap.applications.broadcast.motion import DOMINANCE, Segment, mouth_weights, speech_segments
 from bemap.applications.broadcast.pipeline import (
     Broadcast,
     broadcast,
@@ -29,6 +30,7 @@ from bemap.applications.broadcast.text import (
 
 __all__ = [
     "ARTICULATION",
+    "DOMINANCE",
     "FEATURES",
     "SYMBOLS",
     "TONE_MARKS",
@@ -37,6 +39,7 @@ __all__ = [
     "FaceShape",
     "Keyframe",
     "Pause",
+    "Segment",
     "Syllable",
     "TextError",
     "Timeline",
@@ -45,6 +48,8 @@ __all__ = [
     "builtin_face_set",
     "face_surface",
     "make_timeline",
+    "mouth_weights",
+    "speech_segments",
     "text_to_units",
     "viseme_surfaces",
     "write_srt",

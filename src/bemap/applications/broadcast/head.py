@@ -6,8 +6,9 @@ it), made by ``tools/make_talking_head.py``: the skin of the face, head and neck
 socket, gums and tongue, teeth, eye sockets, eyeballs (sclera and iris) and eyelashes, with
 20 of its 53 blendshapes. All shapes share one vertex order, so the correspondence between
 mouth shapes is exact: no registration at run time. Every frame is
-``neutral + sum_k w_k(t) offset_k``, the weights a piecewise cubic Hermite interpolation
-through the timeline's keyframes (``VISEME_WEIGHTS``), plus a blink every few seconds.
+``neutral + sum_k w_k(t) offset_k``, the weights the coarticulated trajectory of the
+timeline's mouth shapes (``VISEME_WEIGHTS`` blended by `motion.mouth_weights`), plus a
+blink every few seconds.
 """
 
 from __future__ import annotations
@@ -144,26 +145,23 @@ def _blinks(t: FloatArray) -> FloatArray:
 
 def head_weights(timeline: Timeline, times: FloatArray, shape_names: tuple[str, ...], *,
                  blink: bool = True) -> FloatArray:
-    """(k, s) blendshape weights at `times`: PCHIP through the keyframes' viseme weights.
+    """(k, s) blendshape weights at `times`: the coarticulated mouth trajectory
+    (`bemap.applications.broadcast.motion.mouth_weights`) through `VISEME_WEIGHTS`.
 
     Examples
     --------
     >>> from bemap.applications.broadcast.text import make_timeline, text_to_units
     >>> tl = make_timeline(text_to_units("啊"))
-    >>> W = head_weights(tl, np.array([0.0, tl.keyframes[1].time]), ("jawOpen",), blink=False)
+    >>> W = head_weights(tl, np.array([0.0, tl.keyframes[2].time]), ("jawOpen",), blink=False)
     >>> W[:, 0].round(2).tolist()
     [0.0, 0.6]
     """
-    from scipy.interpolate import PchipInterpolator
+    from bemap.applications.broadcast.motion import mouth_weights
 
     times = np.asarray(times, dtype=np.float64)
-    key_t, keys = timeline.distinct_keyframes()
-    K = np.array([[VISEME_WEIGHTS[k.viseme].get(s, 0.0) for s in shape_names] for k in keys])
-    if len(keys) > 1:
-        W = PchipInterpolator(key_t, K, axis=0, extrapolate=False)(times)
-        W = np.nan_to_num(W, nan=0.0)
-    else:
-        W = np.broadcast_to(K[0], (len(times), len(shape_names))).copy()
+    shapes, w = mouth_weights(timeline, times)
+    K = np.array([[VISEME_WEIGHTS[v].get(s, 0.0) for s in shape_names] for v in shapes])
+    W = w @ K
     if blink:
         b = _blinks(times)
         for s in ("eyeBlink_L", "eyeBlink_R"):

@@ -14,14 +14,13 @@ from bemap.applications.broadcast.faces import FaceShape, _distinct_nearest, bui
 from bemap.applications.broadcast.head import load_talking_head, talking_head_frames
 from bemap.applications.broadcast.text import (
     NEUTRAL,
-    Keyframe,
     Syllable,
     Timeline,
     make_timeline,
     text_to_units,
     write_srt,
 )
-from bemap.applications.morph import Morph, build_morph, interpolate_frames
+from bemap.applications.morph import build_morph
 from bemap.applications.palette import MATERIALS
 from bemap.applications.register import Landmarks
 from bemap.errors import LandmarkError
@@ -61,22 +60,24 @@ def viseme_surfaces(face_set: dict[str, FaceShape], *, n_vertices: int | None = 
 
 def broadcast_frames(timeline: Timeline, faces: IndexArray, surfaces: dict[str, FloatArray],
                      fps: int, *, symbol_shape: dict[str, str] | None = None) -> FloatArray:
-    """(k, n, 3) frames: a piecewise cubic Hermite homotopy through the timeline's keyframes.
+    """(k, n, 3) frames: the registered mouth-shape surfaces blended along the timeline's
+    coarticulated trajectory (`bemap.applications.broadcast.motion.mouth_weights`).
 
-    Keyframes pick their surface by viseme class, or by `symbol_shape` (symbol -> key of
-    `surfaces`) for a face set given by a manifest.
+    Each frame is a convex combination of the surfaces (one connectivity, registered), so
+    it never overshoots them. Segments pick their surface by viseme class, or by
+    `symbol_shape` (symbol -> key of `surfaces`) for a face set given by a manifest.
     """
-    key_times, keys = timeline.distinct_keyframes()
+    from bemap.applications.broadcast.motion import Segment, mouth_weights
 
-    def shape(k: Keyframe) -> str:
-        if symbol_shape is None or not k.symbol:
-            return k.viseme
-        return symbol_shape[k.symbol]
+    def shape(seg: Segment) -> str:
+        if symbol_shape is None or not seg.symbol:
+            return seg.viseme
+        return symbol_shape[seg.symbol]
 
-    K = np.stack([surfaces[shape(k)] for k in keys])
-    morph = Morph(faces, K, key_times, [])
     t = np.arange(int(np.ceil(timeline.duration * fps))) / fps
-    return interpolate_frames(morph, t, method="pchip")
+    names, w = mouth_weights(timeline, t, key=shape)
+    K = np.stack([np.asarray(surfaces[n], dtype=np.float64) for n in names])
+    return np.einsum("ks,snd->knd", w, K)
 
 
 def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,

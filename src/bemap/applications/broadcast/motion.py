@@ -1,0 +1,203 @@
+r"""Speech motion: mouth shapes as one continuous trajectory, with coarticulation.
+
+Each phonetic segment of a timeline (a Zhuyin symbol) has a target mouth shape, a centre
+:math:`c_s` and a *dominance* that rises and decays around it (Cohen and Massaro's
+coarticulation model):
+
+.. math::
+
+    D_s(t) = \alpha_s \, e^{-|t - c_s| / \tau_s(t)},
+
+with :math:`\tau_s` the segment's reach before its centre and after it. The speaking mouth
+at time :math:`t` is the dominance-weighted mean of all the targets,
+:math:`w(t) = \sum_s D_s(t)\, T_s / \sum_s D_s(t)`: neighbours overlap, so the shapes of a
+syllable flow into each other and into the next syllable's, rising and falling with no
+held plateau and no jump; a rounded vowel reaches far back (its rounding already shapes
+the consonant before it, as in 黄's h); bilabials (ㄅㄆㄇ) and ㄈ dominate strongly and
+briefly, so the lips still close on them; the other consonants dominate weakly and take
+on their vowel's shape.
+
+Pauses (and the time before the first and after the last syllable) rest the mouth: a
+voicing envelope :math:`v(t)`, 0 at rest and 1 while speaking, with smooth ramps of
+`RAMP` seconds (the mouth closes as the last sound before a pause ends, and leaves the
+rest before the next sound, as speakers do), mixes the two:
+:math:`(1 - v)\, T_{rest} + v\, w(t)`.
+
+The weights are convex (non-negative, summing to one), so they blend blendshape weights
+(`bemap.applications.broadcast.head`) and registered face surfaces
+(`bemap.applications.broadcast.pipeline.broadcast_frames`) alike.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from bemap._typing import FloatArray
+from bemap.applications.broadcast.text import NEUTRAL, Keyframe, Timeline
+
+__all__ = ["DOMINANCE", "Segment", "mouth_weights", "speech_segments"]
+
+#: per viseme class: dominance strength alpha, reach before and after the centre (seconds,
+#: at the default 0.3 s syllable; scaled with the syllable's length)
+DOMINANCE: dict[str, tuple[float, float, float]] = {
+    "closed": (12.0, 0.040, 0.035),       # ㄅㄆㄇ: the lips must meet
+    "labiodental": (8.0, 0.045, 0.040),   # ㄈ: lower lip to upper teeth
+    "rounded": (2.0, 0.130, 0.080),       # ㄨㄩㄛ...: rounding is anticipated
+    "open": (1.6, 0.075, 0.075),
+    "mid": (1.4, 0.070, 0.070),
+    "spread": (1.4, 0.070, 0.065),
+    "alveolar": (0.5, 0.035, 0.030),      # ㄉㄊㄋㄌ, sibilants: the vowel shapes them
+    "velar": (0.5, 0.035, 0.030),
+    NEUTRAL: (1.0, 0.060, 0.060),         # a rest (its own envelope, `RAMP`)
+}
+
+#: seconds the mouth takes to leave a rest for speech, or to come back to it
+RAMP = 0.14
+
+#: the shortest and longest scale of the reaches, relative to the 0.3 s syllable
+_SCALE = (0.6, 1.6)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One target of the trajectory.
+
+    Attributes
+    ----------
+    centre : float
+        Seconds.
+    half : float
+        Half the length of its flat top (a pause's rest; 0 for a symbol).
+    viseme : str
+        Its viseme class.
+    symbol : str
+        The Zhuyin symbol ("" for a rest).
+    alpha, before, after : float
+        Dominance strength and reaches (seconds).
+    """
+
+    centre: float
+    half: float
+    viseme: str
+    symbol: str
+    alpha: float
+    before: float
+    after: float
+
+
+def _segment(t0: float, t1: float, k: Keyframe, scale: float) -> Segment:
+    a, b, c = DOMINANCE[k.viseme]
+    s = float(np.clip(scale, *_SCALE))
+    half = (t1 - t0) / 2 if k.viseme == NEUTRAL else 0.0
+    return Segment((t0 + t1) / 2, half, k.viseme, k.symbol, a, b * s, c * s)
+
+
+def speech_segments(timeline: Timeline) -> list[Segment]:
+    """The timeline's segments: one per symbol (at its keyframe; a syllable's last symbol
+    at the middle of its reach and hold), one rest per run of neutral keyframes."""
+    keys = timeline.keyframes
+    cue_len = {round(a, 9): b - a for a, b, _ in timeline.cues}
+    starts = np.array(sorted(cue_len))
+    out: list[Segment] = []
+    i = 0
+    while i < len(keys):
+        k = keys[i]
+        j = i
+        if k.viseme == NEUTRAL:                     # a rest: the run of neutral keys
+            while j + 1 < len(keys) and keys[j + 1].viseme == NEUTRAL:
+                j += 1
+        elif j + 1 < len(keys) and keys[j + 1].symbol == k.symbol \
+                and keys[j + 1].viseme == k.viseme:  # a syllable's last shape, reached and held
+            j += 1
+        # the syllable this segment belongs to sets the scale of its reaches
+        at = np.searchsorted(starts, k.time + 1e-9) - 1
+        length = cue_len[starts[at]] if at >= 0 and k.viseme != NEUTRAL else 0.3
+        t0, t1 = keys[i].time, keys[j].time
+        if k.viseme == NEUTRAL and i == 0:
+            t0 = -1.0                               # at rest before the first syllable
+        if k.viseme == NEUTRAL and j == len(keys) - 1:
+            t1 = timeline.duration + 1.0            # and after the last
+        out.append(_segment(t0, t1, k, length / 0.3))
+        i = j + 1
+    return out
+
+
+def mouth_weights(timeline: Timeline, times: FloatArray, *,
+                  key: Callable[[Segment], str] = lambda s: s.viseme
+                  ) -> tuple[list[str], FloatArray]:
+    """Convex weights of the mouth shapes at `times`: the coarticulated trajectory.
+
+    Parameters
+    ----------
+    timeline : Timeline
+    times : (k,) float array
+        Seconds.
+    key : callable, optional
+        The shape a segment targets (default: its viseme class; a face manifest maps
+        symbols to its own shapes).
+
+    Returns
+    -------
+    shapes : list of str
+        The shapes that occur, in order of first occurrence.
+    weights : (k, len(shapes)) float array
+        Non-negative, each row summing to one.
+
+    Examples
+    --------
+    >>> from bemap.applications.broadcast.text import make_timeline, text_to_units
+    >>> tl = make_timeline(text_to_units("啊"))
+    >>> shapes, W = mouth_weights(tl, np.array([0.0, tl.keyframes[2].time]))
+    >>> shapes, W.sum(axis=1).round(12).tolist(), bool(W[1, shapes.index("open")] > 0.9)
+    (['neutral', 'open'], [1.0, 1.0], True)
+    """
+    segs = speech_segments(timeline)
+    t = np.asarray(times, dtype=np.float64)
+    rests = [s for s in segs if s.viseme == NEUTRAL]
+    speech = [s for s in segs if s.viseme != NEUTRAL]
+    names = [key(s) for s in segs]
+    shapes = list(dict.fromkeys(names))
+    out = np.zeros((len(t), len(shapes)))
+    v = _voicing(t, rests, np.array([s.centre for s in speech]))
+    if rests:
+        out[:, shapes.index(key(rests[0]))] += 1.0 - v
+    if speech:
+        T = t[:, None]
+        c = np.array([s.centre for s in speech])[None, :]
+        reach = np.where(T < c, np.array([s.before for s in speech])[None, :],
+                         np.array([s.after for s in speech])[None, :])
+        # log-domain: far from every centre the raw dominances underflow, their ratios do not
+        logd = np.log(np.array([s.alpha for s in speech]))[None, :] - np.abs(T - c) / reach
+        d = np.exp(logd - logd.max(axis=1, keepdims=True))
+        d /= d.sum(axis=1, keepdims=True)
+        A = np.zeros((len(speech), len(shapes)))
+        A[np.arange(len(speech)), [shapes.index(key(s)) for s in speech]] = 1.0
+        out += (v if rests else np.ones_like(t))[:, None] * (d @ A)
+    return shapes, out
+
+
+def _voicing(t: FloatArray, rests: list[Segment], centres: FloatArray) -> FloatArray:
+    """(k,) 0 at rest, 1 while speaking.
+
+    A rest spans its pause's neutral keyframes; the mouth leaves it `RAMP` seconds
+    before the next syllable's first shape (so at most from the pause's start) and
+    reaches it at the pause's start, leaving the last shape before at most `RAMP`
+    earlier; smoothstep ramps.
+    """
+    v = np.ones_like(t)
+    for r in rests:   # over pauses (a handful per line)
+        a, b = max(r.centre - r.half, 0.0), r.centre + r.half   # the line starts at 0
+        after = centres[centres > b]
+        before = centres[centres < a]
+        up1 = after.min() if after.size else np.inf            # the next shape, fully there
+        up0 = max(up1 - RAMP, a)
+        down1 = a                                                # at rest from the pause on
+        down0 = max(a - RAMP, before.max()) if before.size else -np.inf
+        ramp_up = np.clip((t - up0) / max(up1 - up0, 1e-9), 0.0, 1.0)
+        ramp_down = np.clip((down1 - t) / max(down1 - down0, 1e-9), 0.0, 1.0)
+        x = np.where(t >= up0, ramp_up, np.where(t <= down1, ramp_down, 0.0))
+        v = np.minimum(v, x * x * (3 - 2 * x))
+    return v
