@@ -18,7 +18,7 @@ from bemap.applications import (
 from bemap.applications.palette import MATERIALS
 from bemap.applications.register import read_landmarks
 from bemap.cli import main
-from bemap.io import CLAY, Material, read_mesh, write_glb, write_mesh
+from bemap.io import CLAY, Material, read_mesh, srgb_to_linear, write_glb, write_mesh
 from bemap.shapes import bumpy_cap
 from tests.conftest import shared_mesh
 
@@ -98,13 +98,15 @@ def test_glb_materials_come_from_the_palette_given_and_are_checked(tmp_path):
     got = {g["name"]: g["pbrMetallicRoughness"] for g in doc["materials"]}
     assert list(got) == ["skin", "mouth"]
     for name, pbr in got.items():
-        assert pbr["baseColorFactor"] == pytest.approx(list(MATERIALS[name].color))
+        want = [*srgb_to_linear(np.array(MATERIALS[name].color[:3])), MATERIALS[name].color[3]]
+        assert pbr["baseColorFactor"] == pytest.approx(want)   # linear, as glTF takes them
         assert pbr["roughnessFactor"] == pytest.approx(MATERIALS[name].roughness)
         assert pbr["metallicFactor"] == 0.0
     write_glb(tmp_path / "d.glb", mesh.faces, frames, np.arange(2) / 10)   # no palette: clay
     (only,) = _read_glb(tmp_path / "d.glb")[4]["materials"]
     assert only["name"] == "surface"
-    assert only["pbrMetallicRoughness"]["baseColorFactor"] == pytest.approx(list(CLAY.color))
+    assert only["pbrMetallicRoughness"]["baseColorFactor"] == pytest.approx(
+        [*srgb_to_linear(np.array(CLAY.color[:3])), 1.0])
     with pytest.raises(ValueError, match=r"no material for parts \['mouth'\]"):
         write_glb(tmp_path / "x.glb", mesh.faces, frames, np.arange(2) / 10, parts=parts,
                   materials={"skin": CLAY})

@@ -174,6 +174,79 @@ def test_the_broadcast_glbs_validate_face_and_head(tmp_path, capsys):
         assert boxes.index("moov") < boxes.index("mdat"), boxes   # the broadcast streams too
 
 
+def _decode_glb_frame(path: Path, frame: int) -> np.ndarray:
+    """The positions a glTF player shows at key `frame`: base + sum_i w_i target_i, with the
+    sparse targets decoded as the spec says (zeros, then the listed rows)."""
+    data = path.read_bytes()
+    n = int.from_bytes(data[12:16], "little")
+    g = json.loads(data[20:20 + n])
+    binary = data[20 + n + 8:]
+    views, accs = g["bufferViews"], g["accessors"]
+
+    def raw(view: int, dtype, shape) -> np.ndarray:
+        v = views[view]
+        return np.frombuffer(binary, dtype, count=int(np.prod(shape)),
+                             offset=v.get("byteOffset", 0)).reshape(shape)
+
+    def vec3(i: int) -> np.ndarray:
+        a = accs[i]
+        out = np.zeros((a["count"], 3), np.float32) if "bufferView" not in a else \
+            raw(a["bufferView"], np.float32, (a["count"], 3)).copy()
+        sp = a.get("sparse")
+        if sp:
+            idx = raw(sp["indices"]["bufferView"], np.uint32, (sp["count"],))
+            out[idx] = raw(sp["values"]["bufferView"], np.float32, (sp["count"], 3))
+        return out
+
+    prim = g["meshes"][0]["primitives"][0]
+    X = vec3(prim["attributes"]["POSITION"]).astype(np.float64)
+    sampler = g["animations"][0]["samplers"][0]
+    W = raw(accs[sampler["output"]]["bufferView"], np.float32,
+            (accs[sampler["input"]]["count"], len(prim["targets"])))
+    for w, t in zip(W[frame], prim["targets"], strict=True):
+        X += w * vec3(t["POSITION"])
+    return X
+
+
+def test_the_poem_glb_is_small_valid_and_shows_the_video(tmp_path, capsys):
+    """The issue's measure: <= 10 MB for the 5 s poem (it was 72.8), 0 validator errors, the
+    video's materials (linear colours, no lashes) and framing (a camera), and every frame
+    the video's own surface."""
+    pytest.importorskip("pypinyin", reason="pip install 'bemap[broadcast]'")
+    pytest.importorskip("pyvista", reason="pip install 'bemap[broadcast]'")
+    _need_node_module("gltf-validator")
+    from bemap.applications.broadcast import make_timeline, text_to_units
+    from bemap.applications.broadcast.head import load_talking_head, talking_head_frames
+    from bemap.applications.palette import MATERIALS
+    from bemap.cli import main
+    from bemap.io import srgb_to_linear
+
+    line = "白日依山尽，黄河入海流。"
+    sizes = {}
+    for extra, name in (([], "face"), (["--head"], "head")):
+        glb = tmp_path / f"{name}.glb"
+        assert main(["broadcast", line, "-o", str(tmp_path / f"{name}.mp4"), "--glb", str(glb),
+                     "--size", "160x160", "--subtitles", "none", "--json", *extra]) == 0
+        report = json.loads(capsys.readouterr().out)
+        sizes[name] = glb.stat().st_size
+        assert sizes[name] <= 10_000_000, sizes
+        g = _check_glb(glb, report["frames"])
+        head = load_talking_head()
+        names = [m["name"] for m in g["materials"]]
+        assert "lashes" not in names and set(names) == set(head.parts) - {"lashes"}
+        for m in g["materials"]:
+            want = srgb_to_linear(np.array(MATERIALS[m["name"]].color[:3]))
+            assert m["pbrMetallicRoughness"]["baseColorFactor"][:3] == pytest.approx(list(want))
+        assert g["meshes"][0]["extras"]["targetNames"] == list(head.shape_names)
+        (cam,) = g["cameras"]
+        assert cam["perspective"]["yfov"] == pytest.approx(np.radians(30))
+        frames = talking_head_frames(make_timeline(text_to_units(line)), 25, head=head)
+        for j in (0, len(frames) // 3, len(frames) // 2):
+            assert np.abs(_decode_glb_frame(glb, j) - frames[j]).max() < 2e-5   # 20 microns
+        if name == "head":   # the two framings are two cameras
+            assert g["cameras"] != _gltf_json(tmp_path / "face.glb")["cameras"]
+
+
 # ---- MP4 ------------------------------------------------------------------------------------
 
 def _top_boxes(path: Path) -> list[str]:

@@ -26,7 +26,7 @@ The landmark-file schema lives with the applications that read it
 """
 
 from bemap.io._atomic import atomic_path, remove_stale_temporaries
-from bemap.io._gltf import write_glb
+from bemap.io._gltf import GlbCamera, srgb_to_linear, write_glb, write_glb_blendshapes
 from bemap.io._json import MAX_JSON_BYTES, read_json, strict_json
 from bemap.io._material import CLAY, Material, resolve_parts
 from bemap.io._mesh import (
@@ -49,6 +49,7 @@ __all__ = [
     "PLY_UV_NAMES",
     "UV_SPACES",
     "UV_SUFFIXES",
+    "GlbCamera",
     "Material",
     "atomic_path",
     "check_header",
@@ -58,9 +59,11 @@ __all__ = [
     "read_uv",
     "remove_stale_temporaries",
     "resolve_parts",
+    "srgb_to_linear",
     "strict_json",
     "to_texture_space",
     "write_glb",
+    "write_glb_blendshapes",
     "write_map",
     "write_mesh",
 ]

@@ -13,7 +13,32 @@ from bemap.io import Material, atomic_path, resolve_parts
 from bemap.operators.geometry import facing_rotation, vertex_normals
 from bemap.viz.render import load_pyvista
 
-__all__ = ["render_mp4"]
+__all__ = ["VIEW_ANGLE", "render_mp4", "video_framing"]
+
+#: the vertical field of view of the videos' camera, degrees (VTK's default)
+VIEW_ANGLE = 30.0
+
+
+def video_framing(frames: FloatArray, faces: IndexArray, *, view: FloatArray | None = None,
+                  frame_vertices: IndexArray | None = None, zoom: float = 1.0
+                  ) -> tuple[np.ndarray, np.ndarray, float]:
+    """Where `render_mp4`'s fixed camera is: the frame, the point it looks at, its distance.
+
+    Returns
+    -------
+    R : (3, 3) float array
+        `facing_rotation`: rows x, y (up), z (towards the camera).
+    centre : (3,) float array
+        The middle of the framed vertices' box over all frames.
+    distance : float
+        1.7 box diagonals over `zoom` (`VIEW_ANGLE` sees the whole box).
+    """
+    F = np.asarray(faces, dtype=np.int64)
+    X = np.asarray(frames)
+    used = np.unique(F) if frame_vertices is None else np.asarray(frame_vertices, dtype=np.int64)
+    lo, hi = X[:, used].min(axis=(0, 1)), X[:, used].max(axis=(0, 1))
+    R = facing_rotation(X[0], F, view=view)
+    return R, (lo + hi) / 2, 1.7 * float(np.linalg.norm(hi - lo)) / zoom
 
 
 def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArray, *,
@@ -91,12 +116,9 @@ def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArr
         moves = bool(np.ptp(frames[:, vi], axis=0).max() > 0) if len(frames) > 1 else False
         if moves:
             surfaces.append((surf, vi, local))
-    used = np.unique(F) if frame_vertices is None else np.asarray(frame_vertices, dtype=np.int64)
-    lo, hi = frames[:, used].min(axis=(0, 1)), frames[:, used].max(axis=(0, 1))
-    centre = (lo + hi) / 2
     # fixed camera on the view direction, framing the chosen faces in all frames
-    R = facing_rotation(frames[0], F, view=view)
-    dist = 1.7 * float(np.linalg.norm(hi - lo)) / zoom
+    R, centre, dist = video_framing(frames, F, view=view, frame_vertices=frame_vertices,
+                                    zoom=zoom)
     plotter.camera_position = [tuple(centre + dist * R[2]), tuple(centre), tuple(R[1])]
     w, h = size
     with atomic_path(path) as tmp:

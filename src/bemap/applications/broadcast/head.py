@@ -23,7 +23,7 @@ from bemap._typing import FloatArray, IndexArray
 from bemap.applications.broadcast.text import NEUTRAL, VISEMES, Timeline
 
 __all__ = ["BLINK", "VISEME_WEIGHTS", "TalkingHead", "head_weights", "load_talking_head",
-           "talking_head_frames"]
+           "talking_head_frames", "talking_head_weights"]
 
 #: blendshape weights of each mouth shape (viseme class of ``text.VISEMES``); shapes not
 #: named are 0. Bilabials close and press the lips, ㄈ rolls the lower lip under the upper
@@ -170,15 +170,23 @@ def head_weights(timeline: Timeline, times: FloatArray, shape_names: tuple[str, 
     return np.clip(W, 0.0, 1.0)
 
 
+def talking_head_weights(timeline: Timeline, fps: int, *, head: TalkingHead | None = None,
+                         blink: bool = True) -> FloatArray:
+    """(k, s) float32 blendshape weights of the built-in head speaking `timeline`, one row
+    per frame at `fps`: the model's whole animation (`talking_head_frames` applies it)."""
+    head = load_talking_head() if head is None else head
+    t = np.arange(int(np.ceil(timeline.duration * fps))) / fps
+    return head_weights(timeline, t, head.shape_names, blink=blink).astype(np.float32)
+
+
 def talking_head_frames(timeline: Timeline, fps: int, *, head: TalkingHead | None = None,
                         blink: bool = True) -> FloatArray:
     """(k, n, 3) float32 frames of the built-in head speaking `timeline` at `fps`."""
     head = load_talking_head() if head is None else head
-    t = np.arange(int(np.ceil(timeline.duration * fps))) / fps
-    W = head_weights(timeline, t, head.shape_names, blink=blink).astype(np.float32)
+    W = talking_head_weights(timeline, fps, head=head, blink=blink)
     S = head.offsets.reshape(len(head.shape_names), -1)
     X = head.vertices.astype(np.float32).ravel()[None, :] + W @ S
-    return X.reshape(len(t), *head.vertices.shape)
+    return X.reshape(len(W), *head.vertices.shape)
 
 
 def _check_table() -> None:

@@ -11,7 +11,7 @@ import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
 from bemap.applications.broadcast.faces import FaceShape, _distinct_nearest, builtin_face_set
-from bemap.applications.broadcast.head import load_talking_head, talking_head_frames
+from bemap.applications.broadcast.head import load_talking_head, talking_head_weights
 from bemap.applications.broadcast.text import (
     NEUTRAL,
     Syllable,
@@ -148,15 +148,20 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
     infos: list[dict] = []
     view: FloatArray | None = None
     parts = video_parts = frame_vertices = None
+    head_w = None
     zoom = 1.0
     if manifest is None and face_set is None and head is None:
         th = load_talking_head()
         F = th.faces
-        frames = talking_head_frames(timeline, fps, head=th)
+        head_w = talking_head_weights(timeline, fps, head=th)
+        S = th.offsets.reshape(len(th.shape_names), -1)
+        frames = (th.vertices.astype(np.float32).ravel()[None, :] + head_w @ S).reshape(
+            len(head_w), *th.vertices.shape)
         view, parts = np.array([0.0, 0.0, 1.0]), th.parts
-        # the lashes are translucent cards: in the video they cost an eighth of the
-        # render time and read as eyeliner at this size; the glb keeps them
-        video_parts = {k: v for k, v in parts.items() if k != "lashes"}
+        # the lashes are translucent cards: in the video they cost an eighth of the render
+        # time and read as eyeliner at this size; in glTF viewers they draw as dark bands
+        # (their alpha sorts badly), so the glb leaves them out too: it shows the video
+        video_parts = parts = {k: v for k, v in parts.items() if k != "lashes"}
         frame_vertices = th.frame_vertices(framing)
         zoom = 1.4 if framing == "face" else 1.25
         if progress is not None:
@@ -189,7 +194,7 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
             infos.append(finfo)
     if progress is not None:
         progress(f"{len(frames)} frames of {frames.shape[1]} vertices, {timeline.duration:.1f} s")
-    from bemap.io import write_glb
+    from bemap.io import write_glb, write_glb_blendshapes
     from bemap.viz import render_mp4
 
     builtin_head = video_parts is not None   # closed and outward: back faces can be culled
@@ -219,8 +224,24 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
                 write_srt(srt, timeline)
             mux(output, wav=wav, srt=srt)
     if glb is not None:
-        write_glb(glb, F, frames, np.arange(len(frames)) / fps, parts=parts, materials=MATERIALS,
-                  view=view)
+        from bemap.io import GlbCamera
+        from bemap.viz.video import VIEW_ANGLE, video_framing
+
+        _, centre, dist = video_framing(frames, F, view=view, frame_vertices=frame_vertices,
+                                        zoom=zoom)
+        camera = GlbCamera((float(centre[0]), float(centre[1]), float(centre[2])), dist,
+                           float(np.radians(VIEW_ANGLE)), size[0] / size[1])
+        keep = np.concatenate(list(parts.values()))
+        glb_faces = F[np.sort(keep)]
+        glb_parts = {k: np.searchsorted(np.sort(keep), v) for k, v in parts.items()}
+        t_glb = np.arange(len(frames)) / fps
+        if head_w is not None:   # the built-in head: its blendshapes and their weights
+            write_glb_blendshapes(glb, glb_faces, th.vertices, th.offsets, head_w, t_glb,
+                                  names=th.shape_names, parts=glb_parts, materials=MATERIALS,
+                                  view=view, camera=camera)
+        else:
+            write_glb(glb, glb_faces, frames, t_glb, parts=glb_parts, materials=MATERIALS,
+                      view=view, camera=camera)
     return Broadcast(timeline, F, frames, fps, infos, audio=clips is not None, note=note)
 
 
