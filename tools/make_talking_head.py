@@ -11,8 +11,10 @@ occlusion) are dropped. Each eyeball is two spheres (the FaceKit README's "scler
 its colours from the angle to the gaze (+z): pupil within 11 degrees, iris within 30, sclera
 beyond (the FaceKit paints them with a texture).
 Vertices keep their FaceKit order, renumbered over the kept ones; positions in metres.
-Kept blendshapes: the mouth, jaw and blink ones the viseme table uses, as float16 offsets
-(at most 0.05 mm of rounding on offsets of up to 4.2 cm).
+Kept blendshapes: the mouth, jaw and blink ones the viseme table uses, and the brow and
+eye-look ones of the idle motion, as float16 offsets (at most 0.05 mm of rounding on offsets
+of up to 4.2 cm). The eyeballs' vertex ranges are stored too (``eyeball_left`` and
+``eyeball_right``, renumbered): the gaze turns them.
 """
 
 from __future__ import annotations
@@ -38,7 +40,11 @@ SHAPES = ["jawOpen", "mouthClose", "mouthFunnel", "mouthPucker", "mouthStretch_L
           "mouthStretch_R", "mouthSmile_L", "mouthSmile_R", "mouthRollLower", "mouthRollUpper",
           "mouthPress_L", "mouthPress_R", "mouthLowerDown_L", "mouthLowerDown_R",
           "mouthUpperUp_L", "mouthUpperUp_R", "mouthShrugLower", "mouthShrugUpper",
-          "eyeBlink_L", "eyeBlink_R"]
+          "eyeBlink_L", "eyeBlink_R",
+          # idle life: the brows with the speech, the lids following the gaze
+          "browInnerUp_L", "browInnerUp_R", "browOuterUp_L", "browOuterUp_R", "browDown_L",
+          "browDown_R", "eyeLookUp_L", "eyeLookUp_R", "eyeLookDown_L", "eyeLookDown_R",
+          "eyeLookIn_L", "eyeLookIn_R", "eyeLookOut_L", "eyeLookOut_R"]
 
 
 def main() -> int:
@@ -78,12 +84,21 @@ def main() -> int:
         faces=faces.astype(np.int32), face_material=mat, materials=np.array(materials),
         shape_names=np.array(SHAPES), shape_offsets=offsets.astype(np.float16),
         landmarks68=landmarks.astype(np.int32), face_region=face_only, skin=skin,
+        eyeball_left=_eyeball(d, names, used, new, "eyeball_left"),
+        eyeball_right=_eyeball(d, names, used, new, "eyeball_right"),
         source=np.array("ICT FaceKit @da5f95a (github ICT-VGL/ICT-FaceKit), MIT, (c) 2020 USC "
                         "Institute for Creative Technologies; made by tools/make_talking_head.py"))
     err = np.abs(offsets.astype(np.float16).astype(np.float64) - offsets).max()
     print(f"{OUT}: {used.size} vertices, {len(faces)} faces, {len(SHAPES)} shapes, "
           f"{OUT.stat().st_size / 1e6:.2f} MB, float16 rounding <= {err * 1000:.3f} mm")
     return 0
+
+
+def _eyeball(d, names: list[str], used: np.ndarray, new: np.ndarray, part: str) -> np.ndarray:
+    """The kept vertices of one eyeball, renumbered."""
+    on = np.flatnonzero(d["vertex_part"] == names.index(part))
+    kept = new[on]
+    return kept[kept >= 0].astype(np.int32)
 
 
 if __name__ == "__main__":

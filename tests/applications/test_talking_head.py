@@ -60,7 +60,7 @@ def test_mouth_shapes_do_what_the_phonetics_says(head):
 def test_weights_blend_the_table_and_blink(head):
     tl = make_timeline(text_to_units("啊木"))
     t = np.arange(int(np.ceil(tl.duration * 25))) / 25
-    W = head_weights(tl, t, head.shape_names, blink=False)
+    W = head_weights(tl, t, head.shape_names, idle=False)
     from bemap.applications.broadcast.motion import mouth_weights
 
     shapes, w = mouth_weights(tl, t)
@@ -71,7 +71,7 @@ def test_weights_blend_the_table_and_blink(head):
     t = np.linspace(0, 10, 1001)
     blink = head_weights(make_timeline(text_to_units("啊" * 30)), t, head.shape_names)[
         :, head.shape_names.index("eyeBlink_L")]
-    assert 2 <= (np.diff((blink > 0.5).astype(int)) == 1).sum() <= 4   # a blink every 3.7 s
+    assert 2 <= (np.diff((blink > 0.5).astype(int)) == 1).sum() <= 5   # every 1.8 s or more
     X = talking_head_frames(tl, 25)
     assert X.shape == (int(np.ceil(tl.duration * 25)), len(head.vertices), 3)
 
@@ -88,7 +88,7 @@ def test_the_mouth_moves_like_speech_not_from_pose_to_pose(head, line):
     equal frames (0.05 mm) inside a voiced syllable, no jump over MAX_LIP_STEP, the lips
     within 3 mm on every b/p/m, and still at rest in the middle of every pause."""
     tl = make_timeline(text_to_units(line))
-    X = talking_head_frames(tl, 25, blink=False)
+    X = talking_head_frames(tl, 25, idle=False)
     gap = np.linalg.norm(X[:, head.landmarks[62]] - X[:, head.landmarks[66]], axis=1)
     t = np.arange(len(X)) / 25
     step = np.abs(np.diff(gap))
@@ -172,3 +172,56 @@ def test_every_syllable_mouth_key_is_within_60_ms_of_its_sound(tmp_path):
         energy = np.sqrt(np.convolve(seg ** 2, np.ones(len(c)), mode="valid")) + 1e-9
         onset = (lo + int(np.argmax(corr / energy))) / rate
         assert abs(first - onset) <= 0.060, (cue, first, onset)
+
+
+def test_the_idle_life_is_natural_small_smooth_and_the_same_for_the_same_text(head):
+    from bemap.applications.broadcast.head import talking_head_animation
+
+    line = "白日依山尽，黄河入海流。欲穷千里目，更上一层楼。"
+    tl = make_timeline(text_to_units(line))
+    a = talking_head_animation(tl, 25, head=head)
+    b = talking_head_animation(tl, 25, head=head)
+    assert np.array_equal(a.weights, b.weights) and np.array_equal(a.pose, b.pose)
+    other = talking_head_animation(make_timeline(text_to_units("床前明月光，疑是地上霜。")), 25,
+                                   head=head)
+    assert not np.array_equal(a.pose[:50], other.pose[:50])       # another text, another life
+    names = head.model_names
+    blink = a.weights[:, names.index("eyeBlink_L")]
+    closes = np.flatnonzero(np.diff((blink > 0.5).astype(int)) == 1) / 25
+    assert len(closes) >= 2 and np.diff(closes).min() >= 1.8      # natural, not a metronome
+    assert np.ptp(np.diff(closes)) > 0.3 if len(closes) > 2 else True
+    gaze = a.weights[:, [names.index("gazeYaw"), names.index("gazePitch")]]
+    assert 0.01 < np.abs(gaze).max() <= 0.1                        # saccades of a few degrees
+    assert np.degrees(np.abs(a.pose).max()) < 4.0 and np.degrees(np.ptp(a.pose[:, 0])) > 0.5
+    assert np.degrees(np.abs(np.diff(a.pose, axis=0)).max()) < 1.0   # 25 deg/s: no pops
+    brow = a.weights[:, names.index("browInnerUp_L")]
+    assert brow.max() > 0.2 and brow[0] == 0.0                     # up with the phrases
+    # --still: only the mouth moves
+    s = talking_head_animation(tl, 25, head=head, idle=False)
+    assert not s.pose.any()
+    mouth_only = [i for i, n in enumerate(names) if n.startswith(("mouth", "jaw"))]
+    assert not np.delete(s.weights, mouth_only, axis=1).any()
+    assert np.array_equal(s.weights[:, mouth_only], a.weights[:, mouth_only])
+
+
+def test_the_gaze_turns_the_eyeballs_and_the_head_turns_rigidly(head):
+    from bemap.applications.broadcast.head import HeadAnimation, animate_head
+
+    k = len(head.model_names)
+    w = np.zeros((2, k), dtype=np.float32)
+    w[1, head.model_names.index("gazeYaw")] = 0.1
+    X = animate_head(head, HeadAnimation(w, np.zeros((2, 3))))
+    for eye in head.eyeballs:
+        c = head.vertices[eye].mean(axis=0)
+        r0 = np.linalg.norm(head.vertices[eye] - c, axis=1)
+        r1 = np.linalg.norm(X[1][eye] - c, axis=1)
+        assert np.abs(r1 - r0).max() < 0.006 * r0.max()            # a turn, to first order
+        front = np.argmax(head.vertices[eye][:, 2])
+        assert X[1][eye][front, 0] > head.vertices[eye][front, 0]   # towards +x
+    moved = np.abs(X[1] - X[0]).max(axis=1) > 0
+    assert np.isin(np.flatnonzero(moved), np.concatenate(head.eyeballs)).all()
+    pose = np.array([[0.0, 0.0, 0.0], [0.03, -0.02, 0.01]])
+    Y = animate_head(head, HeadAnimation(np.zeros((2, k), np.float32), pose))
+    d0 = np.linalg.norm(Y[0][:, None] - Y[0][None, :100], axis=2)
+    d1 = np.linalg.norm(Y[1][:, None] - Y[1][None, :100], axis=2)
+    assert np.abs(d0 - d1).max() < 1e-5                             # rigid

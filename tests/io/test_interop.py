@@ -174,6 +174,17 @@ def test_the_broadcast_glbs_validate_face_and_head(tmp_path, capsys):
         assert boxes.index("moov") < boxes.index("mdat"), boxes   # the broadcast streams too
 
 
+def _accessor_floats(path: Path, index: int) -> np.ndarray:
+    data = path.read_bytes()
+    n = int.from_bytes(data[12:16], "little")
+    g = json.loads(data[20:20 + n])
+    a = g["accessors"][index]
+    v = g["bufferViews"][a["bufferView"]]
+    width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}[a["type"]]
+    return np.frombuffer(data[20 + n + 8:], np.float32, count=a["count"] * width,
+                         offset=v.get("byteOffset", 0))
+
+
 def _decode_glb_frame(path: Path, frame: int) -> np.ndarray:
     """The positions a glTF player shows at key `frame`: base + sum_i w_i target_i, with the
     sparse targets decoded as the spec says (zeros, then the listed rows)."""
@@ -216,7 +227,12 @@ def test_the_poem_glb_is_small_valid_and_shows_the_video(tmp_path, capsys):
     pytest.importorskip("pyvista", reason="pip install 'bemap[broadcast]'")
     _need_node_module("gltf-validator")
     from bemap.applications.broadcast import make_timeline, text_to_units
-    from bemap.applications.broadcast.head import load_talking_head, talking_head_frames
+    from bemap.applications.broadcast.head import (
+        HeadAnimation,
+        animate_head,
+        load_talking_head,
+        talking_head_animation,
+    )
     from bemap.applications.palette import MATERIALS
     from bemap.cli import main
     from bemap.io import srgb_to_linear
@@ -237,12 +253,22 @@ def test_the_poem_glb_is_small_valid_and_shows_the_video(tmp_path, capsys):
         for m in g["materials"]:
             want = srgb_to_linear(np.array(MATERIALS[m["name"]].color[:3]))
             assert m["pbrMetallicRoughness"]["baseColorFactor"][:3] == pytest.approx(list(want))
-        assert g["meshes"][0]["extras"]["targetNames"] == list(head.shape_names)
+        assert g["meshes"][0]["extras"]["targetNames"] == list(head.model_names)
         (cam,) = g["cameras"]
         assert cam["perspective"]["yfov"] == pytest.approx(np.radians(30))
-        frames = talking_head_frames(make_timeline(text_to_units(line)), 25, head=head)
-        for j in (0, len(frames) // 3, len(frames) // 2):
-            assert np.abs(_decode_glb_frame(glb, j) - frames[j]).max() < 2e-5   # 20 microns
+        anim = talking_head_animation(make_timeline(text_to_units(line)), 25, head=head)
+        still = animate_head(head, HeadAnimation(anim.weights, np.zeros_like(anim.pose)))
+        for j in (0, len(still) // 3, len(still) // 2):
+            assert np.abs(_decode_glb_frame(glb, j) - still[j]).max() < 2e-5   # 20 microns
+        # the head's turns: an animated node about the pivot, the video's rotations
+        rot = [c for c in g["animations"][0]["channels"] if c["target"]["path"] == "rotation"]
+        assert len(rot) == 1 and g["nodes"][rot[0]["target"]["node"]]["translation"] == \
+            pytest.approx(list(head.pivot))
+        q = _accessor_floats(glb, g["animations"][0]["samplers"][rot[0]["sampler"]]["output"])
+        from scipy.spatial.transform import Rotation
+
+        R = Rotation.from_quat(q.reshape(-1, 4)).as_matrix()
+        assert np.abs(R - anim.rotations()).max() < 1e-6
         if name == "head":   # the two framings are two cameras
             assert g["cameras"] != _gltf_json(tmp_path / "face.glb")["cameras"]
 

@@ -61,6 +61,10 @@ def add_args(p: argparse.ArgumentParser) -> None:
                         "into that head model (Section 5.4)")
     p.add_argument("--head-landmarks", metavar="A.json",
                    help="the head's landmarks, in the order of the face set's (FILE or FILE#key)")
+    p.add_argument("--still", action="store_true",
+                   help="the built-in head without its idle life: no blinks, gaze shifts, brow "
+                        "or head motion, only the mouth moves (by default they are drawn from "
+                        "the text, the same every run)")
 
 
 def _text(args: argparse.Namespace) -> str:
@@ -139,11 +143,12 @@ def run(args: argparse.Namespace) -> int:
                   syllable_seconds=args.syllable_seconds, latin=args.latin,
                   n_vertices=args.vertices, subtitles=subtitles, glb=args.glb, progress=log,
                   manifest=args.faces, audio=args.audio, head=head, head_landmarks=head_lm,
-                  framing="head" if args.head == "builtin" and not args.faces else "face")
+                  framing="head" if args.head == "builtin" and not args.faces else "face",
+                  idle=not args.still)
     report = {"output": args.output, "frames": len(b.frames), "fps": b.fps,
               "seconds_of_video": len(b.frames) / b.fps, "syllables": len(b.timeline.cues),
               "vertices": int(b.frames.shape[1]), "head": args.head, "audio": b.audio,
-              "glb": args.glb,
+              "glb": args.glb, "idle": not args.still,
               "subtitles": subtitles,
               "srt": srt,
               "note": b.note}

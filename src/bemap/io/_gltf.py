@@ -121,7 +121,9 @@ def write_glb_blendshapes(path: str | os.PathLike[str], faces: IndexArray, base:
                           parts: Mapping[str, IndexArray] | None = None,
                           materials: Mapping[str, Material] | None = None,
                           view: FloatArray | None = None,
-                          camera: GlbCamera | None = None) -> None:
+                          camera: GlbCamera | None = None,
+                          rotations: FloatArray | None = None,
+                          pivot: FloatArray | None = None) -> None:
     """A glTF 2.0 binary of a linear blendshape model and its weights over time.
 
     Frame j of the animation is ``base + sum_s weights[j, s] offsets[s]`` (to
@@ -145,6 +147,11 @@ def write_glb_blendshapes(path: str | os.PathLike[str], faces: IndexArray, base:
         three.js show).
     parts, materials, view, camera
         As in `write_glb`.
+    rotations : (k, 3, 3) float array, optional
+        A rigid turn of the whole surface per frame about `pivot` (a head's motion),
+        applied after the blend: stored as an animated node, exact.
+    pivot : (3,) float array, optional
+        With `rotations` (default: the base's box centre).
 
     Raises
     ------
@@ -159,15 +166,23 @@ def write_glb_blendshapes(path: str | os.PathLike[str], faces: IndexArray, base:
                          f"{D.shape} and {Wt.shape}")
     if names is not None and len(names) != len(D):
         raise ValueError(f"expected {len(D)} shape names, got {len(names)}")
+    turn = None
+    if rotations is not None:
+        Rk = np.asarray(rotations, dtype=np.float64)
+        if Rk.shape != (len(Wt), 3, 3):
+            raise ValueError(f"expected rotations ({len(Wt)}, 3, 3), got {Rk.shape}")
+        p = (B.min(axis=0) + B.max(axis=0)) / 2 if pivot is None else np.asarray(pivot, float)
+        turn = (Rk, p)
     _write(path, faces, B, D, Wt, times, shapes=B[None] + D, names=names, parts=parts,
-           materials=materials, view=view, extent=B[None], camera=camera)
+           materials=materials, view=view, extent=B[None], camera=camera, turn=turn)
 
 
 def _write(path: str | os.PathLike[str], faces: IndexArray, base: np.ndarray,
            deltas: np.ndarray, weights: np.ndarray, times: FloatArray, *,
            shapes: np.ndarray, names: Sequence[str] | None,
            parts: Mapping[str, IndexArray] | None, materials: Mapping[str, Material] | None,
-           view: FloatArray | None, extent: np.ndarray, camera: GlbCamera | None) -> None:
+           view: FloatArray | None, extent: np.ndarray, camera: GlbCamera | None,
+           turn: tuple[np.ndarray, np.ndarray] | None = None) -> None:
     F = np.ascontiguousarray(faces, dtype=np.uint32)
     F64 = np.asarray(faces, dtype=np.int64)
     parts_, mats = resolve_parts(len(F), parts, materials)
@@ -255,10 +270,20 @@ def _write(path: str | os.PathLike[str], faces: IndexArray, base: np.ndarray,
             mesh["extras"] = {"targetNames": [str(s) for s in names]}
     from scipy.spatial.transform import Rotation
 
-    node = {"mesh": 0, "name": "bemap",
-            "rotation": [float(q) for q in Rotation.from_matrix(R).as_quat()],
-            "translation": [float(t) for t in -(R @ centre)]}
+    node: dict[str, Any] = {"name": "bemap",
+                            "rotation": [float(q) for q in Rotation.from_matrix(R).as_quat()],
+                            "translation": [float(t) for t in -(R @ centre)]}
     nodes: list[dict[str, Any]] = [node]
+    mesh_node = 0
+    if turn is None:
+        node["mesh"] = 0
+    else:   # facing frame -> the turn about the pivot (animated) -> the mesh, shifted back
+        node["children"] = [1]
+        nodes.append({"name": "bemap turn", "translation": [float(x) for x in turn[1]],
+                      "children": [2]})
+        nodes.append({"name": "bemap surface", "mesh": 0,
+                      "translation": [float(-x) for x in turn[1]]})
+        mesh_node = 2
     gltf: dict[str, Any] = {
         "asset": {"version": "2.0", "generator": "bemap"},
         "scene": 0, "scenes": [{"nodes": [0]}], "nodes": nodes, "meshes": [mesh],
@@ -270,7 +295,7 @@ def _write(path: str | os.PathLike[str], faces: IndexArray, base: np.ndarray,
             "znear": float(camera.distance) / 100, "zfar": float(camera.distance) * 100}}]
         nodes.append({"camera": 0, "name": "bemap video camera",
                       "translation": [0.0, 0.0, float(camera.distance)]})
-        gltf["scenes"][0]["nodes"].append(1)
+        gltf["scenes"][0]["nodes"].append(len(nodes) - 1)
     if targets and len(T):
         Wk = np.ascontiguousarray(weights, dtype=np.float32)
         i_t = add(T, None, {"componentType": 5126, "count": len(T), "type": "SCALAR",
@@ -278,10 +303,18 @@ def _write(path: str | os.PathLike[str], faces: IndexArray, base: np.ndarray,
         i_w = add(Wk.ravel(), None, {"componentType": 5126, "count": int(Wk.size),
                                      "type": "SCALAR"})
         fps = (len(T) - 1) / float(T[-1] - T[0]) if len(T) > 1 and T[-1] > T[0] else None
-        gltf["animations"] = [{"name": "morph", "samplers": [
-            {"input": i_t, "output": i_w, "interpolation": "LINEAR"}],
-            "channels": [{"sampler": 0, "target": {"node": 0, "path": "weights"}}],
-            "extras": {"frames": len(T), "fps": fps, "seconds": float(T[-1] - T[0])}}]
+        samplers = [{"input": i_t, "output": i_w, "interpolation": "LINEAR"}]
+        channels = [{"sampler": 0, "target": {"node": mesh_node, "path": "weights"}}]
+        if turn is not None:
+            q = Rotation.from_matrix(turn[0]).as_quat().astype(np.float32)
+            q[np.flatnonzero(np.cumsum(np.r_[0, np.sign((q[1:] * q[:-1]).sum(1)) < 0]) % 2)] *= -1
+            i_q = add(np.ascontiguousarray(q).ravel(), None,
+                      {"componentType": 5126, "count": len(q), "type": "VEC4"})
+            samplers.append({"input": i_t, "output": i_q, "interpolation": "LINEAR"})
+            channels.append({"sampler": 1, "target": {"node": 1, "path": "rotation"}})
+        gltf["animations"] = [{"name": "morph", "samplers": samplers, "channels": channels,
+                               "extras": {"frames": len(T), "fps": fps,
+                                          "seconds": float(T[-1] - T[0])}}]
     gltf["buffers"] = [{"byteLength": sum(len(b) for b in blobs)}]
     gltf["bufferViews"] = views
     gltf["accessors"] = accessors

@@ -7,8 +7,8 @@ socket, gums and tongue, teeth, eye sockets, eyeballs (sclera and iris) and eyel
 20 of its 53 blendshapes. All shapes share one vertex order, so the correspondence between
 mouth shapes is exact: no registration at run time. Every frame is
 ``neutral + sum_k w_k(t) offset_k``, the weights the coarticulated trajectory of the
-timeline's mouth shapes (``VISEME_WEIGHTS`` blended by `motion.mouth_weights`), plus a
-blink every few seconds.
+timeline's mouth shapes (``VISEME_WEIGHTS`` blended by `motion.mouth_weights`), plus the
+idle life of `idle` (blinks, gaze, brows, head motion).
 """
 
 from __future__ import annotations
@@ -20,10 +20,11 @@ from importlib import resources
 import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
+from bemap.applications.broadcast.idle import GAZE_SHAPES
 from bemap.applications.broadcast.text import NEUTRAL, VISEMES, Timeline
 
-__all__ = ["BLINK", "VISEME_WEIGHTS", "TalkingHead", "head_weights", "load_talking_head",
-           "talking_head_frames", "talking_head_weights"]
+__all__ = ["VISEME_WEIGHTS", "HeadAnimation", "TalkingHead", "animate_head", "head_weights",
+           "load_talking_head", "talking_head_animation", "talking_head_frames"]
 
 #: blendshape weights of each mouth shape (viseme class of ``text.VISEMES``); shapes not
 #: named are 0. Bilabials close and press the lips, ㄈ rolls the lower lip under the upper
@@ -48,8 +49,6 @@ VISEME_WEIGHTS: dict[str, dict[str, float]] = {
               "mouthStretch_L": 0.1, "mouthStretch_R": 0.1},
 }
 
-#: blinks: the first at `start` seconds, then every `every` seconds, each `length` long
-BLINK = {"start": 1.6, "every": 3.7, "length": 0.22}
 
 
 @dataclass(frozen=True)
@@ -73,6 +72,8 @@ class TalkingHead:
         The faces of the face part (forehead to chin), for framing.
     skin_faces : (k,) int array
         The faces of the face, head and neck skin.
+    eyeballs : tuple of two int arrays
+        The vertices of the left and the right eyeball (the gaze turns them).
     """
 
     vertices: FloatArray
@@ -83,6 +84,31 @@ class TalkingHead:
     landmarks: IndexArray
     face_faces: IndexArray
     skin_faces: IndexArray
+    eyeballs: tuple[IndexArray, IndexArray]
+
+    @property
+    def model_names(self) -> tuple[str, ...]:
+        """The animation's shapes: the blendshapes, then the gaze (`idle.GAZE_SHAPES`)."""
+        return (*self.shape_names, *GAZE_SHAPES)
+
+    @functools.cached_property
+    def model_offsets(self) -> FloatArray:
+        """(s + 2, n, 3) float32 offsets of `model_names`: the blendshapes, and each eyeball
+        turned about its centre by one radian, linearised (yaw to +x, pitch up)."""
+        gaze = np.zeros((2, *self.vertices.shape))
+        for eye in self.eyeballs:   # over the two eyes
+            r = self.vertices[eye] - self.vertices[eye].mean(axis=0)
+            gaze[0, eye] = np.cross([0.0, 1.0, 0.0], r)     # d/da of the turn about +y
+            gaze[1, eye] = np.cross([-1.0, 0.0, 0.0], r)    # about -x: +z tips up to +y
+        return np.concatenate([self.offsets, gaze.astype(np.float32)])
+
+    @functools.cached_property
+    def pivot(self) -> FloatArray:
+        """(3,) where the head turns: the top of the neck (its skin's middle in x and z, a
+        third of the way up)."""
+        V = self.vertices[np.unique(self.faces[self.skin_faces])]
+        lo, hi = V.min(axis=0), V.max(axis=0)
+        return np.array([(lo[0] + hi[0]) / 2, lo[1] + (hi[1] - lo[1]) / 3, (lo[2] + hi[2]) / 2])
 
     def frame_vertices(self, framing: str = "face") -> IndexArray:
         """The vertices a camera frames: ``"face"`` (brows to chin: the 68 landmarks'
@@ -133,20 +159,22 @@ def load_talking_head() -> TalkingHead:
             parts=parts, shape_names=tuple(str(s) for s in d["shape_names"]),
             offsets=d["shape_offsets"].astype(np.float32),
             landmarks=d["landmarks68"].astype(np.int64),
-            face_faces=np.flatnonzero(d["face_region"]), skin_faces=np.flatnonzero(d["skin"]))
-
-
-def _blinks(t: FloatArray) -> FloatArray:
-    """(k,) eyelid closure in [0, 1]: a smooth bump on each blink."""
-    phase = (t - BLINK["start"]) % BLINK["every"]
-    on = (t >= BLINK["start"]) & (phase < BLINK["length"])
-    return np.where(on, np.sin(np.pi * phase / BLINK["length"]) ** 2, 0.0)
+            face_faces=np.flatnonzero(d["face_region"]), skin_faces=np.flatnonzero(d["skin"]),
+            eyeballs=(d["eyeball_left"].astype(np.int64), d["eyeball_right"].astype(np.int64)))
 
 
 def head_weights(timeline: Timeline, times: FloatArray, shape_names: tuple[str, ...], *,
-                 blink: bool = True) -> FloatArray:
+                 blink: bool = True, idle: bool = True) -> FloatArray:
     """(k, s) blendshape weights at `times`: the coarticulated mouth trajectory
-    (`bemap.applications.broadcast.motion.mouth_weights`) through `VISEME_WEIGHTS`.
+    (`bemap.applications.broadcast.motion.mouth_weights`) through `VISEME_WEIGHTS`, and
+    the idle life's blinks, brows and lids (`bemap.applications.broadcast.idle`).
+
+    Parameters
+    ----------
+    blink : bool, optional
+        Keep the blinks (with `idle`).
+    idle : bool, optional
+        Add the idle life (False: the mouth alone).
 
     Examples
     --------
@@ -156,37 +184,81 @@ def head_weights(timeline: Timeline, times: FloatArray, shape_names: tuple[str, 
     >>> W[:, 0].round(2).tolist()
     [0.0, 0.6]
     """
+    from bemap.applications.broadcast.idle import idle_motion
     from bemap.applications.broadcast.motion import mouth_weights
 
     times = np.asarray(times, dtype=np.float64)
     shapes, w = mouth_weights(timeline, times)
     K = np.array([[VISEME_WEIGHTS[v].get(s, 0.0) for s in shape_names] for v in shapes])
     W = w @ K
-    if blink:
-        b = _blinks(times)
-        for s in ("eyeBlink_L", "eyeBlink_R"):
-            if s in shape_names:
-                W[:, shape_names.index(s)] = b
+    if idle:
+        extra = idle_motion(timeline, times, shape_names).weights
+        if not blink:
+            for s in ("eyeBlink_L", "eyeBlink_R"):
+                if s in shape_names:
+                    extra[:, shape_names.index(s)] = 0.0
+        W = W + extra
     return np.clip(W, 0.0, 1.0)
 
 
-def talking_head_weights(timeline: Timeline, fps: int, *, head: TalkingHead | None = None,
-                         blink: bool = True) -> FloatArray:
-    """(k, s) float32 blendshape weights of the built-in head speaking `timeline`, one row
-    per frame at `fps`: the model's whole animation (`talking_head_frames` applies it)."""
+@dataclass(frozen=True)
+class HeadAnimation:
+    """The built-in head's whole animation, one row per frame.
+
+    Attributes
+    ----------
+    weights : (k, s + 2) float32 array
+        Weights of `TalkingHead.model_names` (blendshapes, then the gaze in radians).
+    pose : (k, 3) float array
+        Head yaw, pitch, roll (radians) about `TalkingHead.pivot`.
+    """
+
+    weights: FloatArray
+    pose: FloatArray
+
+    def rotations(self) -> FloatArray:
+        """(k, 3, 3) the head's turn per frame: roll about z, after yaw about y, after pitch
+        (up) about -x."""
+        from scipy.spatial.transform import Rotation
+
+        yaw, pitch, roll = self.pose.T
+        return Rotation.from_euler("ZYX", np.column_stack([roll, yaw, -pitch])).as_matrix()
+
+
+def talking_head_animation(timeline: Timeline, fps: int, *, head: TalkingHead | None = None,
+                           blink: bool = True, idle: bool = True) -> HeadAnimation:
+    """The built-in head speaking `timeline`, one row per frame at `fps`."""
+    from bemap.applications.broadcast.idle import idle_motion
+
     head = load_talking_head() if head is None else head
     t = np.arange(int(np.ceil(timeline.duration * fps))) / fps
-    return head_weights(timeline, t, head.shape_names, blink=blink).astype(np.float32)
+    W = head_weights(timeline, t, head.shape_names, blink=blink, idle=idle)
+    if idle:
+        motion = idle_motion(timeline, t, head.shape_names)
+        gaze, pose = motion.gaze, motion.pose
+    else:
+        gaze, pose = np.zeros((len(t), 2)), np.zeros((len(t), 3))
+    return HeadAnimation(np.hstack([W, gaze]).astype(np.float32), pose)
 
 
 def talking_head_frames(timeline: Timeline, fps: int, *, head: TalkingHead | None = None,
-                        blink: bool = True) -> FloatArray:
+                        blink: bool = True, idle: bool = True) -> FloatArray:
     """(k, n, 3) float32 frames of the built-in head speaking `timeline` at `fps`."""
     head = load_talking_head() if head is None else head
-    W = talking_head_weights(timeline, fps, head=head, blink=blink)
-    S = head.offsets.reshape(len(head.shape_names), -1)
-    X = head.vertices.astype(np.float32).ravel()[None, :] + W @ S
-    return X.reshape(len(W), *head.vertices.shape)
+    return animate_head(head, talking_head_animation(timeline, fps, head=head, blink=blink,
+                                                     idle=idle))
+
+
+def animate_head(head: TalkingHead, anim: HeadAnimation) -> FloatArray:
+    """(k, n, 3) float32 frames: the shapes blended, then the head turned about its pivot."""
+    S = head.model_offsets.reshape(len(head.model_names), -1)
+    X = (head.vertices.astype(np.float32).ravel()[None, :] + anim.weights @ S).reshape(
+        len(anim.weights), *head.vertices.shape)
+    if np.any(anim.pose):
+        p = head.pivot.astype(np.float32)
+        R = anim.rotations().astype(np.float32)
+        X = p + np.einsum("knd,kcd->knc", X - p, R)
+    return X
 
 
 def _check_table() -> None:

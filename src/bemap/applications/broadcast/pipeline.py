@@ -11,7 +11,11 @@ import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
 from bemap.applications.broadcast.faces import FaceShape, _distinct_nearest, builtin_face_set
-from bemap.applications.broadcast.head import load_talking_head, talking_head_weights
+from bemap.applications.broadcast.head import (
+    animate_head,
+    load_talking_head,
+    talking_head_animation,
+)
 from bemap.applications.broadcast.text import (
     NEUTRAL,
     Syllable,
@@ -87,15 +91,16 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
               manifest: str | os.PathLike[str] | None = None, audio: bool = False,
               glb: str | os.PathLike[str] | None = None,
               head: TriMesh | None = None, head_landmarks: IndexArray | None = None,
-              framing: str = "face", progress: Callable[[str], None] | None = None
-              ) -> Broadcast:
+              framing: str = "face", idle: bool = True,
+              progress: Callable[[str], None] | None = None) -> Broadcast:
     """Turn Chinese text into a talking-face MP4 (with subtitles, optionally speech and a .glb).
 
     The face: by default bemap's built-in talking head (`load_talking_head`, the ICT
     FaceKit with teeth, tongue and eyes, driven by `VISEME_WEIGHTS`; nothing to
     register), framed on the face or, with ``framing="head"``, the whole head. A
     `manifest` (scanned faces) or a `face_set` goes through the paper's pipeline: balanced
-    disk maps, registration onto the neutral face's remesh and a PCHIP homotopy. With a
+    disk maps, registration onto the neutral face's remesh and the coarticulated blend of
+    the registered mouth shapes (`broadcast_frames`). With a
     `head` (and its `head_landmarks`, paired in order with the face set's landmarks),
     that face is fused into the head (Section 5.4) and every frame blended into it.
 
@@ -105,6 +110,10 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
         An ``.srt`` beside the video, a text track inside it, or neither.
     audio : bool, optional
         Speak the text with espeak-ng, each syllable timed by the synthesizer itself.
+    idle : bool, optional
+        The built-in head's idle life (`bemap.applications.broadcast.idle`: blinks, gaze,
+        brows, head motion), the same for the same text; False keeps all but the mouth
+        still.
 
     Raises
     ------
@@ -148,15 +157,13 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
     infos: list[dict] = []
     view: FloatArray | None = None
     parts = video_parts = frame_vertices = None
-    head_w = None
+    anim = None
     zoom = 1.0
     if manifest is None and face_set is None and head is None:
         th = load_talking_head()
         F = th.faces
-        head_w = talking_head_weights(timeline, fps, head=th)
-        S = th.offsets.reshape(len(th.shape_names), -1)
-        frames = (th.vertices.astype(np.float32).ravel()[None, :] + head_w @ S).reshape(
-            len(head_w), *th.vertices.shape)
+        anim = talking_head_animation(timeline, fps, head=th, idle=idle)
+        frames = animate_head(th, anim)
         view, parts = np.array([0.0, 0.0, 1.0]), th.parts
         # the lashes are translucent cards: in the video they cost an eighth of the render
         # time and read as eyeliner at this size; in glTF viewers they draw as dark bands
@@ -235,10 +242,12 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
         glb_faces = F[np.sort(keep)]
         glb_parts = {k: np.searchsorted(np.sort(keep), v) for k, v in parts.items()}
         t_glb = np.arange(len(frames)) / fps
-        if head_w is not None:   # the built-in head: its blendshapes and their weights
-            write_glb_blendshapes(glb, glb_faces, th.vertices, th.offsets, head_w, t_glb,
-                                  names=th.shape_names, parts=glb_parts, materials=MATERIALS,
-                                  view=view, camera=camera)
+        if anim is not None:   # the built-in head: its shapes, their weights and its turns
+            write_glb_blendshapes(glb, glb_faces, th.vertices, th.model_offsets, anim.weights,
+                                  t_glb, names=th.model_names, parts=glb_parts,
+                                  materials=MATERIALS, view=view, camera=camera,
+                                  rotations=anim.rotations() if anim.pose.any() else None,
+                                  pivot=th.pivot)
         else:
             write_glb(glb, glb_faces, frames, t_glb, parts=glb_parts, materials=MATERIALS,
                       view=view, camera=camera)
