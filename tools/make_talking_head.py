@@ -9,7 +9,9 @@ sockets, the eyeballs and the eyelashes; the transparent eye layers (lacrimal fl
 occlusion) are dropped. Each eyeball is two spheres (the FaceKit README's "sclera" and
 "iris" vertex ranges); the outer one is the clear cornea and is dropped, the inner one gets
 its colours from the angle to the gaze (+z): pupil within 11 degrees, iris within 30, sclera
-beyond (the FaceKit paints them with a texture).
+beyond (the FaceKit paints them with a texture). The tongue and the throat (the mouth
+socket's back half) get materials of their own, by place (`_split_mouth`); the lips a
+per-vertex weight of their colour, smooth across their border (`_lip_weight`).
 Vertices keep their FaceKit order, renumbered over the kept ones; positions in metres.
 Kept blendshapes: the mouth, jaw and blink ones the viseme table uses, and the brow and
 eye-look ones of the idle motion, as float16 offsets (at most 0.05 mm of rounding on offsets
@@ -62,7 +64,7 @@ def main() -> int:
     new = np.full(len(d["vertices"]), -1, dtype=np.int64)
     new[used] = np.arange(used.size)
     faces = new[F[keep]]
-    materials = sorted(set(PARTS.values()) | {"iris", "pupil"})
+    materials = sorted(set(PARTS.values()) | {"iris", "pupil", "tongue", "throat"})
     mat = np.array([materials.index(PARTS[names[i]]) for i in fp[keep]], dtype=np.int8)
     Fk = F[keep]
     for a, b in INNER:
@@ -77,6 +79,11 @@ def main() -> int:
     offsets = np.stack([d["expression_offsets"][expr.index(s)][used] for s in SHAPES]) * 0.01
     lm_file = ROOT.parent / "shared" / "meshes" / "faces_ict" / "ict_landmarks_multipie68.json"
     landmarks = new[np.array(json.loads(lm_file.read_text())["multipie68"], dtype=np.int64)]
+    lm68 = np.array(json.loads(lm_file.read_text())["multipie68"], dtype=np.int64)
+    _split_mouth(mat, materials, V0[Fk].mean(axis=1) * 0.01)
+    face_v = np.zeros(len(V0), dtype=bool)
+    face_v[F[fp == names.index("face")].ravel()] = True
+    lip_weight = _lip_weight(V0[used] * 0.01, V0[lm68] * 0.01, face_v[used])
     skin = np.isin(fp[keep], [names.index("face"), names.index("head_and_neck")])
     face_only = fp[keep] == names.index("face")
     np.savez_compressed(
@@ -84,6 +91,7 @@ def main() -> int:
         faces=faces.astype(np.int32), face_material=mat, materials=np.array(materials),
         shape_names=np.array(SHAPES), shape_offsets=offsets.astype(np.float16),
         landmarks68=landmarks.astype(np.int32), face_region=face_only, skin=skin,
+        lip_weight=lip_weight.astype(np.float16),
         eyeball_left=_eyeball(d, names, used, new, "eyeball_left"),
         eyeball_right=_eyeball(d, names, used, new, "eyeball_right"),
         source=np.array("ICT FaceKit @da5f95a (github ICT-VGL/ICT-FaceKit), MIT, (c) 2020 USC "
@@ -92,6 +100,41 @@ def main() -> int:
     print(f"{OUT}: {used.size} vertices, {len(faces)} faces, {len(SHAPES)} shapes, "
           f"{OUT.stat().st_size / 1e6:.2f} MB, float16 rounding <= {err * 1000:.3f} mm")
     return 0
+
+
+def _split_mouth(mat: np.ndarray, materials: list[str], centres: np.ndarray) -> None:
+    """Give the tongue and the throat their own materials, by place (metres).
+
+    The tongue: the gums-and-tongue faces between the lower teeth (|x| < 24 mm), below
+    the bite and behind the front teeth. The throat: the mouth socket's back half
+    (z < 6 cm), darker, so the mouth has depth.
+    """
+    C = centres
+    tongue = (mat == materials.index("gums")) & (np.abs(C[:, 0]) < 0.024) \
+        & (C[:, 1] < -0.028) & (C[:, 2] > 0.02) & (C[:, 2] < 0.095)
+    throat = (mat == materials.index("mouth")) & (C[:, 2] < 0.06)
+    mat[tongue] = materials.index("tongue")
+    mat[throat] = materials.index("throat")
+
+
+def _lip_weight(V: np.ndarray, landmarks: np.ndarray, face_vertices: np.ndarray) -> np.ndarray:
+    """(n,) how much of the lips' colour each vertex takes (metres): 1 inside the outer lip
+    contour (Multi-PIE 48-59) seen from the front, 0 outside, a smoothstep over 1.5 mm
+    either side of it, so the lips' border is smooth whatever the triangles."""
+    from matplotlib.path import Path as MPath
+
+    outer = landmarks[48:60]
+    ring = np.vstack([outer, outer[:1]])[:, :2]
+    P = V[:, :2]
+    a, b = ring[:-1][None], ring[1:][None]
+    t = np.clip(((P[:, None] - a) * (b - a)).sum(-1) / ((b - a) ** 2).sum(-1), 0, 1)
+    dist = np.linalg.norm(P[:, None] - (a + t[..., None] * (b - a)), axis=-1).min(axis=1)
+    inside = MPath(outer[:, :2]).contains_points(P)
+    signed = np.where(inside, dist, -dist) / 0.0015
+    u = np.clip((signed + 1) / 2, 0, 1)
+    w = u * u * (3 - 2 * u)
+    front = V[:, 2] > outer[:, 2].min() - 0.012
+    return np.where(face_vertices & front, w, 0.0)
 
 
 def _eyeball(d, names: list[str], used: np.ndarray, new: np.ndarray, part: str) -> np.ndarray:

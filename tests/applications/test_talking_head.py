@@ -67,7 +67,8 @@ def test_weights_blend_the_table_and_blink(head):
     assert np.all(w >= 0) and np.allclose(w.sum(axis=1), 1.0)      # convex
     K = np.array([[VISEME_WEIGHTS[v].get(s, 0.0) for s in head.shape_names] for v in shapes])
     assert np.allclose(W, np.clip(w @ K, 0, 1))        # the table, blended by the trajectory
-    assert np.all(W[0] == 0) and np.all(W[-1] == 0)    # at rest before and after the line
+    rest = np.array([VISEME_WEIGHTS["neutral"].get(s, 0.0) for s in head.shape_names])
+    assert np.allclose(W[0], rest) and np.allclose(W[-1], rest)   # at rest around the line
     t = np.linspace(0, 10, 1001)
     blink = head_weights(make_timeline(text_to_units("啊" * 30)), t, head.shape_names)[
         :, head.shape_names.index("eyeBlink_L")]
@@ -103,11 +104,12 @@ def test_the_mouth_moves_like_speech_not_from_pose_to_pose(head, line):
         if k.symbol and k.symbol in "ㄅㄆㄇ":
             near = np.abs(t - k.time) <= 0.04
             assert gap[near].min() < 0.003, (k, gap[near].min())
-    # the middle of each pause: the neutral mouth, not moving
+    # the middle of each pause: the mouth at rest, not moving
+    rest = head.pose(VISEME_WEIGHTS["neutral"])
     for a, b in zip([c[1] for c in tl.cues[:-1]], [c[0] for c in tl.cues[1:]], strict=True):
         if b - a > 0.2:
             mid = np.abs(t - (a + 0.45 * (b - a))) <= 0.02
-            assert np.abs(X[mid] - head.vertices).max() < 1e-6
+            assert np.abs(X[mid] - rest).max() < 1e-6
 
 
 def _middle_frames(path, timeline, fps):
@@ -225,3 +227,60 @@ def test_the_gaze_turns_the_eyeballs_and_the_head_turns_rigidly(head):
     d0 = np.linalg.norm(Y[0][:, None] - Y[0][None, :100], axis=2)
     d1 = np.linalg.norm(Y[1][:, None] - Y[1][None, :100], axis=2)
     assert np.abs(d0 - d1).max() < 1e-5                             # rigid
+
+
+def _teeth_pixels(head, X) -> int:
+    """Teeth pixels in a flat-coloured render of X at the video's face framing."""
+    pv = pytest.importorskip("pyvista", reason="pip install 'bemap[broadcast]'")
+    from bemap.viz.render import load_pyvista
+    from bemap.viz.video import video_framing
+
+    pv = load_pyvista()
+    p = pv.Plotter(off_screen=True, window_size=[640, 640])
+    p.set_background("white")
+    for name, idx in head.parts.items():
+        if name == "lashes":
+            continue
+        Fi = head.faces[idx]
+        vi = np.unique(Fi)
+        cells = np.hstack([np.full((len(Fi), 1), 3), np.searchsorted(vi, Fi)]).ravel()
+        p.add_mesh(pv.PolyData(np.asarray(X[vi], dtype=np.float64), cells), lighting=False,
+                   color=(0.0, 1.0, 0.0) if name == "teeth" else (0.5, 0.5, 0.5))
+    R, c, d = video_framing(X[None], head.faces, view=np.array([0.0, 0.0, 1.0]),
+                            frame_vertices=head.frame_vertices("face"), zoom=1.4)
+    p.camera_position = [tuple(c + d * R[2]), tuple(c), tuple(R[1])]
+    img = np.asarray(p.screenshot(return_img=True)).astype(int)
+    p.close()
+    return int(((img[..., 1] > 200) & (img[..., 0] < 60) & (img[..., 2] < 60)).sum())
+
+
+def test_no_teeth_show_while_the_lips_are_closed(head):
+    """The issue's measure: teeth showed through the closed lips at rest (97 pixels of a
+    640 x 640 face frame with the FaceKit's neutral mouth); at rest and on every b/p/m
+    now none, while an open vowel shows them."""
+    tl = make_timeline(text_to_units("妈妈，宝贝。"))
+    X = talking_head_frames(tl, 25, idle=False)
+    t = np.arange(len(X)) / 25
+    closed = [0, len(X) - 1] + [round(k.time * 25) for k in tl.keyframes
+                                if k.symbol and k.symbol in "ㄅㄆㄇ"]
+    for j in closed:
+        assert _teeth_pixels(head, X[j]) == 0, (j, t[j])
+    assert _teeth_pixels(head, head.pose(VISEME_WEIGHTS["open"])) > 500
+
+
+def test_the_mouth_has_an_inside_and_the_lips_their_colour(head):
+    from bemap.applications.palette import MATERIALS
+
+    for part in ("tongue", "throat", "gums", "mouth", "teeth"):
+        assert head.parts[part].size > 100, part
+    C = head.vertices[head.faces].mean(axis=1)
+    assert C[head.parts["throat"], 2].max() < C[head.parts["mouth"], 2].min() + 0.06
+    lum = {k: np.mean(m.color[:3]) for k, m in MATERIALS.items()}
+    assert lum["throat"] < lum["mouth"] < lum["tongue"]            # darker towards the throat
+    colors = head.skin_colors(MATERIALS)
+    lips = head.landmarks[[62, 66]]                                  # the lips' middles
+    assert np.allclose(colors[lips], MATERIALS["lips"].color[:3])
+    cheek = head.landmarks[2]
+    assert np.allclose(colors[cheek], MATERIALS["skin"].color[:3])
+    w = head.lip_weight
+    assert w.min() == 0 and w.max() == 1 and ((w > 0.05) & (w < 0.95)).sum() > 50   # a ramp

@@ -250,9 +250,15 @@ def test_the_poem_glb_is_small_valid_and_shows_the_video(tmp_path, capsys):
         head = load_talking_head()
         names = [m["name"] for m in g["materials"]]
         assert "lashes" not in names and set(names) == set(head.parts) - {"lashes"}
+        prims = {g["materials"][p["material"]]["name"]: p for p in g["meshes"][0]["primitives"]}
         for m in g["materials"]:
+            base = m["pbrMetallicRoughness"]["baseColorFactor"][:3]
+            if "COLOR_0" in prims[m["name"]]["attributes"]:   # the skin, its lips blended in
+                assert m["name"] == "skin" and base == [1.0, 1.0, 1.0]
+                continue
             want = srgb_to_linear(np.array(MATERIALS[m["name"]].color[:3]))
-            assert m["pbrMetallicRoughness"]["baseColorFactor"][:3] == pytest.approx(list(want))
+            assert base == pytest.approx(list(want))
+        assert "COLOR_0" in prims["skin"]["attributes"]
         assert g["meshes"][0]["extras"]["targetNames"] == list(head.model_names)
         (cam,) = g["cameras"]
         assert cam["perspective"]["yfov"] == pytest.approx(np.radians(30))

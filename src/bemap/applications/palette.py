@@ -14,10 +14,12 @@ __all__ = ["MATERIALS"]
 #: non-metal PBR materials (glTF ``pbrMetallicRoughness``) of the parts bemap animates
 MATERIALS: dict[str, Material] = {
     "skin": Material((0.80, 0.62, 0.50, 1.0), 0.55),
+    "lips": Material((0.74, 0.46, 0.43, 1.0), 0.45),   # a tint of the skin (per vertex)
     "teeth": Material((0.93, 0.90, 0.82, 1.0), 0.35),
     "gums": Material((0.45, 0.19, 0.20, 1.0), 0.5),
-    "tongue": Material((0.60, 0.30, 0.31, 1.0), 0.5),
-    "mouth": Material((0.15, 0.05, 0.05, 1.0), 0.9),
+    "tongue": Material((0.66, 0.34, 0.35, 1.0), 0.45),
+    "mouth": Material((0.22, 0.07, 0.07, 1.0), 0.9),
+    "throat": Material((0.06, 0.02, 0.02, 1.0), 0.95),
     "sclera": Material((0.95, 0.94, 0.92, 1.0), 0.3),
     "iris": Material((0.30, 0.19, 0.11, 1.0), 0.3),
     "pupil": Material((0.02, 0.02, 0.02, 1.0), 0.2),

@@ -71,7 +71,8 @@ def srgb_to_linear(c: FloatArray) -> FloatArray:
 def write_glb(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArray,
               times: FloatArray, *, parts: Mapping[str, IndexArray] | None = None,
               materials: Mapping[str, Material] | None = None,
-              view: FloatArray | None = None, camera: GlbCamera | None = None) -> None:
+              view: FloatArray | None = None, camera: GlbCamera | None = None,
+              vertex_colors: Mapping[str, FloatArray] | None = None) -> None:
     """A glTF 2.0 binary with one morph target per frame and an animation through them.
 
     The base mesh is frame 0 with per-vertex normals; target i holds frame i minus
@@ -101,6 +102,9 @@ def write_glb(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArra
         The direction the surface looks (default: frame 0's mean normal).
     camera : GlbCamera, optional
         A camera to store with the scene (the video's framing).
+    vertex_colors : dict of str to (n, 3) float arrays, optional
+        Per part, a display (sRGB) colour per vertex (``COLOR_0``, stored linear, with a
+        white base colour), as `bemap.viz.render_mp4` draws it.
 
     Raises
     ------
@@ -112,7 +116,8 @@ def write_glb(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArra
     W = np.zeros((k, max(k - 1, 1)))
     W[np.arange(1, k), np.arange(k - 1)] = 1.0
     _write(path, faces, X[0], X[1:] - X[0], W, times, shapes=X[1:], names=None,
-           parts=parts, materials=materials, view=view, extent=X, camera=camera)
+           parts=parts, materials=materials, view=view, extent=X, camera=camera,
+           vertex_colors=vertex_colors)
 
 
 def write_glb_blendshapes(path: str | os.PathLike[str], faces: IndexArray, base: FloatArray,
@@ -123,7 +128,8 @@ def write_glb_blendshapes(path: str | os.PathLike[str], faces: IndexArray, base:
                           view: FloatArray | None = None,
                           camera: GlbCamera | None = None,
                           rotations: FloatArray | None = None,
-                          pivot: FloatArray | None = None) -> None:
+                          pivot: FloatArray | None = None,
+                          vertex_colors: Mapping[str, FloatArray] | None = None) -> None:
     """A glTF 2.0 binary of a linear blendshape model and its weights over time.
 
     Frame j of the animation is ``base + sum_s weights[j, s] offsets[s]`` (to
@@ -145,7 +151,7 @@ def write_glb_blendshapes(path: str | os.PathLike[str], faces: IndexArray, base:
     names : sequence of str, optional
         The shapes' names (the mesh's ``extras.targetNames``, which Blender and
         three.js show).
-    parts, materials, view, camera
+    parts, materials, view, camera, vertex_colors
         As in `write_glb`.
     rotations : (k, 3, 3) float array, optional
         A rigid turn of the whole surface per frame about `pivot` (a head's motion),
@@ -174,7 +180,8 @@ def write_glb_blendshapes(path: str | os.PathLike[str], faces: IndexArray, base:
         p = (B.min(axis=0) + B.max(axis=0)) / 2 if pivot is None else np.asarray(pivot, float)
         turn = (Rk, p)
     _write(path, faces, B, D, Wt, times, shapes=B[None] + D, names=names, parts=parts,
-           materials=materials, view=view, extent=B[None], camera=camera, turn=turn)
+           materials=materials, view=view, extent=B[None], camera=camera, turn=turn,
+           vertex_colors=vertex_colors)
 
 
 def _write(path: str | os.PathLike[str], faces: IndexArray, base: np.ndarray,
@@ -182,7 +189,8 @@ def _write(path: str | os.PathLike[str], faces: IndexArray, base: np.ndarray,
            shapes: np.ndarray, names: Sequence[str] | None,
            parts: Mapping[str, IndexArray] | None, materials: Mapping[str, Material] | None,
            view: FloatArray | None, extent: np.ndarray, camera: GlbCamera | None,
-           turn: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+           turn: tuple[np.ndarray, np.ndarray] | None = None,
+           vertex_colors: Mapping[str, FloatArray] | None = None) -> None:
     F = np.ascontiguousarray(faces, dtype=np.uint32)
     F64 = np.asarray(faces, dtype=np.int64)
     parts_, mats = resolve_parts(len(F), parts, materials)
@@ -250,6 +258,11 @@ def _write(path: str | os.PathLike[str], faces: IndexArray, base: np.ndarray,
                                         "type": "SCALAR"})
         m = mats[name]
         rgb = srgb_to_linear(np.asarray(m.color[:3]))
+        attributes = {"POSITION": i_pos, "NORMAL": i_nrm}
+        if vertex_colors is not None and name in vertex_colors:
+            rgb = np.ones(3)
+            lin = srgb_to_linear(np.asarray(vertex_colors[name], dtype=np.float64))
+            attributes["COLOR_0"] = vec3(np.clip(lin, 0, 1), bounds=False)
         material: dict[str, Any] = {
             "name": name, "doubleSided": True, "pbrMetallicRoughness": {
                 "baseColorFactor": [*(float(c) for c in rgb), float(m.color[3])],
@@ -257,8 +270,7 @@ def _write(path: str | os.PathLike[str], faces: IndexArray, base: np.ndarray,
         if m.color[3] < 1.0:
             material["alphaMode"] = "BLEND"
         gltf_materials.append(material)
-        prim: dict[str, Any] = {"attributes": {"POSITION": i_pos, "NORMAL": i_nrm},
-                                "indices": i_idx, "mode": 4,
+        prim: dict[str, Any] = {"attributes": attributes, "indices": i_idx, "mode": 4,
                                 "material": len(gltf_materials) - 1}
         if targets:
             prim["targets"] = targets

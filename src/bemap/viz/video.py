@@ -13,10 +13,37 @@ from bemap.io import Material, atomic_path, resolve_parts
 from bemap.operators.geometry import facing_rotation, vertex_normals
 from bemap.viz.render import load_pyvista
 
-__all__ = ["VIEW_ANGLE", "render_mp4", "video_framing"]
+__all__ = ["VIEW_ANGLE", "render_mp4", "smooth_stair_steps", "video_framing"]
 
 #: the vertical field of view of the videos' camera, degrees (VTK's default)
 VIEW_ANGLE = 30.0
+
+
+def smooth_stair_steps(img: np.ndarray, *, threshold: int = 24) -> np.ndarray:
+    """(h, w, 3) uint8: a picture's hard edges blended with their 3 x 3 neighbourhood.
+
+    Where the luma changes by more than `threshold` (of 255) to a neighbour, the pixel
+    becomes ``(7 p + sum of the 3 x 3 block) / 16`` (about half itself, half its eight
+    neighbours): stair steps soften into ramps, flat areas and fine shading are left as
+    they are. Integer arithmetic, a few milliseconds for 640 x 640.
+    """
+    a = img.astype(np.int16)
+    luma = (77 * a[..., 0] + 150 * a[..., 1] + 29 * a[..., 2]) >> 8
+    mask = np.zeros(luma.shape, dtype=bool)
+    dx = np.abs(luma[:, 1:] - luma[:, :-1]) > threshold
+    dy = np.abs(luma[1:] - luma[:-1]) > threshold
+    mask[:, 1:] |= dx                    # both pixels of each step
+    mask[:, :-1] |= dx
+    mask[1:] |= dy
+    mask[:-1] |= dy
+    if not mask.any():
+        return img
+    p = np.pad(a, ((1, 1), (1, 1), (0, 0)), mode="edge")
+    row = p[:, :-2] + p[:, 1:-1] + p[:, 2:]
+    box = row[:-2] + row[1:-1] + row[2:]
+    out = img.copy()
+    out[mask] = ((7 * a[mask] + box[mask]) >> 4).astype(np.uint8)
+    return out
 
 
 def video_framing(frames: FloatArray, faces: IndexArray, *, view: FloatArray | None = None,
@@ -47,6 +74,8 @@ def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArr
                materials: Mapping[str, Material] | None = None,
                frame_vertices: IndexArray | None = None, zoom: float = 1.0,
                cull_back: bool = False, multi_samples: int | None = None,
+               smooth_edges: bool = False,
+               vertex_colors: Mapping[str, FloatArray] | None = None,
                progress: Callable[[int, int], None] | None = None) -> None:
     """Render frames off screen (lit, smooth-shaded, fixed camera) into an H.264 MP4.
 
@@ -75,7 +104,14 @@ def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArr
         as the built-in head: about a third faster in software rendering).
     multi_samples : int, optional
         MSAA samples per pixel (default: pyvista's theme, 8). 1 renders about 30 %
-        faster in software (Mesa llvmpipe) at the price of slightly jagged edges.
+        faster in software (Mesa llvmpipe) at the price of jagged edges.
+    vertex_colors : dict of str to (n, 3) float arrays, optional
+        Per part, a display (sRGB) colour per vertex of the whole surface, drawn instead
+        of the part's material colour (lips blended into the skin, say).
+    smooth_edges : bool, optional
+        Smooth the stair steps of a one-sample render in screen space (`smooth_edges`):
+        most of what MSAA gives, at a twentieth of its cost in software rendering
+        (VTK's FXAA is not available with OSMesa/EGL, where it falls back to SSAA).
     progress : callable, optional
         Called with (frames done, frames).
 
@@ -109,9 +145,14 @@ def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArr
         surf.point_data.set_array(vertex_normals(frames[0][vi], local), "Normals")
         surf.point_data.active_normals_name = "Normals"   # VTK uses ours, computes none
         m = mats[name]
-        plotter.add_mesh(surf, color=m.color[:3], smooth_shading=True,
-                         specular=0.5 * (1.0 - m.roughness), specular_power=20.0,
-                         culling="back" if cull_back else None, opacity=float(m.color[3]))
+        paint: dict = {"color": m.color[:3]}
+        if vertex_colors is not None and name in vertex_colors:   # colour per vertex
+            rgb = np.asarray(vertex_colors[name], dtype=np.float64)[vi]
+            surf.point_data["rgb"] = np.clip(rgb * 255 + 0.5, 0, 255).astype(np.uint8)
+            paint = {"scalars": "rgb", "rgb": True}
+        plotter.add_mesh(surf, smooth_shading=True, specular=0.5 * (1.0 - m.roughness),
+                         specular_power=20.0, culling="back" if cull_back else None,
+                         opacity=float(m.color[3]), **paint)
         # a part that never moves (the eyeballs while the mouth speaks) is uploaded once
         moves = bool(np.ptp(frames[:, vi], axis=0).max() > 0) if len(frames) > 1 else False
         if moves:
@@ -137,8 +178,10 @@ def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArr
                     surf.point_data["Normals"][:] = vertex_normals(P, local)
                     surf.Modified()
                 plotter.render()
-                img = np.asarray(plotter.screenshot(return_img=True))
-                writer.send(np.ascontiguousarray(img[:h, :w, :3]))
+                img = np.asarray(plotter.screenshot(return_img=True))[:h, :w, :3]
+                if smooth_edges:
+                    img = smooth_stair_steps(img)
+                writer.send(np.ascontiguousarray(img))
                 if progress is not None:
                     progress(i + 1, len(frames))
         finally:

@@ -31,7 +31,7 @@ __all__ = ["VISEME_WEIGHTS", "HeadAnimation", "TalkingHead", "animate_head", "he
 #: teeth, the rounded vowels pucker and funnel, the open vowels drop the jaw and part the
 #: lips so the teeth show, the spread ones stretch the corners.
 VISEME_WEIGHTS: dict[str, dict[str, float]] = {
-    NEUTRAL: {},
+    NEUTRAL: {"mouthPress_L": 0.25, "mouthPress_R": 0.25},   # at rest: no teeth between the lips
     "closed": {"mouthPress_L": 0.5, "mouthPress_R": 0.5, "mouthRollLower": 0.15,
                "mouthRollUpper": 0.1},
     "labiodental": {"jawOpen": 0.08, "mouthRollLower": 0.7, "mouthUpperUp_L": 0.35,
@@ -61,8 +61,9 @@ class TalkingHead:
         Neutral positions, metres; the face looks along +z, +y up.
     faces : (m, 3) int array
     parts : dict of str to (m_i,) int arrays
-        Face indices per material (``skin``, ``teeth``, ``gums``, ``mouth``, ``sclera``,
-        ``iris``, ``lashes``; `bemap.applications.palette.MATERIALS`).
+        Face indices per material (``skin``, ``teeth``, ``gums``, ``tongue``, ``mouth``,
+        ``throat``, ``sclera``, ``iris``, ``pupil``, ``lashes``;
+        `bemap.applications.palette.MATERIALS`).
     shape_names : tuple of str
     offsets : (s, n, 3) float array
         Blendshape minus neutral, per vertex, in the order of `shape_names`.
@@ -74,6 +75,9 @@ class TalkingHead:
         The faces of the face, head and neck skin.
     eyeballs : tuple of two int arrays
         The vertices of the left and the right eyeball (the gaze turns them).
+    lip_weight : (n,) float array
+        How much of the lips' colour each vertex takes: 1 on the lips, 0 off them, a
+        smooth ramp across their border.
     """
 
     vertices: FloatArray
@@ -85,6 +89,15 @@ class TalkingHead:
     face_faces: IndexArray
     skin_faces: IndexArray
     eyeballs: tuple[IndexArray, IndexArray]
+    lip_weight: FloatArray
+
+    def skin_colors(self, palette: dict) -> FloatArray:
+        """(n, 3) display colours of the skin: `palette`'s skin, blended into its lips
+        by `lip_weight`."""
+        skin = np.asarray(palette["skin"].color[:3], dtype=np.float64)
+        lips = np.asarray(palette["lips"].color[:3], dtype=np.float64)
+        w = self.lip_weight[:, None]
+        return (1 - w) * skin + w * lips
 
     @property
     def model_names(self) -> tuple[str, ...]:
@@ -160,7 +173,8 @@ def load_talking_head() -> TalkingHead:
             offsets=d["shape_offsets"].astype(np.float32),
             landmarks=d["landmarks68"].astype(np.int64),
             face_faces=np.flatnonzero(d["face_region"]), skin_faces=np.flatnonzero(d["skin"]),
-            eyeballs=(d["eyeball_left"].astype(np.int64), d["eyeball_right"].astype(np.int64)))
+            eyeballs=(d["eyeball_left"].astype(np.int64), d["eyeball_right"].astype(np.int64)),
+            lip_weight=d["lip_weight"].astype(np.float64))
 
 
 def head_weights(timeline: Timeline, times: FloatArray, shape_names: tuple[str, ...], *,

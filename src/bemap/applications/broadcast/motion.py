@@ -43,7 +43,7 @@ __all__ = ["DOMINANCE", "Segment", "mouth_weights", "speech_segments"]
 #: per viseme class: dominance strength alpha, reach before and after the centre (seconds,
 #: at the default 0.3 s syllable; scaled with the syllable's length)
 DOMINANCE: dict[str, tuple[float, float, float]] = {
-    "closed": (12.0, 0.040, 0.035),       # ㄅㄆㄇ: the lips must meet
+    "closed": (30.0, 0.040, 0.035),       # ㄅㄆㄇ: the lips must meet
     "labiodental": (8.0, 0.045, 0.040),   # ㄈ: lower lip to upper teeth
     "rounded": (2.0, 0.130, 0.080),       # ㄨㄩㄛ...: rounding is anticipated
     "open": (1.6, 0.075, 0.075),

@@ -156,7 +156,7 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
         progress(f"speech: {timeline.duration:.1f} s, every syllable timed by the synthesizer")
     infos: list[dict] = []
     view: FloatArray | None = None
-    parts = video_parts = frame_vertices = None
+    parts = video_parts = frame_vertices = colors = None
     anim = None
     zoom = 1.0
     if manifest is None and face_set is None and head is None:
@@ -170,6 +170,7 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
         # (their alpha sorts badly), so the glb leaves them out too: it shows the video
         video_parts = parts = {k: v for k, v in parts.items() if k != "lashes"}
         frame_vertices = th.frame_vertices(framing)
+        colors = {"skin": th.skin_colors(MATERIALS)}
         zoom = 1.4 if framing == "face" else 1.25
         if progress is not None:
             progress(f"the built-in head: {len(frames)} frames, no registration needed")
@@ -209,7 +210,9 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
         parts = video_parts = {"skin": np.arange(len(F))}
     render_mp4(output, F, frames, fps=fps, size=size, view=view, parts=video_parts,
                materials=MATERIALS, frame_vertices=frame_vertices, zoom=zoom,
-               cull_back=builtin_head, multi_samples=1 if builtin_head else None,
+               cull_back=builtin_head,
+               multi_samples=1 if builtin_head else None, smooth_edges=builtin_head,
+               vertex_colors=colors,
                progress=(lambda i, n: progress(f"rendered {i}/{n}") if i % 25 == 0 or i == n
                          else None) if progress is not None else None)
     srt_path = Path(output).with_suffix(".srt")
@@ -247,7 +250,7 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
                                   t_glb, names=th.model_names, parts=glb_parts,
                                   materials=MATERIALS, view=view, camera=camera,
                                   rotations=anim.rotations() if anim.pose.any() else None,
-                                  pivot=th.pivot)
+                                  pivot=th.pivot, vertex_colors=colors)
         else:
             write_glb(glb, glb_faces, frames, t_glb, parts=glb_parts, materials=MATERIALS,
                       view=view, camera=camera)
