@@ -124,8 +124,8 @@ class TalkingHead:
         return np.array([(lo[0] + hi[0]) / 2, lo[1] + (hi[1] - lo[1]) / 3, (lo[2] + hi[2]) / 2])
 
     def frame_vertices(self, framing: str = "face") -> IndexArray:
-        """The vertices a camera frames: ``"face"`` (brows to chin: the 68 landmarks'
-        box grown by a quarter) or ``"head"`` (the whole skin).
+        """The vertices a camera frames: ``"face"`` (the 68 landmarks' box grown by a
+        quarter, and the crown above it) or ``"head"`` (the whole skin).
 
         Raises
         ------
@@ -139,10 +139,13 @@ class TalkingHead:
         P = self.vertices[self.landmarks]
         lo, hi = P.min(0), P.max(0)
         pad = 0.25 * (hi - lo)
-        inside = ((self.vertices >= lo - pad) & (self.vertices <= hi + pad)).all(axis=1)
-        skin = np.zeros(len(self.vertices), dtype=bool)
+        V = self.vertices
+        inside = ((V >= lo - pad) & (V <= hi + pad)).all(axis=1)
+        # and the crown above it, within the face's width: the top of the head in frame
+        crown = (V[:, 1] > hi[1]) & (np.abs(V[:, 0] - (lo[0] + hi[0]) / 2) < 0.5 * (hi - lo)[0])
+        skin = np.zeros(len(V), dtype=bool)
         skin[self.faces[self.skin_faces].ravel()] = True
-        return np.flatnonzero(inside & skin)
+        return np.flatnonzero((inside | crown) & skin)
 
     def pose(self, weights: dict[str, float]) -> FloatArray:
         """(n, 3) positions for blendshape weights ``{name: w}``.

@@ -171,7 +171,7 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
         video_parts = parts = {k: v for k, v in parts.items() if k != "lashes"}
         frame_vertices = th.frame_vertices(framing)
         colors = {"skin": th.skin_colors(MATERIALS)}
-        zoom = 1.4 if framing == "face" else 1.25
+        zoom = 1.3 if framing == "face" else 1.25
         if progress is not None:
             progress(f"the built-in head: {len(frames)} frames, no registration needed")
     else:
