@@ -10,7 +10,7 @@ import numpy as np
 
 from bemap.io import atomic_path
 from bemap.mesh.core import TriMesh
-from bemap.metrics.distortion import angle_distortion, area_ratios
+from bemap.metrics.distortion import angle_distortion, area_ratios, distortion_summary
 from bemap.parameterization import DiskMap
 
 __all__ = ["plot_disk_maps", "plot_registration", "plot_remesh_histograms"]
@@ -80,7 +80,7 @@ def plot_disk_maps(path: str | os.PathLike[str], maps: Sequence[DiskMap], *,
             ax.set_axis_off()
             ax.set_title(f"{m.method}, beta = {m.beta:.4f}\n{label}: mean {vals.mean():.3f}",
                          fontsize=10)
-            fig.colorbar(pc, ax=ax, fraction=0.046, pad=0.04)
+            fig.colorbar(pc, ax=ax, fraction=0.046, pad=0.04).set_label(label, fontsize=8)
     ax = axes[2, 0]
     driven = [k for k, m in enumerate(maps) if m.info.get("objective")]
     for k, m in enumerate(maps):
@@ -103,7 +103,9 @@ def plot_disk_maps(path: str | os.PathLike[str], maps: Sequence[DiskMap], *,
     ax.set_xlabel("iteration")
     ax.set_ylabel("E_beta")
     ax.set_title("energy per iteration (Fig. 4.1)", fontsize=10)
-    ax.legend(handles, labels, fontsize=7)
+    # below the axes: the energies start at the top left, where a legend would cover them
+    ax.legend(handles, labels, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16),
+              frameon=False)
     ax = axes[2, 1]
     searched = [m for m in maps if m.evaluations]
     if searched:
@@ -118,6 +120,8 @@ def plot_disk_maps(path: str | os.PathLike[str], maps: Sequence[DiskMap], *,
         ax.set_axis_off()
     for j in range(2, axes.shape[1]):
         axes[2, j].set_axis_off()
+    if axes.shape[1] > 2:   # the last cell: the numbers of Table 4.1 for each map
+        _summary_table(axes[2, 2], maps)
     for j in range(k, axes.shape[1]):
         axes[0, j].set_axis_off()
         axes[1, j].set_axis_off()
@@ -125,6 +129,26 @@ def plot_disk_maps(path: str | os.PathLike[str], maps: Sequence[DiskMap], *,
         fig.suptitle(title)
     fig.tight_layout()
     _save(fig, path, dpi=110)
+
+
+def _summary_table(ax: Any, maps: Sequence[DiskMap]) -> None:
+    """The maps' beta, angle and area distortion and folds, as a small table."""
+
+    rows = []
+    for m in maps:   # over the maps drawn (three)
+        s = distortion_summary(m.mesh, m.uv)
+        beta = "-" if m.beta is None else f"{m.beta:.3f}"
+        rows.append([m.method, beta, f"{s['angle_mean']:.2f}", f"{s['area_sd']:.3f}",
+                     str(s["folds"])])
+    table = ax.table(cellText=rows, colLabels=["map", "beta", "angle\n(deg)",
+                                               "area\nSD", "folds"],
+                     loc="center", cellLoc="center", colWidths=[0.3, 0.16, 0.22, 0.2, 0.12])
+    table.auto_set_font_size(False)
+    table.set_fontsize(8)
+    table.scale(1.0, 2.2)
+    ax.set_title("Table 4.1's measures: angle distortion mean,\narea ratio SD, folded faces",
+                 fontsize=10)
+    ax.set_axis_off()
 
 
 def plot_remesh_histograms(path: str | os.PathLike[str], meshes: dict[str, TriMesh], *,

@@ -48,6 +48,11 @@ def checkerboard(squares: int = 16, pixels: int = 64) -> np.ndarray:
     return np.clip(img, 0, 255).astype(np.uint8)
 
 
+#: the caption under each disk of `plot_checkerboard`
+STRIPS = ("tinted squares: red, the texture's top row (v near 1); blue, its left column\n"
+          "(u near 0): on the surface they show the map's orientation, and any mirror")
+
+
 def plot_checkerboard(path: str | os.PathLike[str], vertices: FloatArray, faces: IndexArray,
                       maps: list[tuple[str, FloatArray]], *, squares: int = 16,
                       panel: int = 420) -> None:
@@ -102,6 +107,8 @@ def plot_checkerboard(path: str | os.PathLike[str], vertices: FloatArray, faces:
             plotter.add_mesh(surf, texture=texture, smooth_shading=c == 0,
                              lighting=c == 0, specular=0.1 if c == 0 else 0.0)
             plotter.add_text(label, font_size=10, color="black")
+            if c == 1:   # say what the tinted squares are for
+                plotter.add_text(STRIPS, position="lower_left", font_size=9, color="black")
             if c == 0:
                 plotter.camera_position = [tuple(centre + dist * d), tuple(centre), up]
             else:
