@@ -51,3 +51,22 @@ def test_solve_before_factor():
     pat = SPDPattern(1, np.array([0]), np.array([0]), backend="scipy")
     with pytest.raises(SolverError, match="before factor"):
         pat.solve(np.ones(1))
+
+
+def test_mkl_is_found_without_pypardiso_s_recursive_search(monkeypatch):
+    """Inside Blender sys.prefix is /usr: pypardiso's fallback globbed /usr/lib/** for minutes
+    (the add-on's hang). bemap finds MKL's runtime through the mkl wheel's own file record,
+    whatever the prefix, and never imports pypardiso for it."""
+    import sys
+
+    pytest.importorskip("pypardiso", reason="PARDISO is not installed")
+    from bemap.solvers import sparse
+
+    monkeypatch.setattr(sys, "prefix", "/nonexistent")
+    monkeypatch.setattr(sys, "base_prefix", "/nonexistent")
+    monkeypatch.delenv("PYPARDISO_MKL_RT", raising=False)
+    found = sparse._mkl_runtime_candidates()
+    assert found and all("mkl_rt" in p for p in found)
+    import ctypes
+
+    assert hasattr(ctypes.CDLL(found[0]), "pardiso")

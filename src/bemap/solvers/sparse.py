@@ -59,28 +59,67 @@ def default_backend() -> str:
 _PARDISO: list[Any] = []
 
 
+def _mkl_runtime_candidates() -> list[str]:
+    """Paths of MKL's runtime library, best first, found without searching directories.
+
+    The ``mkl`` wheel (pypardiso's dependency) records its files: their location does not
+    depend on ``sys.prefix``, which matters in a host application whose own Python runs
+    with another prefix (Blender's is ``/usr``). Then ``<prefix>/lib`` of this Python (a
+    conda environment's MKL), then ``PYPARDISO_MKL_RT``.
+    """
+    import importlib.metadata as metadata
+
+    out = []
+    env = os.environ.get("PYPARDISO_MKL_RT")
+    if env:
+        out.append(env)
+    try:
+        dist = metadata.distribution("mkl")
+        files = [f for f in (dist.files or []) if "mkl_rt" in f.name]
+        out += sorted((str(dist.locate_file(f)) for f in files), key=len)
+    except metadata.PackageNotFoundError:
+        pass
+    for prefix in dict.fromkeys([sys.prefix, sys.base_prefix, site.USER_BASE or sys.prefix]):
+        out += sorted(glob.glob(os.path.join(prefix, "lib", "libmkl_rt.so*")), key=len)
+    return list(dict.fromkeys(out))
+
+
 def _pardiso_function() -> Any:
     """MKL's ``pardiso`` entry point, located once.
 
-    The MKL runtime that the ``mkl`` wheel (a dependency of ``pypardiso``) puts in
-    ``<prefix>/lib`` is loaded directly; pypardiso's own lookup runs
-    ``ctypes.util.find_library``, which spawns processes and costs 0.6 s per start.
+    bemap loads MKL's runtime itself (`_mkl_runtime_candidates`) and never imports
+    pypardiso for it: pypardiso, when ``ctypes.util.find_library`` fails, globs
+    ``sys.prefix/lib*/**`` recursively, which inside Blender (prefix ``/usr``) walks the
+    whole of ``/usr/lib`` for minutes: the hang of bemap inside Blender. Its
+    ``find_library`` also spawns processes, 0.6 s per start. Inside Blender MKL is
+    loaded sequential (``MKL_THREADING_LAYER``): its OpenMP runtimes crash Blender.
+
+    Raises
+    ------
+    ImportError
+        No MKL runtime found (set ``PYPARDISO_MKL_RT`` to its path).
     """
     if not _PARDISO:
+        if "bpy" in sys.modules:
+            # inside Blender, MKL's default OpenMP runtime (Intel's, or GNU's) crashes the
+            # process, which has its own threading; sequential MKL runs (tested)
+            os.environ.setdefault("MKL_THREADING_LAYER", "SEQUENTIAL")
         lib = None
-        for prefix in dict.fromkeys([sys.prefix, sys.base_prefix, site.USER_BASE or sys.prefix]):
-            for path in sorted(glob.glob(os.path.join(prefix, "lib", "libmkl_rt.so*")), key=len):
-                try:
-                    lib = ctypes.CDLL(path)
-                    break
-                except OSError:
-                    continue
-            if lib is not None:
+        for path in _mkl_runtime_candidates():
+            try:
+                lib = ctypes.CDLL(path)
                 break
+            except OSError:
+                continue
         if lib is None:
-            import pypardiso  # its own search (Windows, macOS, unusual layouts)
+            from ctypes.util import find_library
 
-            lib = pypardiso.PyPardisoSolver(mtype=2).libmkl
+            name = find_library("mkl_rt") or find_library("mkl_rt.1")   # macOS, Windows
+            if name is None:
+                raise ImportError("MKL's runtime (mkl_rt) was not found for PARDISO: "
+                                  "pip install mkl, set PYPARDISO_MKL_RT to its path, or use "
+                                  "another backend (--solver scipy)")
+            lib = ctypes.CDLL(name)
         func = lib.pardiso
         func.restype = None
         _PARDISO.append(func)
