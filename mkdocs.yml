@@ -23,6 +23,7 @@ nav:
       - Chinese virtual broadcasting: applications/broadcasting.md
       - Head-face fusion: applications/fusion.md
       - Many meshes (batch): applications/batch.md
+      - Inside Blender: applications/blender.md
   - Accuracy: accuracy.md
   - Benchmarks: benchmarks.md
   - Design notes: design.md

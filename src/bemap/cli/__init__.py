@@ -15,6 +15,7 @@ from typing import NoReturn
 
 from bemap.cli import (
     _batch,
+    _blender,
     _broadcast,
     _demo,
     _example,
@@ -32,7 +33,7 @@ __all__ = ["build_parser", "describe_failure", "main"]
 
 SUBCOMMANDS = {"param": _param, "metrics": _metrics, "remesh": _remesh,
                "register": _register, "morph": _morph, "broadcast": _broadcast, "fuse": _fuse,
-               "batch": _batch, "demo": _demo, "example": _example}
+               "batch": _batch, "demo": _demo, "example": _example, "blender-addon": _blender}
 
 
 class _Parser(argparse.ArgumentParser):
