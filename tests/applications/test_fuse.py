@@ -283,8 +283,16 @@ def test_cli_fuses_the_builtin_pair(tmp_path, capsys):
     assert main(["fuse", "-o", str(out), "--json", "-q"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["seam_gap"] == 0.0 and report["seam_ring_step"] < 0.005
-    fused, head = read_mesh(out), head_surface()
-    np.testing.assert_array_equal(fused.faces, head.mesh.faces)
+    assert report["landmarks"] == 68 and "ICT FaceKit" in report["pairing"]
+    assert report["registration_folds"] == 0 and report["landmark_residual_max"] < 0.005
+    from bemap.applications.fuse import builtin_pair
+
+    pair = builtin_pair()
+    fused = read_mesh(out)
+    np.testing.assert_array_equal(fused.faces, pair.head.faces)
+    # another person: the face's landmarks moved off the head's by millimetres
+    moved = np.linalg.norm(fused.vertices - pair.head.vertices, axis=1)
+    assert np.median(moved[pair.head_landmarks]) > 0.002                 # metres
 
 
 @pytest.fixture(scope="module")

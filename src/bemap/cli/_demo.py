@@ -70,16 +70,15 @@ def run(args: argparse.Namespace) -> int:
         print("the broadcast video needs the extra: pip install 'bemap[broadcast]'")
         return 0
     from bemap.applications.broadcast import broadcast
-    from bemap.applications.broadcast.faces import face_surface, head_surface
-    from bemap.applications.fuse import face_direction, fuse
+    from bemap.applications.fuse import builtin_pair, face_direction, fuse
     from bemap.viz import plot_fusion
 
-    head, face = head_surface(), face_surface()
-    fu = fuse(head.mesh, face.mesh, head.landmarks, face.landmarks, progress=log)
+    pair = builtin_pair()   # the ICT FaceKit head and a face of another identity
+    fu = fuse(pair.head, pair.face, pair.head_landmarks, pair.face_landmarks, progress=log)
     write_mesh(out / "fused_head.ply", fu.mesh)
-    plot_fusion(out / "fusion.png", head.mesh.faces, head.mesh.vertices, fu.mesh.vertices,
-                fu.region.vertices, fu.weights, view=face_direction(head.mesh, fu.region))
-    print(f"fused bemap's face into bemap's head: seam step "
+    plot_fusion(out / "fusion.png", pair.head.faces, pair.head.vertices, fu.mesh.vertices,
+                fu.region.vertices, fu.weights, view=face_direction(pair.head, fu.region))
+    print(f"fused the built-in face into the built-in head: seam step "
           f"{100 * fu.report['seam_ring_step']:.3f} % of the diagonal -> {out}/fused_head.ply, "
           "fusion.png")
     line = "床前明月光，疑是地上霜。"

@@ -27,7 +27,9 @@ PLOT = ("the head before and after the fusion, seen from the face, and the blend
 
 
 def add_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("head", nargs="?", help="the head model (default: bemap's own head)")
+    p.add_argument("head", nargs="?",
+                   help="the head model (default: the built-in ICT FaceKit head, and FACE "
+                        "a face of another identity)")
     p.add_argument("face", nargs="?", help="the scanned face, a disk (default: bemap's own face)")
     p.add_argument("--head-landmarks", metavar="A.json",
                    help="the head's landmark vertices (FILE or FILE#key; format: "
@@ -60,15 +62,15 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--iterations and --lambda2 must be positive")
     if args.margin is not None and not args.margin >= 0:
         raise UsageError("--margin must be a non-negative length")
-    note = "built-in pair"
+    note = "built-in pair: the ICT FaceKit head and a face of another identity"
     if args.head is None:
         if args.face is not None or args.head_landmarks or args.face_landmarks:
             raise UsageError("give HEAD and FACE with --head-landmarks and --face-landmarks, or "
                              "none of them for the built-in pair")
-        from bemap.applications.broadcast.faces import face_surface, head_surface
+        from bemap.applications.fuse import builtin_pair
 
-        h, f = head_surface(), face_surface()
-        head, face, P, Q = h.mesh, f.mesh, h.landmarks, f.landmarks
+        pair = builtin_pair()   # the ICT FaceKit head and a face of another identity
+        head, face, P, Q = pair.head, pair.face, pair.head_landmarks, pair.face_landmarks
     else:
         if args.face is None or not args.head_landmarks or not args.face_landmarks:
             raise UsageError("with a HEAD, give the FACE, --head-landmarks and --face-landmarks")
