@@ -45,10 +45,12 @@ def add_args(p: argparse.ArgumentParser) -> None:
                    help="in-between surfaces: linear homotopies, or pchip (piecewise cubic, no "
                         "overshoot) through all keyframes; auto: linear for two surfaces, pchip "
                         "for more")
-    p.add_argument("--mouth", choices=sorted(MOUTH_LAYOUTS), default=None,
+    p.add_argument("--mouth", choices=("auto", "none", *sorted(MOUTH_LAYOUTS)), default="auto",
                    help="make the mouth a real opening: the first surface's landmark list is in "
                         "this layout (ibug51: the 68-point layout without the jaw, as the chy "
-                        "scans; ibug68), whose inner-lip points trace the closed lips to cut")
+                        "scans; ibug68), whose inner-lip points trace the closed lips to cut; "
+                        "auto (the default): the layout whose point count the list has exactly, "
+                        "else none; none: the surface stays closed over the mouth")
     p.add_argument("--vertices", type=int_arg("vertices"), default=None,
                    help="vertices of the common remesh (default: the first surface's)")
     p.add_argument("--format", choices=("ply", "obj"), default="ply", help="frame files")
@@ -58,6 +60,20 @@ def add_args(p: argparse.ArgumentParser) -> None:
                    help="frames per second of the video and the glTF animation (default 25)")
     p.add_argument("--size", type=size_arg, default=None,
                    help="video size WxH, with --mp4 (default 640x480)")
+
+
+def _mouth_layout(landmarks: str, mesh, name: str) -> str | None:
+    """The mouth layout a landmark list's point count names exactly (51 or 68), else None
+    (also when the file has no ordered list for `name`)."""
+    from bemap.applications.landmarks import read_landmark_list
+    from bemap.errors import BemapError
+
+    try:
+        ordered = read_landmark_list(landmarks, mesh, name=name)
+    except (BemapError, ValueError):
+        return None
+    sizes = {v: k for k, v in MOUTH_LIST_SIZES.items()}
+    return sizes.get(int(ordered.size))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -89,9 +105,17 @@ def run(args: argparse.Namespace) -> int:
     lms = [read_landmarks(args.landmarks, m, meshes[0], source_name=s, target_name=stems[0])
            for m, s in zip(meshes[1:], stems[1:], strict=True)]
     mouth = None
-    if args.mouth:
+    layout = None if args.mouth in ("none", "auto") else args.mouth
+    if args.mouth == "auto":
+        layout = _mouth_layout(args.landmarks, meshes[0], stems[0])
+        if layout is not None:
+            log(f"mouth: {stems[0]}'s landmark list has the {MOUTH_LIST_SIZES[layout]} points "
+                f"of the {layout} layout: its inner lips are cut as the opening (--mouth none "
+                "keeps the surface closed)")
+    if layout is not None:
         from bemap.applications.landmarks import read_landmark_list
 
+        args.mouth = layout
         ordered = read_landmark_list(args.landmarks, meshes[0], name=stems[0])
         need = MOUTH_LAYOUTS[args.mouth]
         count = MOUTH_LIST_SIZES[args.mouth]
@@ -129,6 +153,7 @@ def run(args: argparse.Namespace) -> int:
         written.append(str(out / "morph.mp4"))
     report = {"surfaces": args.meshes, "frames": args.frames, "vertices": int(frames.shape[1]),
               "faces": len(morph.faces),
+              "mouth": layout,
               "mouth_cut_faces": morph.info[0].get("mouth_cut_faces") if morph.info else None,
               "registrations": [
                   {k: v for k, v in info.items() if k not in ("disk_residual", "lambdas")}
