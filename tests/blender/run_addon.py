@@ -5,7 +5,10 @@
 CASE: "lion" and "quads" (unwrap the mesh of MESH.npz, every face, with the method in
 $BEMAP_METHOD, default BALANCED; write the corner UVs),
 "sphere" (a UV sphere: refused without seams, then unwrapped along a marked meridian, then
-undone), "render" (the Lion unwrapped, rendered with a checker image through the UVs).
+undone in one step and redone), "render" (the Lion unwrapped, rendered with a checker image
+through the UVs),
+"pip" (the preferences' pip requirement set to MESH.npz's place, the argument after OUT;
+the Install button pressed; a grid unwrapped with the bemap it installed).
 """
 
 import json
@@ -115,6 +118,29 @@ if case in ("lion", "quads", "render"):
         scene.world.color = (0.1, 0.3, 0.8)
         bpy.ops.render.render(write_still=True)
         report["render"] = argv[4]
+elif case == "pip":   # the preferences' Install button, then an unwrap with what it installed
+    report["before"] = prefs.bl_rna.properties["requirement"].default
+    prefs.requirement = "--no-index no-such-package-bemap"
+    try:
+        report["failed"] = sorted(bpy.ops.bemap.install_with_pip())
+    except RuntimeError as exc:
+        report["failed"] = ["ERROR: " + str(exc).splitlines()[0]]
+    prefs.requirement = argv[3]
+    try:
+        import bemap
+        report["imported_before"] = True
+    except ImportError:
+        report["imported_before"] = False
+    try:
+        report["install"] = sorted(bpy.ops.bemap.install_with_pip())
+    except RuntimeError as exc:
+        report["install"] = ["ERROR: " + str(exc).splitlines()[0]]
+    import bemap
+
+    report["bemap_file"] = bemap.__file__
+    bpy.ops.mesh.primitive_grid_add(x_subdivisions=8, y_subdivisions=8)
+    report["result"] = run_op(method="CONFORMAL")
+    report["uv"] = corner_uvs(bpy.context.active_object.data).tolist()
 elif case == "sphere":
     bpy.ops.mesh.primitive_uv_sphere_add(segments=24, ring_count=12)
     obj = bpy.context.active_object
@@ -129,16 +155,28 @@ elif case == "sphere":
         a, b = e.vertices
         e.use_seam = bool((on[a] or poles[a]) and (on[b] or poles[b]))
     report["seams"] = int(sum(e.use_seam for e in me.edges))
-    before = corner_uvs(me).copy()
-    bpy.ops.ed.undo_push(message="before bemap")
-    report["result"] = run_op(method="CONFORMAL")
-    report["changed"] = bool(np.abs(corner_uvs(me) - before).max() > 1e-3)
-    report["uv"] = corner_uvs(me).tolist()
-    try:
-        bpy.ops.ed.undo()
-        me = bpy.context.active_object.data
-        report["undone"] = bool(np.abs(corner_uvs(me) - before).max() < 1e-9)
-    except RuntimeError as exc:
-        report["undone"] = f"undo unavailable: {exc}"
+    # undo as the UI does it: the operator called with undo=True pushes its step (the UI's
+    # way); background mode starts its undo system at the first explicit push
+    import bmesh
+
+    def edit_uvs():
+        bm = bmesh.from_edit_mesh(bpy.context.active_object.data)
+        lay = bm.loops.layers.uv.active
+        return np.array([tuple(lp[lay].uv) for f in bm.faces for lp in f.loops])
+
+    bpy.ops.object.mode_set(mode="EDIT")
+    bpy.ops.mesh.select_all(action="SELECT")
+    bpy.ops.ed.undo_push(message="seams marked")
+    before = edit_uvs()
+    report["result"] = sorted(bpy.ops.uv.bemap_unwrap_disk("EXEC_DEFAULT", True,
+                                                           method="CONFORMAL"))
+    after = edit_uvs()
+    report["changed"] = bool(np.abs(after - before).max() > 1e-3)
+    report["uv"] = after.tolist()
+    bpy.ops.ed.undo()                                   # one step
+    report["undo_mode"] = bpy.context.active_object.mode
+    report["undone"] = bool(np.abs(edit_uvs() - before).max() < 1e-9)
+    bpy.ops.ed.redo()
+    report["redone"] = bool(np.abs(edit_uvs() - after).max() < 1e-9)
 with open(out, "w") as fh:
     json.dump(report, fh)

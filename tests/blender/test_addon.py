@@ -32,13 +32,14 @@ def addon(tmp_path_factory):
     return blender, tmp
 
 
-def _run(addon, case: str, *extra: str) -> dict:
+def _run(addon, case: str, *extra: str, zip_name: str = "bemap_addon.zip",
+         scripts: str = "scripts") -> dict:
     blender, tmp = addon
     out = tmp / f"{case}.json"
     env = {"BLENDER_USER_CONFIG": str(tmp / "config"),
-           "BLENDER_USER_SCRIPTS": str(tmp / "scripts")}   # the user's Blender untouched
+           "BLENDER_USER_SCRIPTS": str(tmp / scripts)}   # the user's Blender untouched
     res = subprocess.run([blender, "-b", "--factory-startup", "--python",
-                          str(HERE / "run_addon.py"), "--", str(tmp / "bemap_addon.zip"), case,
+                          str(HERE / "run_addon.py"), "--", str(tmp / zip_name), case,
                           str(out), *extra], capture_output=True, text=True, timeout=600,
                          env={**os.environ, **env})
     assert out.is_file(), res.stdout[-3000:] + res.stderr[-3000:]
@@ -87,8 +88,8 @@ def test_a_closed_selection_is_refused_and_a_seam_opens_it(addon):
     assert r["seams"] > 0 and r["result"] == ["FINISHED"] and r["changed"], r
     uv = np.array(r["uv"])
     assert 0.0 <= uv.min() and uv.max() <= 1.0
-    # undo needs a window: in background mode Blender refuses it; the operator is undoable
-    assert r["undone"] is True or "undo unavailable" in r["undone"]
+    # one undo step restores the UVs from before, still in Edit Mode; redo brings them back
+    assert r["undone"] is True and r["undo_mode"] == "EDIT" and r["redone"] is True, r
 
 
 def test_blender_renders_the_checker_through_the_new_uvs(addon):
@@ -104,3 +105,32 @@ def test_blender_renders_the_checker_through_the_new_uvs(addon):
     lum = img.mean(-1)
     assert (~sky).mean() > 0.1
     assert (lum[~sky] < 0.15).mean() > 0.2 and (lum[~sky] > 0.5).mean() > 0.2   # the checker
+
+
+def test_the_install_button_puts_bemap_into_blenders_python(addon):
+    """Preferences > Install bemap with pip: pip run by Blender's own interpreter, into
+    Blender's user modules folder; bemap then imports from there and unwraps. The zip's
+    environment holds only bemap's dependencies, so bemap can come from nowhere else."""
+    import numpy
+
+    from bemap.cli._blender import default_requirement
+
+    repo = HERE.parents[1]
+    site = str(Path(numpy.__file__).resolve().parents[1])
+    if (Path(site) / "bemap" / "__init__.py").is_file():
+        pytest.skip("bemap is installed in the dependencies' folder itself (not editable)")
+    assert main(["blender-addon", "-o", str(addon[1] / "deps_only.zip"), "-q",
+                 "--site-packages", site]) == 0
+    assert default_requirement() in (str(repo), f"bemap=={bemap.__version__}")
+    # --no-deps: the dependencies are in the zip's environment (and this keeps it offline but
+    # for pip's build backend)
+    r = _run(addon, "pip", f"--no-deps {repo}", zip_name="deps_only.zip", scripts="pip")
+    assert r["before"] == default_requirement()               # what the zip recorded
+    assert r["imported_before"] is False, r
+    (failed,) = r["failed"]                                   # pip's own reason, one line
+    assert "could not install" in failed and "no-such-package-bemap" in failed, failed
+    assert r["install"] == ["FINISHED"], r
+    assert Path(r["bemap_file"]).is_relative_to(addon[1] / "pip" / "modules"), r["bemap_file"]
+    assert r["result"] == ["FINISHED"], r
+    uv = np.array(r["uv"])
+    assert 0.0 <= uv.min() and uv.max() <= 1.0 and uv.std() > 0.1

@@ -32,13 +32,52 @@ bl_info = {
 #: by os.pathsep: bemap's own and its dependencies' site-packages
 DEFAULT_SITE = ""
 
+#: what the preferences' Install button hands to pip (`bemap blender-addon --requirement`):
+#: this bemap's version, or the folder of the checkout the zip was made from
+DEFAULT_REQUIREMENT = "bemap"
+
 
 def _prefs():
     return bpy.context.preferences.addons[__package__].preferences
 
 
+def _modules_folder(create=False):
+    """Blender's user modules folder, where the Install button puts bemap (on sys.path)."""
+    folder = bpy.utils.user_resource("SCRIPTS", path="modules", create=create)
+    if folder and os.path.isdir(folder) and folder not in sys.path:
+        sys.path.append(folder)
+    return folder
+
+
+def _blender_python():
+    """The interpreter Blender runs: sys.executable is not it in every build (Debian's
+    Blender reports the first python3.X on PATH), the one beside Blender's prefix is."""
+    v = sys.version_info
+    for name in (f"python{v.major}.{v.minor}", f"python{v.major}", "python.exe"):
+        candidate = os.path.join(sys.prefix, "bin", name)
+        if os.path.isfile(candidate):
+            return candidate
+    return sys.executable
+
+
+def _pip_command(requirement, target):
+    """The pip command line of the Install button: `requirement` is what pip installs
+    (a name, a version, a folder or a wheel, with pip's own options if wanted)."""
+    import shlex
+
+    return [_blender_python(), "-m", "pip", "install", "--upgrade", "--target", target,
+            *shlex.split(requirement)]
+
+
+def _last_line(text):
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    errors = [ln for ln in lines if ln.startswith("ERROR")]
+    return (errors or lines or ["no output"])[-1][:200]
+
+
 def _import_bemap():
     """bemap, from Blender's Python or the preferences' folder; None and a reason if not."""
+    _modules_folder()
     folders = [f for f in _prefs().site_packages.strip().split(os.pathsep) if f]
     for folder in folders:
         if folder not in sys.path:
@@ -49,9 +88,11 @@ def _import_bemap():
         return bemap, ""
     except ImportError as exc:
         where = f" or in {os.pathsep.join(folders)}" if folders else ""
-        return None, (f"bemap does not import in Blender's Python{where} ({exc}); set the "
-                      "add-on's 'bemap environment' to the site-packages folder of a Python "
-                      "3.11 environment where bemap is installed")
+        return None, (f"bemap does not import in Blender's Python{where} ({exc}); press "
+                      "'Install bemap with pip' in the add-on's preferences, or set its 'bemap "
+                      "environment' to the site-packages folder of a Python "
+                      f"{sys.version_info.major}.{sys.version_info.minor} environment where "
+                      "bemap is installed")
 
 
 def _advice(exc) -> str:
@@ -77,15 +118,76 @@ class BemapPreferences(bpy.types.AddonPreferences):
                     "(the same Python version as Blender's), separated by the path "
                     "separator; empty: Blender's own Python")
 
+    requirement: bpy.props.StringProperty(
+        name="pip requirement", default=DEFAULT_REQUIREMENT,
+        description="what 'Install bemap with pip' installs into Blender's user modules "
+                    "folder: a name with a version, a folder or a wheel, and pip options "
+                    "if needed")
+
     def draw(self, context):
         layout = self.layout
-        layout.prop(self, "site_packages")
         bemap, why = _import_bemap()
         if bemap is None:
             layout.label(text=why[:160], icon="ERROR")
         else:
             layout.label(text=f"bemap {bemap.__version__} imports from {bemap.__file__}",
                          icon="CHECKMARK")
+        box = layout.box()
+        box.label(text="Use an existing environment:")
+        box.prop(self, "site_packages")
+        box = layout.box()
+        box.label(text=f"Or install into Blender's Python ({_blender_python()}), "
+                       f"folder {_modules_folder() or 'scripts/modules'}:")
+        box.prop(self, "requirement")
+        box.operator(BEMAP_OT_install_with_pip.bl_idname, icon="IMPORT")
+
+
+class BEMAP_OT_install_with_pip(bpy.types.Operator):  # noqa: N801 - Blender's naming
+    """Install bemap and its dependencies with pip into Blender's user modules folder
+    (minutes: numpy, scipy and the MKL solver are downloaded; Blender waits)"""
+
+    bl_idname = "bemap.install_with_pip"
+    bl_label = "Install bemap with pip"
+
+    def execute(self, context):
+        import importlib
+        import subprocess
+
+        prefs = _prefs()
+        target = _modules_folder(create=True)
+        python = _blender_python()
+        check = subprocess.run([python, "-m", "pip", "--version"], capture_output=True,
+                               text=True)
+        if check.returncode != 0:           # the documented way: bootstrap pip first
+            subprocess.run([python, "-m", "ensurepip", "--upgrade"], capture_output=True,
+                           text=True)
+            check = subprocess.run([python, "-m", "pip", "--version"], capture_output=True,
+                                   text=True)
+        if check.returncode != 0:
+            self.report({"ERROR"}, f"Blender's Python ({python}) has no pip and ensurepip "
+                        "failed: install pip for it (Debian: apt install python3-pip), or set "
+                        "'bemap environment' to an environment where bemap is installed")
+            return {"CANCELLED"}
+        cmd = _pip_command(prefs.requirement, target)
+        context.window_manager.progress_begin(0, 1)
+        try:
+            res = subprocess.run(cmd, capture_output=True, text=True)
+        finally:
+            context.window_manager.progress_end()
+        if res.returncode != 0:
+            self.report({"ERROR"}, f"pip could not install {prefs.requirement!r}: "
+                        f"{_last_line(res.stderr or res.stdout)}")
+            return {"CANCELLED"}
+        importlib.invalidate_caches()
+        for name in [m for m in sys.modules if m == "bemap" or m.startswith("bemap.")]:
+            del sys.modules[name]           # a bemap that failed to import before
+        bemap, why = _import_bemap()
+        if bemap is None:
+            self.report({"ERROR"}, f"pip installed {prefs.requirement!r} into {target}, "
+                        f"but {why}")
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"bemap {bemap.__version__} installed into {target}")
+        return {"FINISHED"}
 
 
 def _corner_vertices(loop_vert, loop_edge, loop_face, loop_start, loop_total, selected, seam):
@@ -258,7 +360,7 @@ def _menu(self, context):
     self.layout.operator(BEMAP_OT_unwrap_disk.bl_idname)
 
 
-_CLASSES = (BemapPreferences, BEMAP_OT_unwrap_disk)
+_CLASSES = (BEMAP_OT_install_with_pip, BemapPreferences, BEMAP_OT_unwrap_disk)
 
 
 def register():
