@@ -24,7 +24,9 @@ LION = HERE.parent / "data" / "chinese_lion.ply"
 
 @pytest.fixture(scope="module")
 def addon(tmp_path_factory):
-    blender = shutil.which("blender")
+    # $BEMAP_BLENDER_PYTHON: a Python with Blender as a module (pip's `bpy`, e.g. 4.2) runs the
+    # same cases in that Blender instead of the `blender` program
+    blender = os.environ.get("BEMAP_BLENDER_PYTHON") or shutil.which("blender")
     if blender is None:
         pytest.skip("blender is not installed here (.ci/run installs it)")
     tmp = tmp_path_factory.mktemp("addon")
@@ -38,7 +40,9 @@ def _run(addon, case: str, *extra: str, zip_name: str = "bemap_addon.zip",
     out = tmp / f"{case}.json"
     env = {"BLENDER_USER_CONFIG": str(tmp / "config"),
            "BLENDER_USER_SCRIPTS": str(tmp / scripts)}   # the user's Blender untouched
-    res = subprocess.run([blender, "-b", "--factory-startup", "--python",
+    launch = [blender] if os.environ.get("BEMAP_BLENDER_PYTHON") else \
+        [blender, "-b", "--factory-startup", "--python"]
+    res = subprocess.run([*launch,
                           str(HERE / "run_addon.py"), "--", str(tmp / zip_name), case,
                           str(out), *extra], capture_output=True, text=True, timeout=600,
                          env={**os.environ, **env})

@@ -201,3 +201,55 @@ def test_a_closed_mesh_maps_along_a_seam_from_the_cli(tmp_path, capsys):
                  "--seam", str(tmp_path / "seam.txt"), "--puncture"]) == 2
     assert "give one" in capsys.readouterr().err
     assert not (tmp_path / "x.obj").exists()
+
+
+def test_a_path_split_inside_a_disk_is_a_slit_with_a_second_boundary_loop():
+    """split_along_path inside a disk: the inner vertices doubled, the copies on the path's
+    right only, every face kept, and the slit a second boundary loop through the path."""
+    from scipy.sparse.csgraph import shortest_path
+
+    from bemap.mesh import boundary_loops
+    from bemap.mesh.repair import split_along_path
+    from bemap.shapes import planar_disk
+
+    disk = planar_disk(rings=8)
+    inner = np.flatnonzero(np.linalg.norm(disk.vertices[:, :2], axis=1) < 0.6)
+    a, b = inner[np.argmin(disk.vertices[inner, 0])], inner[np.argmax(disk.vertices[inner, 0])]
+    _, pred = shortest_path(_graph(disk), indices=int(a), return_predecessors=True)
+    path = [int(b)]
+    while path[-1] != a:
+        path.append(int(pred[path[-1]]))
+    path = np.array(path[::-1])
+    r = split_along_path(disk, path)
+    n, k = disk.n_vertices, len(path)
+    assert r.mesh.n_vertices == n + k - 2 and r.mesh.n_faces == disk.n_faces
+    assert np.array_equal(r.kept_vertices[r.mesh.faces], disk.faces)
+    loops = boundary_loops(r.mesh)
+    assert len(loops) == 2
+    slit = min(loops, key=len)
+    assert len(slit) == 2 * (k - 1)
+    assert sorted(set(r.kept_vertices[slit].tolist())) == sorted(path.tolist())
+    # the copies' faces lie on one side: below the path (it runs towards +x, faces are
+    # counter-clockwise seen from +z)
+    C = disk.vertices[disk.faces[(r.mesh.faces >= n).any(axis=1)]].mean(axis=1)
+    ys = np.interp(C[:, 0], disk.vertices[path, 0], disk.vertices[path, 1])
+    assert (C[:, 1] < ys + 1e-9).mean() > 0.9
+    with pytest.raises(ValueError, match="only the ends of a path"):
+        split_along_path(disk, _through_boundary(disk))
+
+
+def _graph(mesh):
+    from scipy.sparse import coo_matrix
+
+    E = mesh.edges
+    w = np.linalg.norm(mesh.vertices[E[:, 0]] - mesh.vertices[E[:, 1]], axis=1)
+    return coo_matrix((np.r_[w, w], (np.r_[E[:, 0], E[:, 1]], np.r_[E[:, 1], E[:, 0]])),
+                      shape=(mesh.n_vertices,) * 2).tocsr()
+
+
+def _through_boundary(mesh):
+    """Three vertices joined by edges whose middle one is on the boundary."""
+    from bemap.mesh import boundary_loops
+
+    loop = boundary_loops(mesh)[0]
+    return [int(loop[0]), int(loop[1]), int(loop[2])]

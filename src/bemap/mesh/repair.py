@@ -11,7 +11,7 @@ from bemap._typing import IndexArray
 from bemap.mesh.core import TriMesh
 
 __all__ = ["Repaired", "cut_seam", "default_puncture_vertex", "puncture", "remove_ears",
-           "remove_unreferenced"]
+           "remove_unreferenced", "split_along_path"]
 
 
 @dataclass(frozen=True)
@@ -225,9 +225,6 @@ def cut_seam(mesh: TriMesh, seam: ArrayLike) -> Repaired:
     >>> r.mesh.n_vertices, r.mesh.n_faces, r.kept_vertices.tolist()
     (7, 8, [0, 1, 2, 3, 4, 5, 1])
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components as graph_components
-
     from bemap.mesh.checks import require_disk
 
     path = np.asarray(seam)
@@ -242,6 +239,71 @@ def cut_seam(mesh: TriMesh, seam: ArrayLike) -> Repaired:
         raise ValueError("a seam visits each vertex once (a simple path, not a loop); "
                          f"{path.size - np.unique(path).size} vertices repeat")
     _require_sphere(mesh, "cut")
+    out = split_along_path(mesh, path, name="seam")
+    require_disk(out.mesh)
+    return out
+
+
+def split_along_path(mesh: TriMesh, path: ArrayLike, *, name: str = "path") -> Repaired:
+    """Split a surface along a path of its edges: every vertex strictly inside the path
+    is doubled, the copy taking the faces on the path's right.
+
+    The path's two ends stay single, so the cut is a slit: on a closed surface it opens
+    a disk (`cut_seam`), inside a disk it makes a second boundary loop (the morph's
+    mouth between the lips). Faces are oriented counter-clockwise; the path runs from
+    ``path[0]`` to ``path[-1]``.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+        A manifold surface.
+    path : (k,) int array-like
+        Distinct vertices, each joined to the next by an edge; k >= 3; ``path[1:-1]``
+        are interior vertices (not on the boundary).
+    name : str
+        What the messages call the path ("seam" for `cut_seam`).
+
+    Returns
+    -------
+    Repaired
+        The input's vertices in order, then one copy of each of ``path[1:-1]``, in path
+        order; ``kept_vertices`` gives the input vertex of every output vertex,
+        ``kept_faces`` is every face, in order.
+
+    Raises
+    ------
+    ValueError
+        A path that is too short, repeats a vertex, leaves the mesh, steps between
+        vertices that share no edge, or has an inner vertex on the boundary.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x, y = np.meshgrid(np.arange(3.0), np.arange(3.0))       # a 3 x 3 grid of squares
+    >>> V = np.column_stack([x.ravel(), y.ravel(), np.zeros(9)])
+    >>> F = [[a, a + 1, a + 4] for a in (0, 1, 3, 4)] + [[a, a + 4, a + 3] for a in (0, 1, 3, 4)]
+    >>> r = split_along_path(TriMesh(V, F), [3, 4, 5])   # across the middle: 4 is doubled
+    >>> r.kept_vertices.tolist()
+    [0, 1, 2, 3, 4, 5, 6, 7, 8, 4]
+    >>> below = r.mesh.faces[(r.mesh.faces == 9).any(axis=1)]    # the path's right: y < 1
+    >>> np.setdiff1d(below, [9]).tolist()
+    [0, 1, 3, 5]
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components as graph_components
+
+    path = np.asarray(path)
+    n = mesh.n_vertices
+    if path.ndim != 1 or path.size < 3 or (path.size and path.dtype.kind not in "iu"):
+        raise ValueError(f"a {name} is a list of at least 3 vertex indices (2 edges), got "
+                         f"{path.tolist() if path.size <= 8 else path.shape}")
+    path = path.astype(np.int64)
+    if path.min() < 0 or path.max() >= n:
+        raise ValueError(f"{name} vertices must be in [0, {n}), got "
+                         f"{path.min()}..{path.max()}")
+    if np.unique(path).size != path.size:
+        raise ValueError(f"a {name} visits each vertex once (a simple path, not a loop); "
+                         f"{path.size - np.unique(path).size} vertices repeat")
     a, b = path[:-1], path[1:]
     E = mesh.edges
     codes = E[:, 0] * n + E[:, 1]                     # sorted: the edges come from a sort
@@ -250,21 +312,32 @@ def cut_seam(mesh: TriMesh, seam: ArrayLike) -> Repaired:
     missing = codes[at] != want
     if missing.any():
         k = int(np.flatnonzero(missing)[0])
-        raise ValueError(f"a seam steps along edges of the mesh; vertices {a[k]} and {b[k]} "
-                         f"(seam positions {k}, {k + 1}) share no edge")
-    on_seam = np.zeros(len(E), dtype=bool)
-    on_seam[at] = True
+        raise ValueError(f"a {name} steps along edges of the mesh; vertices {a[k]} and {b[k]} "
+                         f"({name} positions {k}, {k + 1}) share no edge")
     inner = path[1:-1]
-    # the corners ("wedges") at the seam's inner vertices, joined across every edge at
-    # that vertex that is not on the seam: two fans per vertex, one each side of the path
+    on_boundary = np.zeros(n, dtype=bool)
+    on_boundary[mesh.boundary_halfedges.ravel()] = True
+    if on_boundary[inner].any():
+        k = int(inner[on_boundary[inner]][0])
+        raise ValueError(f"only the ends of a {name} may lie on the boundary; vertex {k} inside "
+                         "it is a boundary vertex")
+    on_path = np.zeros(len(E), dtype=bool)
+    on_path[at] = True
+    # twins: the two halfedges of an interior edge sit side by side in halfedge_order
     H = mesh.halfedges
-    pairs = mesh.halfedge_order.reshape(-1, 2)        # a closed manifold: two per edge
-    twin = np.empty(len(H), dtype=np.int64)
-    twin[pairs[:, 0]], twin[pairs[:, 1]] = pairs[:, 1], pairs[:, 0]
+    counts = mesh.edge_face_counts
+    first = np.cumsum(counts) - counts
+    two = np.flatnonzero(counts == 2)
+    order = mesh.halfedge_order
+    twin = np.full(len(H), -1, dtype=np.int64)
+    h1, h2 = order[first[two]], order[first[two] + 1]
+    twin[h1], twin[h2] = h2, h1
+    # the corners ("wedges") at the path's inner vertices, joined across every edge at
+    # that vertex that is not on the path: two fans per vertex, one each side of the path
     is_inner = np.zeros(n, dtype=bool)
     is_inner[inner] = True
     h = np.flatnonzero(is_inner[H[:, 0]])             # halfedge v -> w, its corner at v
-    keep = ~on_seam[mesh.halfedge_edges[h]]
+    keep = ~on_path[mesh.halfedge_edges[h]]
     t = twin[h[keep]]
     across = 3 * (t // 3) + (t % 3 + 1) % 3           # the twin's face, its corner at v
     node = np.full(len(H), -1, dtype=np.int64)
@@ -274,8 +347,9 @@ def cut_seam(mesh: TriMesh, seam: ArrayLike) -> Repaired:
     _, label = graph_components(adj, directed=False)
     # the right side of step v_i -> v_(i+1): the face of the halfedge v_(i+1) -> v_i, whose
     # corner at v_i ends it; that corner's fan gets the copy of v_i (i = 1 .. k-2)
-    hv = pairs[at[1:]]                                # both halfedges of step i -> i+1
-    back = np.where(H[hv[:, 0], 0] == b[1:], hv[:, 0], hv[:, 1])
+    e1 = order[first[at[1:]]]
+    e2 = order[np.minimum(first[at[1:]] + 1, len(order) - 1)]
+    back = np.where(H[e1, 0] == b[1:], e1, e2)
     right_label = np.full(n, -1, dtype=np.int64)
     right_label[inner] = label[node[3 * (back // 3) + (back % 3 + 1) % 3]]
     corner_vertex = H[h, 0]
@@ -285,7 +359,6 @@ def cut_seam(mesh: TriMesh, seam: ArrayLike) -> Repaired:
     F = mesh.faces.copy().ravel()
     F[h[gets_copy]] = copy_of[corner_vertex[gets_copy]]
     V = np.vstack([mesh.vertices, mesh.vertices[inner]])
-    out = TriMesh(V, F.reshape(-1, 3))
-    require_disk(out)
-    return Repaired(out, np.concatenate([np.arange(n), inner]).astype(np.int64),
+    return Repaired(TriMesh(V, F.reshape(-1, 3)),
+                    np.concatenate([np.arange(n), inner]).astype(np.int64),
                     np.arange(mesh.n_faces, dtype=np.int64))
