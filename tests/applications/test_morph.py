@@ -157,24 +157,77 @@ def test_morph_cli(tmp_path, capsys):
 
 
 
-def test_mouth_opening_cuts_only_the_torn_faces_near_the_lips():
-    """A grid whose middle row tears open in the second keyframe: those faces, and only
-    those near the contour, are the opening."""
-    from bemap.applications.morph import mouth_opening
+def _grid_mouth(n=31):
+    """A planar grid in the disk's place with a closed mouth: 8 inner-lip points along
+    y = 0 (corners at x = -0.5 and 0.5), the upper ones a hair above the lower ones."""
     from bemap.shapes import triangulate
 
-    n = 21
-    u, v = np.meshgrid(np.linspace(-1, 1, n), np.linspace(-1, 1, n))
-    P = np.column_stack([u.ravel(), v.ravel(), np.zeros(n * n)])
-    F = triangulate(P[:, :2])
-    X1 = P.copy()
-    X1[P[:, 1] > 0.01, 1] += 0.8              # the upper half moves up: the middle row tears
-    contour = np.flatnonzero((np.abs(P[:, 1]) < 1e-9) & (np.abs(P[:, 0]) < 0.5))
-    cut = mouth_opening(F, np.stack([P, X1]), contour, band=0.05)
-    C = P[F[cut]].mean(axis=1)
-    assert cut.size > 0 and (np.abs(C[:, 1]) < 0.1).all() and (np.abs(C[:, 0]) < 0.65).all()
-    corner = np.array([0, 1])                                # a contour far from the tear
-    assert mouth_opening(F, np.stack([P, X1]), corner, band=0.05).size == 0
+    u, v = np.meshgrid(np.linspace(-0.7, 0.7, n), np.linspace(-0.7, 0.7, n))
+    U = np.column_stack([u.ravel(), v.ravel()])
+    F = triangulate(U)
+    xs = np.array([-0.5, -0.25, 0.0, 0.25, 0.5])
+    upper = np.column_stack([xs, [0, 0.004, 0.004, 0.004, 0]])
+    lower = np.column_stack([xs, [0, -0.004, -0.004, -0.004, 0]])
+    C = np.vstack([upper, lower[[3, 2, 1]]])              # 60, 61-63, 64, 65-67
+    return U, F, C
+
+
+def test_split_mouth_cuts_the_remesh_along_the_lips_contact_line():
+    """The cut runs corner to corner near the midline; its inner vertices get copies on
+    the other lip; every face is kept; the backdrop is a strip between the two chains."""
+    from bemap.applications.morph import split_mouth
+    from bemap.mesh import TriMesh, boundary_loops
+
+    U, F, C = _grid_mouth()
+    sp = split_mouth(F, U, C)
+    n = len(U)
+    k = sp.path.size
+    assert np.abs(U[sp.path, 1]).max() < 0.05                     # near the contact line
+    assert np.abs(U[sp.path[[0, -1]], 0]).min() > 0.45            # corner to corner
+    assert len(sp.uv) == n + k - 2
+    surface = sp.faces[: len(F)]
+    assert np.array_equal(np.r_[np.arange(n), sp.path[1:-1]][surface], F)   # faces kept
+    loops = boundary_loops(TriMesh(np.column_stack([sp.uv, np.zeros(len(sp.uv))]), surface))
+    assert len(loops) == 2                                        # the slit is a second loop
+    # the upper chain lies on the upper lip's curve, the lower on the lower's
+    assert (sp.uv[sp.upper[1:-1], 1] > 0).all() and (sp.uv[sp.lower[1:-1], 1] < 0).all()
+    assert len(sp.faces) - len(F) == 2 * (k - 1) - 2             # the backdrop strip
+
+
+def test_open_lips_moves_the_surface_out_of_a_keyframes_opening():
+    """A keyframe whose registered map sends a band around the closed lips into its open
+    mouth: after open_lips no surface vertex is carried into the opening, each lip's
+    vertices stay on their lip, and far from the mouth nothing moves."""
+    from matplotlib.path import Path as Polygon
+
+    from bemap.applications.morph import open_lips, split_mouth
+
+    U, F, C = _grid_mouth()
+    sp = split_mouth(F, U, C)
+    spacing = 1.4 / 30
+    # the keyframe's surface: the plane z = 0 where h is the identity on the points of a
+    # dense grid; its opening is the ellipse |x| < 0.5, |y| < 0.12 (4 spacings around y = 0)
+    g = np.linspace(-0.7, 0.7, 141)
+    x, y = np.meshgrid(g, g)
+    h = np.column_stack([x.ravel(), y.ravel()])
+    V = np.column_stack([h, np.zeros(len(h))])
+    t = np.linspace(0, np.pi, 5)
+    lips = np.zeros((8, 3))
+    lips[:5, 0], lips[:5, 1] = -0.5 * np.cos(t), 0.12 * np.sin(t)        # 60 .. 64, upper
+    lips[5:, 0], lips[5:, 1] = -0.5 * np.cos(t[[3, 2, 1]]), -0.12 * np.sin(t[[3, 2, 1]])
+    W = open_lips(sp.uv, sp, C, h, V, lips, np.array([0.0, 0.0, 1.0]), spacing)
+    # inside the opening (but for the keyframe's sampling, 0.01 here, at its edge)
+    opening = Polygon(0.9 * lips[:, :2])
+    assert opening.contains_points(sp.uv).sum() > 10          # there was a curtain
+    assert opening.contains_points(W).sum() == 0, W[opening.contains_points(W)]
+    inner = np.r_[sp.path[1:-1], np.arange(len(U), len(W))]
+    up, low = W[sp.upper[1:-1]], W[sp.lower[1:-1]]               # the lips parted
+    assert (up[:, 1] > 0).all() and (low[:, 1] < 0).all()
+    mid_up, mid_low = np.abs(up[:, 0]) < 0.3, np.abs(low[:, 0]) < 0.3
+    assert (up[mid_up, 1] > 0.08).all() and (low[mid_low, 1] < -0.08).all()
+    far = np.linalg.norm(U - [0, 0], axis=1) > 0.65
+    assert np.array_equal(W[: len(U)][far], U[far])
+    assert inner.size == 2 * (sp.path.size - 2)
 
 
 @pytest.mark.slow
@@ -199,7 +252,17 @@ def test_a_closed_mouth_is_not_stretched_over_an_open_one(target):
     frames = interpolate_frames(morph, np.linspace(0, 1, 11))
     counts = [long_faces(X, morph.faces[morph.surface_faces]) for X in frames]
     assert max(counts) <= allowed, (counts, allowed)
-    assert morph.info[0]["mouth_cut_faces"] > 50      # the lips were cut, not left whole
+    assert morph.info[0]["mouth_split_vertices"] > 20   # the lips were split, not left whole
+    # the open mouth, seen from the front (the scans face +z), holds no surface: at most 10
+    # remesh vertices inside 95 % of the target's inner-lip polygon (53-59 without the cut)
+    from matplotlib.path import Path as Polygon
+
+    lips = m.vertices[read_landmark_list(lm_file, m, name=target)[43:51]]
+    X = morph.keyframes[-1][np.unique(morph.faces[morph.surface_faces])]
+    c = lips.mean(axis=0)
+    near = np.abs(X[:, 2] - c[2]) < 20
+    inside = Polygon(0.95 * (lips[:, :2] - c[:2])).contains_points(X[near, :2] - c[:2])
+    assert inside.sum() <= 10, inside.sum()
 
 
 def test_morph_cuts_the_mouth_by_default_when_the_layout_is_exact(tmp_path, capsys):

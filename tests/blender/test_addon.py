@@ -125,7 +125,9 @@ def test_the_install_button_puts_bemap_into_blenders_python(addon):
         pytest.skip("bemap is installed in the dependencies' folder itself (not editable)")
     assert main(["blender-addon", "-o", str(addon[1] / "deps_only.zip"), "-q",
                  "--site-packages", site]) == 0
-    assert default_requirement() in (str(repo), f"bemap=={bemap.__version__}")
+    spec = default_requirement()          # the checkout bemap was installed from, or a version
+    assert spec == f"bemap=={bemap.__version__}" or \
+        'name = "bemap"' in (Path(spec) / "pyproject.toml").read_text()
     # --no-deps: the dependencies are in the zip's environment (and this keeps it offline but
     # for pip's build backend)
     r = _run(addon, "pip", f"--no-deps {repo}", zip_name="deps_only.zip", scripts="pip")

@@ -31,7 +31,8 @@ from bemap.io import write_mesh
 from bemap.mesh.core import TriMesh
 from bemap.parameterization import DiskMap
 
-__all__ = ["Morph", "build_morph", "interpolate_frames", "mouth_opening", "write_frames"]
+__all__ = ["Morph", "MouthSplit", "build_morph", "interpolate_frames", "open_lips",
+           "place_backdrop", "split_mouth", "write_frames"]
 
 
 @dataclass(frozen=True)
@@ -64,43 +65,323 @@ class Morph:
         return np.setdiff1d(np.arange(len(self.faces)), self.opening)
 
 
-#: how far from the reference's inner-lip contour (fraction of its diagonal) a face may lie,
-#: and how much a keyframe must stretch it (longest edge over the median edge), to be cut out
-#: as the mouth opening
-MOUTH_BAND, MOUTH_STRETCH = 0.02, 4.0
+#: how far behind the lips the mouth's dark backdrop sits (a fraction of the face's
+#: diagonal), and how much wider than the lips' opening it is (a fraction of its size)
+MOUTH_DEPTH, MOUTH_MARGIN = 0.012, 0.15
+
+#: the window along the lips (their parameter runs 0 to 4, corner to corner) over which the
+#: opening's reach from the midline is taken (`open_lips`)
+OPEN_WINDOW = 0.05
 
 
-def mouth_opening(faces: IndexArray, keyframes: FloatArray, contour: IndexArray, *,
-                  band: float = MOUTH_BAND, stretch: float = MOUTH_STRETCH) -> IndexArray:
-    """Faces to cut out as the mouth opening: near the reference's closed lips and torn open.
+@dataclass(frozen=True)
+class MouthSplit:
+    """A remesh cut along the closed lips' contact line, with a backdrop behind them.
 
-    A reference face with a closed mouth has no opening: registered onto an open mouth, its
-    lips' contact line is stretched across the gap. The faces within `band` (a fraction of
-    the bounding-box diagonal) of the closed contour through the reference's inner-lip
-    landmarks (`contour`, vertex indices in order around the mouth) whose longest edge, in
-    any keyframe, exceeds `stretch` times that keyframe's median edge, are the ones.
+    Attributes
+    ----------
+    faces : (m + j, 3) int array
+        The remesh's faces with the lower (or upper) side of the cut on the copies of
+        the path's inner vertices, then the `j` backdrop faces.
+    uv : (n + c, 2) float array
+        The disk point each surface vertex is carried to on a keyframe: the remesh's own,
+        except for the path's vertices and copies (on the upper and lower inner-lip curve
+        of the reference's disk) and the remesh vertices between those curves (moved
+        onto their side's curve).
+    path : (k,) int array
+        The cut, corner to corner, as remesh vertices.
+    upper, lower : (k,) int array
+        The cut's vertices on the upper and the lower lip (the corners in both).
+    backdrop : (2k - 2,) int array
+        The lips' chains: the vertices the backdrop copies (`upper`, then `lower`'s inner
+        ones); the backdrop's own vertices follow the surface's, in that order.
+    """
+
+    faces: IndexArray
+    uv: FloatArray
+    path: IndexArray
+    upper: IndexArray
+    lower: IndexArray
+    backdrop: IndexArray
+
+
+def _along(P: FloatArray, line: FloatArray) -> tuple[IndexArray, FloatArray, FloatArray]:
+    """Nearest points of the polyline `line` (s, 2) to `P` (p, 2): the segment, the
+    parameter on it, and the signed side (cross product sign: left of the line > 0)."""
+    a, ab = line[:-1], np.diff(line, axis=0)
+    t = np.clip(np.einsum("psd,sd->ps", P[:, None] - a[None], ab)
+                / np.maximum(np.einsum("sd,sd->s", ab, ab), 1e-300), 0.0, 1.0)
+    d = np.linalg.norm(P[:, None] - (a[None] + t[..., None] * ab[None]), axis=2)
+    j = d.argmin(axis=1)
+    r = P - a[j]
+    side = np.sign(ab[j, 0] * r[:, 1] - ab[j, 1] * r[:, 0])
+    return j, t[np.arange(len(P)), j], side
+
+
+def split_mouth(faces: IndexArray, uv: FloatArray, contour_uv: FloatArray) -> MouthSplit:
+    """Cut a remesh along the contact line of closed lips, in the disk.
+
+    Parameters
+    ----------
+    faces : (m, 3) int array
+        The remesh's faces (counter-clockwise in the disk).
+    uv : (n, 2) float array
+        Its vertices' disk points.
+    contour_uv : (8, 2) float array
+        The reference's inner-lip landmarks in the disk, in order around the mouth, a
+        corner first and the other corner fifth (ibug points 60-67).
 
     Returns
     -------
-    (j,) int array
-        Face indices, increasing.
+    MouthSplit
+        The cut runs from the remesh vertex nearest one corner to the one nearest the
+        other along the remesh's edges, as close to the midline between the upper and
+        the lower lip as the edges go (shortest path with distance from it penalised).
     """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+    from scipy.spatial import cKDTree
+
+    from bemap.mesh.repair import split_along_path
+
     F = np.asarray(faces, dtype=np.int64)
-    K = np.asarray(keyframes, dtype=np.float64)
-    X0 = K[0]
-    P = X0[np.asarray(contour, dtype=np.int64)]
-    a, b = P, np.roll(P, -1, axis=0)
-    ab = b - a
-    C = X0[F].mean(axis=1)
-    t = np.clip(np.einsum("fsd,sd->fs", C[:, None, :] - a[None], ab)
-                / np.maximum(np.einsum("sd,sd->s", ab, ab), 1e-300), 0.0, 1.0)
-    dist = np.linalg.norm(C[:, None, :] - (a[None] + t[..., None] * ab[None]), axis=2).min(1)
-    diag = float(np.linalg.norm(X0.max(0) - X0.min(0)))
-    torn = np.zeros(len(F), dtype=bool)
-    for X in K:  # over keyframes
-        L = np.linalg.norm(X[F[:, [1, 2, 0]]] - X[F], axis=2)
-        torn |= L.max(axis=1) > stretch * np.median(L)
-    return np.flatnonzero(torn & (dist < band * diag))
+    U = np.asarray(uv, dtype=np.float64)
+    C = np.asarray(contour_uv, dtype=np.float64)
+    upper_c, lower_c = C[[0, 1, 2, 3, 4]], C[[0, 7, 6, 5, 4]]
+    mid = (upper_c + lower_c) / 2
+    n = len(U)
+    plane = TriMesh(np.column_stack([U, np.zeros(n)]), F)
+    E = plane.edges
+    length = np.linalg.norm(U[E[:, 0]] - U[E[:, 1]], axis=1)
+    h = float(np.median(length))
+    M = (U[E[:, 0]] + U[E[:, 1]]) / 2
+    j, t, _ = _along(M, mid)
+    off = np.linalg.norm(M - (mid[j] + t[:, None] * (mid[j + 1] - mid[j])), axis=1)
+    w = length * (1.0 + 25.0 * (off / h) ** 2)
+    G = coo_matrix((np.r_[w, w], (np.r_[E[:, 0], E[:, 1]], np.r_[E[:, 1], E[:, 0]])),
+                   shape=(n, n)).tocsr()
+    start, end = cKDTree(U).query(mid[[0, -1]])[1]
+    _, pred = dijkstra(G, indices=int(start), return_predecessors=True)
+    walk = [int(end)]
+    while walk[-1] != start:            # a walk along the path, tens of vertices
+        walk.append(int(pred[walk[-1]]))
+    path = np.array(walk[::-1], dtype=np.int64)
+    cut = split_along_path(plane, path)
+    inner = path[1:-1]
+    copies = n + np.arange(inner.size)
+    # which side took the copies: the faces on the path's right; the upper lip is on the
+    # left of the midline from corner 0 to corner 4 when the upper landmarks are
+    upper_left = _along(upper_c[2:3], mid)[2][0] > 0
+    orig_side, copy_side = (upper_c, lower_c) if upper_left else (lower_c, upper_c)
+    Q = np.vstack([U, U[inner]])
+
+    def onto(curve: FloatArray, P: FloatArray) -> FloatArray:
+        k, s, _ = _along(P, mid)
+        return curve[k] + s[:, None] * (curve[k + 1] - curve[k])
+
+    Q[path[[0, -1]]] = mid[[0, -1]]
+    Q[inner] = onto(orig_side, U[inner])
+    Q[copies] = onto(copy_side, U[inner])
+    # the remesh vertices near the cut that are not beyond their own side's lip (the cut
+    # zig-zags along the edges, the lips' curves are straight between landmarks): onto it.
+    # A vertex is on the originals' side when it is left of the cut (its faces are)
+    near = cKDTree(U[path]).query(U, distance_upper_bound=2.5 * h)[0] < np.inf
+    near[path] = False
+    k_end = _along(U, mid)
+    inside = ~(((k_end[0] == 0) & (k_end[1] <= 0)) |
+               ((k_end[0] == len(mid) - 2) & (k_end[1] >= 1)))
+    b = np.flatnonzero(near & inside)
+    left = _along(U[b], U[path])[2] > 0
+    own = np.where(left == upper_left, 1, 0)             # 1: the upper lip's side
+    sign_up = 1.0 if upper_left else -1.0                # the upper lip: left of the midline
+    s_up = _along(U[b], upper_c)[2]
+    s_low = _along(U[b], lower_c)[2]
+    wrong_up = (own == 1) & (s_up != sign_up)
+    wrong_low = (own == 0) & (s_low != -sign_up)
+    Q[b[wrong_up]] = onto(upper_c, U[b[wrong_up]])
+    Q[b[wrong_low]] = onto(lower_c, U[b[wrong_low]])
+    orig_chain = path
+    copy_chain = np.r_[path[0], copies, path[-1]]
+    up, low = (orig_chain, copy_chain) if upper_left else (copy_chain, orig_chain)
+    # the backdrop: a strip between copies of the two lips' chains
+    k = path.size
+    base = n + inner.size
+    bu = base + np.arange(k)
+    bl = np.r_[bu[0], base + k + np.arange(k - 2), bu[-1]]
+    quads = np.column_stack([bu[:-1], bu[1:], bl[1:], bl[:-1]])
+    tris = np.vstack([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
+    tris = tris[(tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) &
+                (tris[:, 0] != tris[:, 2])]
+    backdrop = np.r_[up, low[1:-1]]
+    Qb = Q[backdrop]
+    P = np.vstack([Q, Qb])
+    e1, e2 = P[tris[:, 1]] - P[tris[:, 0]], P[tris[:, 2]] - P[tris[:, 0]]
+    area = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    tris[area < 0] = tris[area < 0][:, [0, 2, 1]]    # counter-clockwise, as the surface
+    return MouthSplit(np.vstack([np.asarray(cut.mesh.faces), tris]), Q, path, up, low,
+                      backdrop)
+
+
+def _lip_sides(U: FloatArray, split: MouthSplit, s: FloatArray, reach: float) -> FloatArray:
+    """(n + c,) +1 for the surface vertices on the cut's left (the originals' lip), -1 on
+    its right (the copies'), 0 elsewhere: the two pieces of the split surface within
+    `reach` of the cut and between the corners (there the slit parts them), told apart by
+    the faces they hold (next to a zig-zag cut a point's side of the polyline misleads)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    n = len(U) - (split.path.size - 2)
+    Fs = split.faces[(split.faces < len(U)).all(axis=1)]
+    near = (cKDTree(U[split.path]).query(U)[0] < reach) & (s > 0.02) & (s < 3.98)
+    near[split.path[[0, -1]]] = False
+    F = Fs[near[Fs].all(axis=1)]
+    own = np.zeros(len(U))
+    if len(F) == 0:
+        return own
+    E = np.sort(F[:, [[0, 1], [1, 2], [2, 0]]], axis=2).reshape(-1, 2)
+    key = E[:, 0] * np.int64(len(U)) + E[:, 1]
+    order = np.argsort(key, kind="stable")
+    same = np.flatnonzero(key[order][1:] == key[order][:-1])
+    fa, fb = order[same] // 3, order[same + 1] // 3
+    adj = coo_matrix((np.ones(same.size), (fa, fb)), shape=(len(F), len(F)))
+    _, comp = connected_components(adj, directed=False)
+    left = np.unique(comp[np.isin(F, split.path[1:-1]).any(axis=1)])
+    right = np.unique(comp[(F >= n).any(axis=1)])
+    side = np.where(np.isin(comp, left), 1.0, 0.0) - np.where(np.isin(comp, right), 1.0, 0.0)
+    votes = np.zeros(len(U))
+    np.add.at(votes, F.ravel(), np.repeat(side, 3))
+    count = np.zeros(len(U))
+    np.add.at(count, F.ravel(), 1.0)
+    own = np.where(count > 0, np.sign(votes) * (np.abs(votes) == count), 0.0)
+    own[split.path[1:-1]] = 1.0
+    own[n:] = -1.0
+    return own
+
+
+def open_lips(uv: FloatArray, split: MouthSplit, contour_uv: FloatArray, h: FloatArray,
+              vertices: FloatArray, lips: FloatArray, view: FloatArray,
+              spacing: float) -> FloatArray:
+    """Disk points of a keyframe's surface vertices, moved out of its mouth's opening.
+
+    The keyframe's opening is the part of its surface inside its inner-lip landmarks
+    (`lips`, seen along the normal of their best plane); `h` (its registered disk map)
+    takes it to a region around the reference's closed lips. Across the lips, each side's
+    band from the midline to that region's edge plus a margin is squeezed into the margin,
+    so the lips' chains land on the opening's edge and nothing of the surface inside it.
+
+    Parameters
+    ----------
+    uv : (n + c, 2) float array
+        The surface vertices' disk points (`MouthSplit.uv`).
+    split : MouthSplit
+    contour_uv : (8, 2) float array
+        The reference's inner-lip landmarks in the disk.
+    h : (p, 2) float array
+        The keyframe's registered disk map, of `vertices` (p, 3).
+    lips : (8, 3) float array
+        The keyframe's inner-lip landmark positions.
+    view : (3,) float array
+        The surface's unit normal at the mouth: the opening is seen along it.
+    spacing : float
+        The remesh's edge length in the disk.
+
+    Returns
+    -------
+    (n + c, 2) float array
+    """
+    from matplotlib.path import Path as Polygon
+
+    C = np.asarray(contour_uv, dtype=np.float64)
+    mid = (C[[0, 1, 2, 3, 4]] + C[[0, 7, 6, 5, 4]]) / 2
+    centre = lips.mean(axis=0)
+    across = lips[4] - lips[0]
+    width = float(np.linalg.norm(across))
+    e1 = across - np.dot(across, view) * view
+    e1 /= np.linalg.norm(e1)
+    basis = np.stack([e1, np.cross(view, e1)])
+    rel = vertices - centre
+    near = np.flatnonzero((np.linalg.norm(rel, axis=1) < width) &
+                          (np.abs(rel @ view) < 0.5 * width))
+    if near.size == 0:
+        return uv
+    inside = near[Polygon((lips - centre) @ basis.T).contains_points(rel[near] @ basis.T)]
+    if inside.size == 0:
+        return uv
+    j, t, side = _along(h[inside], mid)
+    foot = mid[j] + t[:, None] * (mid[j + 1] - mid[j])
+    off = np.linalg.norm(h[inside] - foot, axis=1)
+    s_in = np.clip(j + t, 0.0, 4.0)
+    # each side's reach along the lips: the largest offset of the opening's points within
+    # OPEN_WINDOW of each place (an envelope on a grid of the lips' parameter)
+    centres = np.linspace(0.0, 4.0, 161)
+    close = np.abs(s_in[None, :] - centres[:, None]) < OPEN_WINDOW          # (161, q)
+    reach = np.zeros((2, centres.size))
+    for k, sign in enumerate((1.0, -1.0)):           # the two sides of the midline
+        pick = close & (side == sign)[None, :]
+        reach[k] = np.where(pick, off[None, :], 0.0).max(axis=1)
+    U = np.asarray(uv, dtype=np.float64)
+    ju, tu, _ = _along(U, mid)
+    su = ju + tu
+    footu = mid[ju] + tu[:, None] * (mid[ju + 1] - mid[ju])
+    d = U - footu
+    seg = mid[ju + 1] - mid[ju]
+    normal = np.column_stack([-seg[:, 1], seg[:, 0]]) / np.linalg.norm(seg, axis=1)[:, None]
+    # each vertex's side is its lip's: left of the cut (the originals) or right (the copies)
+    own = _lip_sides(U, split, su, float(reach.max()) + 4.0 * spacing)
+    a = np.where(own > 0, np.interp(su, centres, reach[0]), np.interp(su, centres, reach[1]))
+    margin = np.maximum(2.0 * spacing, a)
+    o_signed = np.einsum("pd,pd->p", d, normal) * own   # offset towards the own side
+    o = np.maximum(o_signed, 0.0)
+    squeeze = (own != 0) & (o < a + margin) & (su > 0) & (su < 4) & (a > 0)
+    o_new = a + o * margin / (a + margin)
+    out = U.copy()
+    out[squeeze] = footu[squeeze] + (own[squeeze] * o_new[squeeze])[:, None] * normal[squeeze]
+    return out
+
+
+def place_backdrop(X: FloatArray, split: MouthSplit, normal: FloatArray, *, depth: float,
+                   margin: float = MOUTH_MARGIN) -> FloatArray:
+    """(n + c + 2k - 2, 3): a keyframe's surface vertices `X` and the backdrop's.
+
+    The backdrop is set `depth` behind the lips (against `normal`, the surface's unit
+    normal at the mouth, turned outwards: the side the surface's area-weighted normals
+    point to, away from its centroid), `margin` wider than the opening along the lips,
+    and `depth` beyond each lip across them, so that it fills the view through even a
+    hairline opening."""
+    Xb = X[split.backdrop]
+    F = split.faces[(split.faces < len(X)).all(axis=1)]
+    A = np.cross(X[F[:, 1]] - X[F[:, 0]], X[F[:, 2]] - X[F[:, 0]])
+    outwards = np.einsum("fd,fd->", A, X[F].mean(axis=1) - X.mean(axis=0)) >= 0
+    N = -np.asarray(normal, dtype=np.float64) if outwards else np.asarray(normal, float)
+    centre = Xb.mean(axis=0)
+    flat = (Xb - centre) - np.outer((Xb - centre) @ N, N)
+    k = split.upper.size
+    along = X[split.upper[-1]] - X[split.upper[0]]
+    up = np.cross(N, along)
+    up /= max(float(np.linalg.norm(up)), 1e-300)
+    if np.dot(X[split.upper].mean(axis=0) - X[split.lower].mean(axis=0), up) < 0:
+        up = -up
+    widen = np.zeros(len(Xb))
+    widen[1:k - 1], widen[k:] = 1.0, -1.0               # upper lip up, lower lip down
+    return np.vstack([X, Xb + margin * flat + depth * (N + widen[:, None] * up)])
+
+
+def _keyframe_lips(mesh: TriMesh, lm: Landmarks | None, mouth: IndexArray, h: FloatArray,
+                   edge: IndexArray, lips_uv: FloatArray) -> FloatArray:
+    """(8, 3) a keyframe's inner-lip landmarks: the reference's own (`lm` None), else the
+    keyframe's vertices paired with them; one that is not paired is carried by the
+    registered map `h` (which squeezes an open mouth into the closed lips' thin disk
+    region, so a landmark's own vertex is the better place)."""
+    if lm is None:
+        return np.asarray(mesh.vertices)[mouth]
+    out = pull_back(h, mesh.faces, edge, mesh.vertices, lips_uv)[0]
+    src, tgt = np.asarray(lm.interior_source), np.asarray(lm.interior_target)
+    order = np.argsort(tgt, kind="stable")
+    at = np.minimum(np.searchsorted(tgt[order], mouth), len(tgt) - 1)
+    found = tgt[order][at] == mouth
+    out[found] = np.asarray(mesh.vertices)[src[order][at[found]]]
+    return out
 
 
 def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
@@ -125,19 +406,22 @@ def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
         Vertices of the common remesh over the whole disk (default: the first mesh's).
     times : sequence of float, optional
         Keyframe times (default 0, 1, ...).
-    mouth : (c,) int array, optional
-        The first surface's inner-lip landmark vertices, in order around the mouth. The
-        mouth is then a real opening: the faces `mouth_opening` finds become
-        ``Morph.opening``, cut out of the face surface (frame files and the glb's skin
-        hold the surface only), so a closed reference is not stretched over an open mouth;
-        a video draws them as the dark mouth behind the lips.
+    mouth : (8,) int array, optional
+        The first surface's inner-lip landmark vertices in order around the mouth, a
+        corner first and the other fifth (ibug points 60-67). The mouth is then a real
+        opening: the remesh is split along the lips' contact line (`split_mouth`, its
+        vertices doubled), the upper lip's side follows the upper inner-lip curve of
+        every keyframe and the lower the lower, so a closed reference is not stretched
+        over an open mouth; a dark backdrop set behind the lips (`place_backdrop`) is
+        ``Morph.opening``, drawn by a video and the glb (frame files hold the surface).
     progress : callable, optional
         Called with a line per registered surface.
 
     Returns
     -------
     Morph
-        With ``info[0]["mouth_cut_faces"]`` when `mouth` is given.
+        With ``info[k]["mouth_split_vertices"]`` and ``["mouth_backdrop_faces"]`` when
+        `mouth` is given.
 
     Raises
     ------
@@ -159,30 +443,53 @@ def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
     base = remesh(g, n_vertices=n_vertices)
     frames = [np.asarray(base.mesh.vertices)]
     infos = []
+    pulls = [(g.uv, g.boundary, meshes[0])]    # each keyframe's disk map and surface
     for k, (mesh, lm) in enumerate(zip(meshes[1:], landmarks, strict=True), start=1):
         reg = register_landmarks(mesh, meshes[0], lm, g=g)
         X, _, _ = pull_back(reg.h, mesh.faces, reg.f.boundary, mesh.vertices, base.uv)
         frames.append(X)
         infos.append(reg.info)
+        pulls.append((reg.h, reg.f.boundary, mesh))
         if progress is not None:
             progress(f"registered surface {k} of {len(meshes) - 1}: landmark residual "
                      f"{100 * reg.info['interior_residual_max']:.3f} % of the diagonal, "
                      f"{reg.info['folds']} folds")
     F = np.asarray(base.mesh.faces)
     K = np.stack(frames)
-    if mouth is not None:
-        # the reference's landmarks sit on its own vertices: their places on the remesh
-        # are the remesh vertices nearest them
-        from scipy.spatial import cKDTree
-
-        contour = cKDTree(K[0]).query(meshes[0].vertices[np.asarray(mouth, dtype=np.int64)])[1]
-        cut = mouth_opening(F, K, contour)
-        for info in infos:
-            info["mouth_cut_faces"] = int(cut.size)
-        if progress is not None:
-            progress(f"mouth opening: {cut.size} faces cut along the closed lips")
-        return Morph(F, K, T, infos, cut)
-    return Morph(F, K, T, infos)
+    if mouth is None:
+        return Morph(F, K, T, infos)
+    # the reference's inner-lip landmarks in its disk: the closed lips' contact line
+    split = split_mouth(F, base.uv, g.uv[np.asarray(mouth, dtype=np.int64)])
+    n = len(base.uv)
+    plane = base.mesh.edges
+    spacing = float(np.median(np.linalg.norm(base.uv[plane[:, 0]] - base.uv[plane[:, 1]],
+                                             axis=1)))
+    depth = MOUTH_DEPTH * float(np.linalg.norm(np.ptp(K[0], axis=0)))
+    placed = []
+    mouth_ix = np.asarray(mouth, dtype=np.int64)
+    lips_uv = g.uv[mouth_ix]
+    for X, (h, edge, m), pairs in zip(K, pulls, [None, *landmarks], strict=True):
+        lips = _keyframe_lips(m, pairs, mouth_ix, h, edge, lips_uv)
+        ring = np.isin(F, split.path).any(axis=1)
+        view = np.cross(X[F[ring, 1]] - X[F[ring, 0]], X[F[ring, 2]] - X[F[ring, 0]]).sum(0)
+        view /= np.linalg.norm(view)
+        # the reference's lips are closed: its cut is exact; a keyframe's opening is not
+        W = split.uv if pairs is None else open_lips(split.uv, split, lips_uv, h, m.vertices,
+                                                  lips, view, spacing)
+        moved = np.flatnonzero(np.any(W[:n] != base.uv, axis=1))
+        at = pull_back(h, m.faces, edge, m.vertices, np.vstack([W[moved], W[n:]]))[0]
+        Y = np.vstack([X, at[moved.size:]])
+        Y[moved] = at[:moved.size]
+        placed.append(place_backdrop(Y, split, view, depth=depth))
+    m_faces = len(F)
+    opening = np.arange(m_faces, len(split.faces))
+    for info in infos:
+        info["mouth_split_vertices"] = int(split.path.size - 2)
+        info["mouth_backdrop_faces"] = int(opening.size)
+    if progress is not None:
+        progress(f"mouth: the lips split along {split.path.size - 2} vertices of their contact "
+                 f"line, a backdrop of {opening.size} faces behind them")
+    return Morph(split.faces, np.stack(placed), T, infos, opening)
 
 
 #: the most memory one interpolated frame sequence may take (k frames x n vertices x 3 x 8 B)

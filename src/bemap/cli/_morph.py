@@ -154,7 +154,8 @@ def run(args: argparse.Namespace) -> int:
     report = {"surfaces": args.meshes, "frames": args.frames, "vertices": int(frames.shape[1]),
               "faces": len(morph.faces),
               "mouth": layout,
-              "mouth_cut_faces": morph.info[0].get("mouth_cut_faces") if morph.info else None,
+              "mouth_split_vertices": morph.info[0].get("mouth_split_vertices"),
+              "mouth_backdrop_faces": morph.info[0].get("mouth_backdrop_faces"),
               "registrations": [
                   {k: v for k, v in info.items() if k not in ("disk_residual", "lambdas")}
                   for info in morph.info], "written": len(written), "output": str(out)}
