@@ -91,7 +91,7 @@ def test_a_broken_face_set_cache_is_rebuilt(face_dir):
 
     tmp_path = face_dir
     m = load_manifest(face_dir)
-    F, S, hit = manifest_surfaces(m, n_vertices=200)
+    F, S, hit, _ = manifest_surfaces(m, n_vertices=200)
     assert not hit
     cache = next((tmp_path / "cache").glob("faces-*.npz"))
     good = cache.read_bytes()
@@ -106,7 +106,7 @@ def test_a_broken_face_set_cache_is_rebuilt(face_dir):
         else:
             cache.write_bytes(broken)
         with pytest.warns(RuntimeWarning, match="did not verify"):
-            F2, S2, hit2 = manifest_surfaces(m, n_vertices=200)
+            F2, S2, hit2, _ = manifest_surfaces(m, n_vertices=200)
         assert not hit2 and np.array_equal(F, F2)
         assert all(np.allclose(S[k], S2[k]) for k in S)
         assert manifest_surfaces(m, n_vertices=200)[2]  # and the rebuilt one verifies

@@ -22,9 +22,9 @@ from tests.conftest import shared_mesh
 def test_manifest_covers_every_symbol_and_caches(face_dir):
     m = load_manifest(face_dir)
     assert len(m.symbol_shape) == 37 and m.symbol_shape["ㄅ"] == "closed"
-    F, surfaces, hit = manifest_surfaces(m, n_vertices=300)
+    F, surfaces, hit, _ = manifest_surfaces(m, n_vertices=300)
     assert not hit and set(surfaces) == set(ARTICULATION)
-    F2, surfaces2, hit2 = manifest_surfaces(m, n_vertices=300)
+    F2, surfaces2, hit2, _ = manifest_surfaces(m, n_vertices=300)
     assert hit2 and np.array_equal(F, F2)
     assert all(np.array_equal(surfaces[k], surfaces2[k]) for k in surfaces)
     (face_dir / "open.ply").write_bytes((face_dir / "mid.ply").read_bytes())  # content changed
@@ -83,6 +83,16 @@ def test_broadcast_with_the_scanned_faces(tmp_path, monkeypatch):
     assert main(["broadcast", "八衣", "-o", str(out), "--faces", str(tmp_path), "--fps", "8",
                  "--size", "128x128", "--vertices", "6000", "-q"]) == 0
     assert out.stat().st_size > 1000 and len(list((tmp_path / "cache").iterdir())) == 1
+    # chy_1's 51-point list: the lips were split, the cache keeps the mouth's backdrop, and
+    # an open shape's backdrop is far larger than the neutral face's (its lips meet)
+    fs = manifest_surfaces(load_manifest(tmp_path), n_vertices=6000)
+    assert fs.hit and fs.opening.size > 10
+
+    def area(X):
+        T = X[fs.faces[fs.opening]]
+        return np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1).sum()
+
+    assert area(fs.surfaces["open"]) > 3 * area(fs.surfaces["neutral"])   # 5x measured
 
 
 @pytest.mark.parametrize("kind", ["a file", "read-only"])
@@ -102,7 +112,7 @@ def test_a_cache_that_cannot_be_written_is_a_warning(face_dir, monkeypatch, kind
             pytest.skip("this user can write a read-only folder (root)")
     try:
         with pytest.warns(RuntimeWarning, match="carrying on without it"):
-            F, surfaces, hit = manifest_surfaces(load_manifest(face_dir), n_vertices=300)
+            F, surfaces, hit, _ = manifest_surfaces(load_manifest(face_dir), n_vertices=300)
         assert not hit and set(surfaces) == set(ARTICULATION) and len(F)
     finally:
         if cache.is_dir():

@@ -269,13 +269,13 @@ def test_morph_cuts_the_mouth_by_default_when_the_layout_is_exact(tmp_path, caps
     """--mouth auto: a first surface whose landmark list has exactly 51 (or 68) points is in
     that layout, and its inner lips are cut (said on stderr and in the report); another count,
     or --mouth none, leaves the surface closed."""
-    from bemap.cli._morph import _mouth_layout
+    from bemap.applications.landmarks import mouth_layout
 
     ms = _family([0.3, 0.7])
     for count, want in ((51, "ibug51"), (68, "ibug68"), (50, None), (1, None)):
         (tmp_path / "lm.json").write_text(json.dumps({"s0": list(range(count))}))
-        assert _mouth_layout(str(tmp_path / "lm.json"), ms[0], "s0") == want, count
-    assert _mouth_layout(str(tmp_path / "lm.json"), ms[0], "nobody") is None
+        assert mouth_layout(str(tmp_path / "lm.json"), ms[0], "s0") == want, count
+    assert mouth_layout(str(tmp_path / "lm.json"), ms[0], "nobody") is None
     names = []
     for i, m in enumerate(ms):
         write_mesh(tmp_path / f"s{i}.ply", m)
@@ -291,8 +291,8 @@ def test_morph_cuts_the_mouth_by_default_when_the_layout_is_exact(tmp_path, caps
 def test_the_scans_landmark_lists_are_read_as_ibug51():
     """The chy scans' 51-point lists (the 68-point layout without the jaw) select the ibug51
     mouth by default, so `bemap morph chy_1 chy_6` cuts the lips without --mouth."""
-    from bemap.cli._morph import _mouth_layout
+    from bemap.applications.landmarks import mouth_layout
 
     lm_file = shared_mesh("faces_scans/face_scan_landmarks.json")
     ref = read_mesh(shared_mesh("faces_scans/chy_1.ply"))
-    assert _mouth_layout(str(lm_file), ref, "chy_1") == "ibug51"
+    assert mouth_layout(str(lm_file), ref, "chy_1") == "ibug51"

@@ -18,7 +18,8 @@ from bemap.errors import LandmarkError
 from bemap.io import read_json
 from bemap.mesh.core import TriMesh
 
-__all__ = ["MAX_LANDMARKS", "SNAP_LIMIT", "landmark_vertices", "read_landmark_list",
+__all__ = ["MAX_LANDMARKS", "MOUTH_LAYOUTS", "MOUTH_LIST_SIZES", "SNAP_LIMIT",
+           "inner_lips", "landmark_vertices", "mouth_layout", "read_landmark_list",
            "read_landmark_sets"]
 
 #: the most landmarks one list may hold
@@ -216,3 +217,41 @@ def _is_number(x: Any) -> bool:
 def _json_kind(v: Any) -> str:
     return {dict: "an object", list: "a list", str: "a string", bool: "a boolean",
             type(None): "null", int: "an integer", float: "a number"}.get(type(v), type(v).__name__)
+
+
+#: positions of the inner-lip points, in order around the mouth (a corner first, the other
+#: fifth), in each landmark layout: ibug51 is the 68-point layout without the jaw
+MOUTH_LAYOUTS = {"ibug51": list(range(43, 51)), "ibug68": list(range(60, 68))}
+#: the landmark-list length each layout is read from (another length is another layout)
+MOUTH_LIST_SIZES = {"ibug51": 51, "ibug68": 68}
+
+
+def mouth_layout(path: str | os.PathLike[str], mesh: TriMesh, name: str) -> str | None:
+    """The mouth layout whose point count `name`'s ordered landmark list has exactly (51
+    or 68), else None (also when the file holds no ordered list for `name`)."""
+    from bemap.errors import BemapError
+
+    try:
+        ordered = read_landmark_list(path, mesh, name=name)
+    except (BemapError, ValueError):
+        return None
+    sizes = {v: k for k, v in MOUTH_LIST_SIZES.items()}
+    return sizes.get(int(ordered.size))
+
+
+def inner_lips(path: str | os.PathLike[str], mesh: TriMesh, name: str,
+               layout: str) -> IndexArray:
+    """(8,) the inner-lip landmark vertices of `name`'s ordered list in `layout`.
+
+    Raises
+    ------
+    LandmarkError
+        The list does not have the layout's number of points.
+    """
+    ordered = read_landmark_list(path, mesh, name=name)
+    count = MOUTH_LIST_SIZES[layout]
+    if ordered.size != count:
+        hint = {68: ": use --mouth ibug68", 51: ": use --mouth ibug51"}.get(int(ordered.size), "")
+        raise LandmarkError(f"--mouth {layout} reads the inner lips of a {count}-point landmark "
+                            f"list, but {name}'s list has {ordered.size} points{hint}")
+    return np.asarray(ordered, dtype=np.int64)[MOUTH_LAYOUTS[layout]]

@@ -67,7 +67,7 @@ class Morph:
 
 #: how far behind the lips the mouth's dark backdrop sits (a fraction of the face's
 #: diagonal), and how much wider than the lips' opening it is (a fraction of its size)
-MOUTH_DEPTH, MOUTH_MARGIN = 0.012, 0.15
+MOUTH_DEPTH, MOUTH_MARGIN = 0.012, 0.03
 
 #: the window along the lips (their parameter runs 0 to 4, corner to corner) over which the
 #: opening's reach from the midline is taken (`open_lips`)

@@ -7,6 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
+from bemap.applications.landmarks import (
+    MOUTH_LAYOUTS,
+    MOUTH_LIST_SIZES,
+    inner_lips,
+    mouth_layout,
+)
 from bemap.applications.morph import build_morph, interpolate_frames, write_frames
 from bemap.applications.palette import MATERIALS
 from bemap.applications.register import read_landmarks
@@ -20,14 +26,10 @@ from bemap.cli._common import (
     plural,
     size_arg,
 )
+from bemap.errors import LandmarkError
 from bemap.io import read_mesh, write_glb
 
 HELP = "morph through surfaces registered by landmarks (linear for 2, pchip for 3 or more)"
-
-#: positions of the inner-lip points, in order around the mouth, in each landmark layout
-MOUTH_LAYOUTS = {"ibug51": list(range(43, 51)), "ibug68": list(range(60, 68))}
-#: the landmark-list length each layout is read from (another length is another layout)
-MOUTH_LIST_SIZES = {"ibug51": 51, "ibug68": 68}
 
 
 OPTIONS = ("json", "glb", "ply")
@@ -62,20 +64,6 @@ def add_args(p: argparse.ArgumentParser) -> None:
                    help="video size WxH, with --mp4 (default 640x480)")
 
 
-def _mouth_layout(landmarks: str, mesh, name: str) -> str | None:
-    """The mouth layout a landmark list's point count names exactly (51 or 68), else None
-    (also when the file has no ordered list for `name`)."""
-    from bemap.applications.landmarks import read_landmark_list
-    from bemap.errors import BemapError
-
-    try:
-        ordered = read_landmark_list(landmarks, mesh, name=name)
-    except (BemapError, ValueError):
-        return None
-    sizes = {v: k for k, v in MOUTH_LIST_SIZES.items()}
-    return sizes.get(int(ordered.size))
-
-
 def run(args: argparse.Namespace) -> int:
     log = Progress(args)
     if len(args.meshes) < 2:
@@ -107,24 +95,16 @@ def run(args: argparse.Namespace) -> int:
     mouth = None
     layout = None if args.mouth in ("none", "auto") else args.mouth
     if args.mouth == "auto":
-        layout = _mouth_layout(args.landmarks, meshes[0], stems[0])
+        layout = mouth_layout(args.landmarks, meshes[0], stems[0])
         if layout is not None:
             log(f"mouth: {stems[0]}'s landmark list has the {MOUTH_LIST_SIZES[layout]} points "
                 f"of the {layout} layout: its inner lips are cut as the opening (--mouth none "
                 "keeps the surface closed)")
     if layout is not None:
-        from bemap.applications.landmarks import read_landmark_list
-
-        args.mouth = layout
-        ordered = read_landmark_list(args.landmarks, meshes[0], name=stems[0])
-        need = MOUTH_LAYOUTS[args.mouth]
-        count = MOUTH_LIST_SIZES[args.mouth]
-        if ordered.size != count:
-            raise UsageError(f"--mouth {args.mouth} reads the inner lips of a {count}-point "
-                             f"landmark list, but {stems[0]}'s list has {ordered.size} points"
-                             + (": use --mouth ibug68" if ordered.size == 68 else
-                                ": use --mouth ibug51" if ordered.size == 51 else ""))
-        mouth = ordered[need]
+        try:
+            mouth = inner_lips(args.landmarks, meshes[0], stems[0], layout)
+        except LandmarkError as exc:
+            raise UsageError(str(exc)) from None
     morph = build_morph(meshes, lms, n_vertices=args.vertices, mouth=mouth, progress=log)
     t = np.linspace(morph.times[0], morph.times[-1], args.frames)
     frames = interpolate_frames(morph, t, method=args.interpolation)

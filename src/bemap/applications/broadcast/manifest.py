@@ -20,6 +20,7 @@ import os
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -30,7 +31,7 @@ from bemap.applications.register import read_landmarks
 from bemap.errors import MeshIOError
 from bemap.io import atomic_path, read_json, read_mesh
 
-__all__ = ["FaceManifest", "cache_dir", "load_manifest", "manifest_surfaces"]
+__all__ = ["FaceManifest", "FaceSetSurfaces", "cache_dir", "load_manifest", "manifest_surfaces"]
 
 
 @dataclass(frozen=True)
@@ -114,10 +115,10 @@ def cache_dir() -> Path:
     return (Path(xdg) if xdg else Path.home() / ".cache") / "bemap"
 
 
-def _key(manifest: FaceManifest, n_vertices: int | None) -> str:
+def _key(manifest: FaceManifest, n_vertices: int | None, mouth: bool) -> str:
     from bemap import __version__
 
-    h = hashlib.sha256(f"bemap {__version__} n={n_vertices}".encode())
+    h = hashlib.sha256(f"bemap {__version__} n={n_vertices} mouth={mouth}".encode())
     for name, (mesh, lm) in [(NEUTRAL, manifest.neutral), *sorted(manifest.shapes.items())]:
         h.update(name.encode())
         for f in (mesh, lm):
@@ -125,19 +126,43 @@ def _key(manifest: FaceManifest, n_vertices: int | None) -> str:
     return h.hexdigest()[:32]
 
 
+class FaceSetSurfaces(NamedTuple):
+    """A face set registered onto one connectivity (`manifest_surfaces`).
+
+    Attributes
+    ----------
+    faces : (m, 3) int array
+    surfaces : dict of str to (n, 3) float arrays
+        Vertex positions per shape key, and ``neutral``.
+    hit : bool
+        Whether the cache served them.
+    opening : (j,) int array
+        The faces of the mouth's backdrop (`bemap.applications.morph.build_morph`'s
+        `mouth`), empty when the lips were not split.
+    """
+
+    faces: IndexArray
+    surfaces: dict[str, FloatArray]
+    hit: bool
+    opening: IndexArray
+
+
 def manifest_surfaces(manifest: FaceManifest, *, n_vertices: int | None = None,
-                      progress=None) -> tuple[IndexArray, dict[str, FloatArray], bool]:
+                      mouth: bool = True, progress=None) -> FaceSetSurfaces:
     """Every shape registered onto the neutral face's remesh, cached on disk by file content.
 
-    Returns the faces, the vertex positions per shape key (and ``neutral``), and
-    whether the cache was hit.
+    With `mouth`, when the neutral face's landmark list is an ordered list of exactly 51
+    or 68 points (the ibug layouts), its lips are split along their contact line and the
+    open shapes get a real opening (`build_morph`'s `mouth`).
     """
-    key = _key(manifest, n_vertices)
+    from bemap.applications.landmarks import MOUTH_LIST_SIZES, inner_lips, mouth_layout
+
+    key = _key(manifest, n_vertices, mouth)
     path = cache_dir() / f"faces-{key}.npz"
     if path.exists():
         try:
-            faces, shapes = _load_cache(path)
-            return faces, shapes, True
+            faces, shapes, opening = _load_cache(path)
+            return FaceSetSurfaces(faces, shapes, True, opening)
         except _CacheInvalidError as exc:
             warnings.warn(f"the face-set cache {path} did not verify ({exc}); it is rebuilt",
                           RuntimeWarning, stacklevel=2)
@@ -150,27 +175,39 @@ def manifest_surfaces(manifest: FaceManifest, *, n_vertices: int | None = None,
         meshes.append(mesh)
         lms.append(read_landmarks(lp, mesh, neutral_mesh, source_name=mp.stem,
                                   target_name=manifest.neutral[0].stem))
-    morph = build_morph(meshes, lms, n_vertices=n_vertices, progress=progress)
+    lips = None
+    if mouth:
+        stem = manifest.neutral[0].stem
+        layout = mouth_layout(manifest.neutral[1], neutral_mesh, stem)
+        if layout is not None:
+            lips = inner_lips(manifest.neutral[1], neutral_mesh, stem, layout)
+            if progress is not None:
+                progress(f"mouth: {stem}'s landmark list has the {MOUTH_LIST_SIZES[layout]} "
+                         f"points of the {layout} layout: the lips are split")
+    morph = build_morph(meshes, lms, n_vertices=n_vertices, mouth=lips, progress=progress)
     arrays = {f"shape_{i}": np.asarray(morph.keyframes[i], dtype=np.float64)
               for i in range(len(names))}
     faces = np.asarray(morph.faces, dtype=np.int64)
+    opening = np.asarray(morph.opening, dtype=np.int64)
     name_arr = np.array(names)
-    _store_cache(path, faces, name_arr, arrays)
-    return morph.faces, dict(zip(names, morph.keyframes, strict=True)), False
+    _store_cache(path, faces, name_arr, arrays, opening)
+    return FaceSetSurfaces(morph.faces, dict(zip(names, morph.keyframes, strict=True)), False,
+                           opening)
 
 
 def _store_cache(path: Path, faces: np.ndarray, names: np.ndarray,
-                 arrays: dict[str, np.ndarray]) -> None:
+                 arrays: dict[str, np.ndarray], opening: np.ndarray) -> None:
     """Write the face-set cache; a cache that cannot be written (a read-only folder, a
     file where the folder should be, a full disk) costs the next run its registrations,
     not this run its result: it is a warning, never an error."""
-    digest = _cache_digest(faces, names, arrays)
+    digest = _cache_digest(faces, names, {**arrays, "opening": opening})
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         with atomic_path(path) as tmp, open(tmp, "wb") as fh:
             contents: dict[str, np.ndarray] = {"format": np.array(CACHE_FORMAT),
                                                "digest": np.array(digest), "faces": faces,
-                                               "names": names, **arrays}
+                                               "names": names, "opening": opening,
+                                               **arrays}
             np.savez(fh, **contents)  # type: ignore[arg-type]
     except (OSError, MeshIOError) as exc:
         first = " ".join(str(exc).split())[:160]
@@ -180,7 +217,7 @@ def _store_cache(path: Path, faces: np.ndarray, names: np.ndarray,
 
 
 #: the layout version of the face-set cache files; a file of another version is rebuilt
-CACHE_FORMAT = 2
+CACHE_FORMAT = 3
 
 
 class _CacheInvalidError(Exception):
@@ -197,8 +234,9 @@ def _cache_digest(faces: np.ndarray, names: np.ndarray, arrays: dict[str, np.nda
     return h.hexdigest()
 
 
-def _load_cache(path: Path) -> tuple[IndexArray, dict[str, FloatArray]]:
-    """A verified cache file's faces and shapes, or `_CacheInvalidError` saying what is wrong.
+def _load_cache(path: Path) -> tuple[IndexArray, dict[str, FloatArray], IndexArray]:
+    """A verified cache file's faces, shapes and mouth opening, or `_CacheInvalidError`
+    saying what is wrong.
 
     A cache is a copy: its format version, its checksum over the content, and the
     arrays themselves (indices in range, finite positions of one shape) are checked
@@ -215,11 +253,12 @@ def _load_cache(path: Path) -> tuple[IndexArray, dict[str, FloatArray]]:
         fmt = int(data.pop("format"))
         digest = str(data.pop("digest"))
         faces, names = data.pop("faces"), data.pop("names")
+        opening = data.pop("opening")
     except (KeyError, TypeError, ValueError):
         raise _CacheInvalidError("not a bemap face-set cache") from None
     if fmt != CACHE_FORMAT:
         raise _CacheInvalidError(f"format {fmt}, expected {CACHE_FORMAT}")
-    if digest != _cache_digest(faces, names, data):
+    if digest != _cache_digest(faces, names, {**data, "opening": opening}):
         raise _CacheInvalidError("its checksum does not match its content")
     keys = [f"shape_{i}" for i in range(len(names))]
     if sorted(keys) != sorted(data):
@@ -233,4 +272,8 @@ def _load_cache(path: Path) -> tuple[IndexArray, dict[str, FloatArray]]:
         raise _CacheInvalidError("its faces are not triangles of its vertices")
     if not all(np.isfinite(data[k]).all() for k in keys):
         raise _CacheInvalidError("its positions are not finite")
-    return faces, {str(nm): data[k] for nm, k in zip(names, keys, strict=True)}
+    if opening.dtype.kind not in "iu" or opening.ndim != 1 or (
+            opening.size and (opening.min() < 0 or opening.max() >= len(faces))):
+        raise _CacheInvalidError("its mouth opening is not a list of its faces")
+    return (faces, {str(nm): data[k] for nm, k in zip(names, keys, strict=True)},
+            opening.astype(np.int64))

@@ -180,10 +180,16 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
             from bemap.applications.broadcast.manifest import load_manifest, manifest_surfaces
 
             fm = load_manifest(manifest)
-            F, surfaces, hit = manifest_surfaces(fm, n_vertices=n_vertices, progress=progress)
+            # the lips split where the face stays a face; fused into a head it must stay a disk
+            F, surfaces, hit, opening = manifest_surfaces(fm, n_vertices=n_vertices,
+                                                          mouth=head is None,
+                                                          progress=progress)
             if progress is not None:
                 progress("face set from the cache" if hit else "face set registered and cached")
             symbol_shape = fm.symbol_shape
+            if opening.size:
+                parts = video_parts = {"skin": np.setdiff1d(np.arange(len(F)), opening),
+                                       "mouth": opening}
         else:
             faces_set = builtin_face_set() if face_set is None else face_set
             F, surfaces, infos = viseme_surfaces(faces_set, n_vertices=n_vertices,
@@ -205,7 +211,7 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
     from bemap.io import write_glb, write_glb_blendshapes
     from bemap.viz import render_mp4
 
-    builtin_head = video_parts is not None   # closed and outward: back faces can be culled
+    builtin_head = anim is not None   # closed and outward: back faces can be culled
     if parts is None:   # a face scan, or a scan fused into a head: all skin
         parts = video_parts = {"skin": np.arange(len(F))}
     render_mp4(output, F, frames, fps=fps, size=size, view=view, parts=video_parts,
