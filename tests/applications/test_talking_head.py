@@ -284,3 +284,31 @@ def test_the_mouth_has_an_inside_and_the_lips_their_colour(head):
     assert np.allclose(colors[cheek], MATERIALS["skin"].color[:3])
     w = head.lip_weight
     assert w.min() == 0 and w.max() == 1 and ((w > 0.05) & (w < 0.95)).sum() > 50   # a ramp
+
+
+def test_the_jaw_follows_the_voice(head):
+    """With the speech's loudness, the jaw opens with a syllable's sound: of two equal
+    syllables (八八) the quietly spoken one opens the jaw less than its viseme would, the loud
+    one fully, and silence keeps it at JAW_FLOOR of its viseme's opening."""
+    from bemap.applications.broadcast.audio import loudness
+    from bemap.applications.broadcast.head import JAW_FLOOR, talking_head_animation
+
+    tl = make_timeline(text_to_units("八八"), durations=[0.4, 0.4])
+    rate, fps = 16000, 25
+    s = np.sin(np.arange(int(0.3 * rate)) / 5)
+    clips = [(12000 * s).astype(np.int16), (2500 * s).astype(np.int16)]   # loud, quiet
+    t = np.arange(int(np.ceil(tl.duration * fps))) / fps
+    loud = loudness(clips, rate, tl, t)
+    j = head.model_names.index("jawOpen")
+    plain = talking_head_animation(tl, fps, head=head, idle=False).weights[:, j]
+    voiced = talking_head_animation(tl, fps, head=head, idle=False, loudness=loud).weights[:, j]
+    (a0, a1, _), (b0, b1, _) = tl.cues
+    first, second = (t >= a0) & (t < a1), (t >= b0) & (t < b1)
+    # at each syllable's widest opening: the loud one opens fully, the quiet one less
+    k1 = np.flatnonzero(first)[np.argmax(plain[first])]
+    k2 = np.flatnonzero(second)[np.argmax(plain[second])]
+    assert voiced[k1] / plain[k1] > 0.9 and voiced[k2] / plain[k2] < 0.75, (
+        voiced[k1] / plain[k1], voiced[k2] / plain[k2])
+    assert np.all(voiced >= JAW_FLOOR * plain - 1e-6) and np.all(voiced <= plain + 1e-6)
+    with pytest.raises(ValueError, match="one value per frame"):
+        talking_head_animation(tl, fps, head=head, loudness=loud[:-1])

@@ -14,8 +14,8 @@ from bemap.applications.broadcast.text import Timeline
 from bemap.errors import BemapError
 from bemap.io import atomic_path
 
-__all__ = ["find_synthesizer", "mux", "speak", "speak_syllables", "syllable_durations",
-           "write_speech"]
+__all__ = ["find_synthesizer", "loudness", "mux", "speak", "speak_syllables", "speech_signal",
+           "syllable_durations", "write_speech"]
 
 
 def find_synthesizer() -> str | None:
@@ -80,15 +80,52 @@ def syllable_durations(clips: list[np.ndarray], rate: int, *, shortest: float = 
     return [max(len(c) / rate, shortest) for c in clips]
 
 
-def write_speech(path: str | os.PathLike[str], clips: list[np.ndarray], rate: int,
-                 timeline: Timeline) -> None:
-    """A mono WAV with each syllable's sound starting at its cue (silence in between)."""
+def speech_signal(clips: list[np.ndarray], rate: int, timeline: Timeline) -> np.ndarray:
+    """(n,) int16 samples: each syllable's sound starting at its cue, silence between."""
     n = int(np.ceil(timeline.duration * rate))
     out = np.zeros(n, dtype=np.int16)
     for (start, _, _), clip in zip(timeline.cues, clips, strict=True):
         i = round(start * rate)
         seg = clip[: max(n - i, 0)]
         out[i:i + len(seg)] = seg
+    return out
+
+
+#: the loudness window (seconds, centred on each frame's time) and the level that reads as 1:
+#: that percentile of the voiced frames' RMS
+LOUDNESS_WINDOW, LOUDNESS_PERCENTILE = 0.04, 95.0
+
+
+def loudness(clips: list[np.ndarray], rate: int, timeline: Timeline, t: np.ndarray
+             ) -> np.ndarray:
+    """(len(t),) the speech's loudness at times `t`, in [0, 1]: the RMS over
+    `LOUDNESS_WINDOW` around each time, over the `LOUDNESS_PERCENTILE` of the voiced
+    times' RMS (clipped at 1); 0 in silence.
+
+    Examples
+    --------
+    >>> from bemap.applications.broadcast.text import make_timeline, text_to_units
+    >>> tl = make_timeline(text_to_units("八"), durations=[0.5])    # its sound from 0.1 s
+    >>> clip = (8000 * np.sin(np.arange(4000) / 5)).astype(np.int16)   # 0.25 s at 16 kHz
+    >>> loudness([clip], 16000, tl, np.array([0.0, 0.1, 0.24, 0.4])).round(2).tolist()
+    [0.0, 0.71, 1.0, 0.0]
+    """
+    x = speech_signal(clips, rate, timeline).astype(np.float64) / 32768.0
+    cs = np.concatenate([[0.0], np.cumsum(x * x)])
+    half = max(1, round(LOUDNESS_WINDOW * rate / 2))
+    i = np.clip(np.round(np.asarray(t) * rate).astype(np.int64), 0, len(x))
+    lo, hi = np.clip(i - half, 0, len(x)), np.clip(i + half, 0, len(x))
+    rms = np.sqrt(np.maximum(cs[hi] - cs[lo], 0.0) / np.maximum(hi - lo, 1))
+    voiced = rms[rms > 1e-4]
+    if voiced.size == 0:
+        return np.zeros(len(rms))
+    return np.clip(rms / np.percentile(voiced, LOUDNESS_PERCENTILE), 0.0, 1.0)
+
+
+def write_speech(path: str | os.PathLike[str], clips: list[np.ndarray], rate: int,
+                 timeline: Timeline) -> None:
+    """A mono WAV with each syllable's sound starting at its cue (silence in between)."""
+    out = speech_signal(clips, rate, timeline)
     with wave.open(os.fspath(path), "wb") as w:
         w.setnchannels(1)
         w.setsampwidth(2)

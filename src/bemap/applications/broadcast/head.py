@@ -242,14 +242,31 @@ class HeadAnimation:
         return Rotation.from_euler("ZYX", np.column_stack([roll, yaw, -pitch])).as_matrix()
 
 
+#: how far the jaw stays open at a syllable's quietest instant, as a fraction of its viseme's
+#: opening (`talking_head_animation`'s `loudness`): the rest follows the voice
+JAW_FLOOR = 0.55
+
+
 def talking_head_animation(timeline: Timeline, fps: int, *, head: TalkingHead | None = None,
-                           blink: bool = True, idle: bool = True) -> HeadAnimation:
-    """The built-in head speaking `timeline`, one row per frame at `fps`."""
+                           blink: bool = True, idle: bool = True,
+                           loudness: FloatArray | None = None) -> HeadAnimation:
+    """The built-in head speaking `timeline`, one row per frame at `fps`.
+
+    `loudness` (one value in [0, 1] per frame, `bemap.applications.broadcast.audio.loudness`
+    of the synthesized speech) drives the jaw: its opening is scaled from `JAW_FLOOR` (silent)
+    to 1 (the loudest), so it opens with each syllable's sound and closes as it fades.
+    """
     from bemap.applications.broadcast.idle import idle_motion
 
     head = load_talking_head() if head is None else head
     t = np.arange(int(np.ceil(timeline.duration * fps))) / fps
     W = head_weights(timeline, t, head.shape_names, blink=blink, idle=idle)
+    if loudness is not None and "jawOpen" in head.shape_names:
+        loud = np.clip(np.asarray(loudness, dtype=np.float64), 0.0, 1.0)
+        if loud.shape != (len(t),):
+            raise ValueError(f"loudness needs one value per frame ({len(t)}), got {loud.shape}")
+        j = head.shape_names.index("jawOpen")
+        W[:, j] *= JAW_FLOOR + (1.0 - JAW_FLOOR) * loud
     if idle:
         motion = idle_motion(timeline, t, head.shape_names)
         gaze, pose = motion.gaze, motion.pose

@@ -162,7 +162,13 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
     if manifest is None and face_set is None and head is None:
         th = load_talking_head()
         F = th.faces
-        anim = talking_head_animation(timeline, fps, head=th, idle=idle)
+        loud = None
+        if clips is not None:   # the jaw follows the voice
+            from bemap.applications.broadcast.audio import loudness
+
+            n_frames = int(np.ceil(timeline.duration * fps))
+            loud = loudness(clips, rate, timeline, np.arange(n_frames) / fps)
+        anim = talking_head_animation(timeline, fps, head=th, idle=idle, loudness=loud)
         frames = animate_head(th, anim)
         view, parts = np.array([0.0, 0.0, 1.0]), th.parts
         # the lashes are translucent cards: in the video they cost an eighth of the render
