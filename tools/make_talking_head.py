@@ -16,7 +16,8 @@ Vertices keep their FaceKit order, renumbered over the kept ones; positions in m
 Kept blendshapes: the mouth, jaw and blink ones the viseme table uses, and the brow and
 eye-look ones of the idle motion, as float16 offsets (at most 0.05 mm of rounding on offsets
 of up to 4.2 cm). The eyeballs' vertex ranges are stored too (``eyeball_left`` and
-``eyeball_right``, renumbered): the gaze turns them.
+``eyeball_right``, renumbered): the gaze turns them. One shape is our own, ``tongueUp``
+(`_tongue_up`): the FaceKit's tongue does not move but with the jaw.
 """
 
 from __future__ import annotations
@@ -81,6 +82,8 @@ def main() -> int:
     landmarks = new[np.array(json.loads(lm_file.read_text())["multipie68"], dtype=np.int64)]
     lm68 = np.array(json.loads(lm_file.read_text())["multipie68"], dtype=np.int64)
     _split_mouth(mat, materials, V0[Fk].mean(axis=1) * 0.01)
+    tongue_v = np.unique(faces[mat == materials.index("tongue")])
+    offsets = np.concatenate([offsets, _tongue_up(V0[used] * 0.01, tongue_v)[None]])
     face_v = np.zeros(len(V0), dtype=bool)
     face_v[F[fp == names.index("face")].ravel()] = True
     lip_weight = _lip_weight(V0[used] * 0.01, V0[lm68] * 0.01, face_v[used])
@@ -89,7 +92,7 @@ def main() -> int:
     np.savez_compressed(
         OUT, vertices=(d["vertices"][used] * 0.01).astype(np.float32),
         faces=faces.astype(np.int32), face_material=mat, materials=np.array(materials),
-        shape_names=np.array(SHAPES), shape_offsets=offsets.astype(np.float16),
+        shape_names=np.array([*SHAPES, "tongueUp"]), shape_offsets=offsets.astype(np.float16),
         landmarks68=landmarks.astype(np.int32), face_region=face_only, skin=skin,
         lip_weight=lip_weight.astype(np.float16),
         eyeball_left=_eyeball(d, names, used, new, "eyeball_left"),
@@ -97,9 +100,27 @@ def main() -> int:
         source=np.array("ICT FaceKit @da5f95a (github ICT-VGL/ICT-FaceKit), MIT, (c) 2020 USC "
                         "Institute for Creative Technologies; made by tools/make_talking_head.py"))
     err = np.abs(offsets.astype(np.float16).astype(np.float64) - offsets).max()
-    print(f"{OUT}: {used.size} vertices, {len(faces)} faces, {len(SHAPES)} shapes, "
+    print(f"{OUT}: {used.size} vertices, {len(faces)} faces, {len(offsets)} shapes, "
           f"{OUT.stat().st_size / 1e6:.2f} MB, float16 rounding <= {err * 1000:.3f} mm")
     return 0
+
+
+#: the tongue tip's lift and its push forward in "tongueUp" (metres), and where along the
+#: tongue (z, from its back) the lift starts: the tip reaches the alveolar ridge at the
+#: alveolar viseme's weight and jaw opening
+TONGUE_LIFT, TONGUE_FORWARD, TONGUE_BEND = 0.019, 0.003, 0.045
+
+
+def _tongue_up(V: np.ndarray, tongue: np.ndarray) -> np.ndarray:
+    """(n, 3) a shape of our own the FaceKit lacks: the tongue's front raised towards the
+    alveolar ridge (ㄉㄊㄋㄌ), smoothly from nothing at TONGUE_BEND behind its tip."""
+    out = np.zeros_like(V)
+    z = V[tongue, 2]
+    f = np.clip((z - (z.max() - TONGUE_BEND)) / TONGUE_BEND, 0.0, 1.0)
+    s = f * f * (3.0 - 2.0 * f)
+    out[tongue, 1] = TONGUE_LIFT * s
+    out[tongue, 2] = TONGUE_FORWARD * s
+    return out
 
 
 def _split_mouth(mat: np.ndarray, materials: list[str], centres: np.ndarray) -> None:

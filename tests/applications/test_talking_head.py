@@ -201,7 +201,7 @@ def test_the_idle_life_is_natural_small_smooth_and_the_same_for_the_same_text(he
     # --still: only the mouth moves
     s = talking_head_animation(tl, 25, head=head, idle=False)
     assert not s.pose.any()
-    mouth_only = [i for i, n in enumerate(names) if n.startswith(("mouth", "jaw"))]
+    mouth_only = [i for i, n in enumerate(names) if n.startswith(("mouth", "jaw", "tongue"))]
     assert not np.delete(s.weights, mouth_only, axis=1).any()
     assert np.array_equal(s.weights[:, mouth_only], a.weights[:, mouth_only])
 
@@ -312,3 +312,18 @@ def test_the_jaw_follows_the_voice(head):
     assert np.all(voiced >= JAW_FLOOR * plain - 1e-6) and np.all(voiced <= plain + 1e-6)
     with pytest.raises(ValueError, match="one value per frame"):
         talking_head_animation(tl, fps, head=head, loudness=loud[:-1])
+
+
+def test_the_tongue_tip_rises_to_the_ridge_on_alveolars(head):
+    """ㄉㄊㄋㄌ: the tongue's tip (its frontmost vertices, midline) rises by over 8 mm and
+    ends within 8 mm of the upper teeth and gums; the open vowel keeps it low."""
+    tongue = np.unique(head.faces[head.parts["tongue"]])
+    front = tongue[np.argsort(head.vertices[tongue, 2])[-20:]]
+    upper = np.unique(head.faces[np.r_[head.parts["teeth"], head.parts["gums"]]])
+    upper = upper[head.vertices[upper, 1] > head.vertices[front, 1].max()]   # above the tip
+    tip = {v: head.pose(VISEME_WEIGHTS[v])[front].mean(axis=0)
+           for v in ("neutral", "alveolar", "open")}
+    assert tip["alveolar"][1] - tip["neutral"][1] > 0.008
+    assert tip["open"][1] < tip["neutral"][1]
+    X = head.pose(VISEME_WEIGHTS["alveolar"])
+    assert np.linalg.norm(X[upper] - tip["alveolar"], axis=1).min() < 0.008

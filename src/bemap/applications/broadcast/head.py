@@ -29,7 +29,8 @@ __all__ = ["VISEME_WEIGHTS", "HeadAnimation", "TalkingHead", "animate_head", "he
 #: blendshape weights of each mouth shape (viseme class of ``text.VISEMES``); shapes not
 #: named are 0. Bilabials close and press the lips, ㄈ rolls the lower lip under the upper
 #: teeth, the rounded vowels pucker and funnel, the open vowels drop the jaw and part the
-#: lips so the teeth show, the spread ones stretch the corners.
+#: lips so the teeth show, the spread ones stretch the corners; ㄉㄊㄋㄌ raise the tongue's tip
+#: to the alveolar ridge, the retroflex ㄓㄔㄕㄖ (with the velars) curl it part way.
 VISEME_WEIGHTS: dict[str, dict[str, float]] = {
     NEUTRAL: {"mouthPress_L": 0.25, "mouthPress_R": 0.25},   # at rest: no teeth between the lips
     "closed": {"mouthPress_L": 0.5, "mouthPress_R": 0.5, "mouthRollLower": 0.15,
@@ -44,9 +45,10 @@ VISEME_WEIGHTS: dict[str, dict[str, float]] = {
              "mouthUpperUp_L": 0.25, "mouthUpperUp_R": 0.25},
     "mid": {"jawOpen": 0.35, "mouthLowerDown_L": 0.2, "mouthLowerDown_R": 0.2,
             "mouthStretch_L": 0.15, "mouthStretch_R": 0.15},
-    "alveolar": {"jawOpen": 0.2, "mouthLowerDown_L": 0.1, "mouthLowerDown_R": 0.1},
+    "alveolar": {"jawOpen": 0.2, "mouthLowerDown_L": 0.1, "mouthLowerDown_R": 0.1,
+                 "tongueUp": 0.8},
     "velar": {"jawOpen": 0.25, "mouthLowerDown_L": 0.1, "mouthLowerDown_R": 0.1,
-              "mouthStretch_L": 0.1, "mouthStretch_R": 0.1},
+              "mouthStretch_L": 0.1, "mouthStretch_R": 0.1, "tongueUp": 0.3},
 }
 
 
