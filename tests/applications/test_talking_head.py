@@ -327,3 +327,30 @@ def test_the_tongue_tip_rises_to_the_ridge_on_alveolars(head):
     assert tip["open"][1] < tip["neutral"][1]
     X = head.pose(VISEME_WEIGHTS["alveolar"])
     assert np.linalg.norm(X[upper] - tip["alveolar"], axis=1).min() < 0.008
+
+
+def test_the_eyes_have_soft_irises_and_whole_pupils(head):
+    """eye_colors: the pupil is dark on the gaze's axis, through the FaceKit's pupil tunnel
+    and at the sphere's back that shows through it; the iris between, darker at its rim;
+    the sclera beyond; the iris's edge is blended over the vertices, not a step."""
+    from bemap.applications.broadcast.head import IRIS_DEG
+    from bemap.applications.palette import MATERIALS
+
+    col = head.eye_colors(MATERIALS)
+    pupil = np.asarray(MATERIALS["pupil"].color[:3])
+    iris = np.asarray(MATERIALS["iris"].color[:3])
+    sclera = np.asarray(MATERIALS["sclera"].color[:3])
+    for eye in head.eyeballs:
+        r = head.vertices[eye] - head.vertices[eye].mean(axis=0)
+        radius = np.linalg.norm(r, axis=1)
+        a = np.degrees(np.arccos(np.clip(r[:, 2] / radius, -1, 1)))
+        axis = np.hypot(r[:, 0], r[:, 1]) < 0.05 * radius.mean()
+        assert np.allclose(col[eye][axis], pupil, atol=0.02)              # front, tunnel, back
+        assert np.allclose(col[eye][(a > 15) & (a < 22)], iris, atol=0.03)
+        assert np.allclose(col[eye][(a > 40) & (r[:, 2] > 0)], sclera, atol=0.01)
+        rim = col[eye][(a > IRIS_DEG - 3) & (a < IRIS_DEG - 1)]
+        assert (rim.mean(axis=1) < iris.mean()).all() or len(rim) == 0    # the limbal ring
+        edge = (a > IRIS_DEG - 1.2) & (a < IRIS_DEG + 1.2)
+        if edge.any():   # blended: between the iris's colour and the sclera's
+            lum = col[eye][edge].mean(axis=1)
+            assert ((lum > 0.5 * iris.mean()) & (lum < sclera.mean())).all()

@@ -253,12 +253,13 @@ def test_the_poem_glb_is_small_valid_and_shows_the_video(tmp_path, capsys):
         prims = {g["materials"][p["material"]]["name"]: p for p in g["meshes"][0]["primitives"]}
         for m in g["materials"]:
             base = m["pbrMetallicRoughness"]["baseColorFactor"][:3]
-            if "COLOR_0" in prims[m["name"]]["attributes"]:   # the skin, its lips blended in
-                assert m["name"] == "skin" and base == [1.0, 1.0, 1.0]
+            if "COLOR_0" in prims[m["name"]]["attributes"]:   # colour per vertex: white base
+                assert m["name"] in ("skin", "sclera", "iris", "pupil") and base == [1.0] * 3
                 continue
             want = srgb_to_linear(np.array(MATERIALS[m["name"]].color[:3]))
             assert base == pytest.approx(list(want))
-        assert "COLOR_0" in prims["skin"]["attributes"]
+        assert all("COLOR_0" in prims[p]["attributes"]   # the lips; the eyes' soft edges
+                   for p in ("skin", "sclera", "iris", "pupil"))
         assert g["meshes"][0]["extras"]["targetNames"] == list(head.model_names)
         (cam,) = g["cameras"]
         assert cam["perspective"]["yfov"] == pytest.approx(np.radians(30))

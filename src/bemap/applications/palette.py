@@ -21,7 +21,9 @@ MATERIALS: dict[str, Material] = {
     "mouth": Material((0.22, 0.07, 0.07, 1.0), 0.9),
     "throat": Material((0.06, 0.02, 0.02, 1.0), 0.95),
     "sclera": Material((0.95, 0.94, 0.92, 1.0), 0.3),
-    "iris": Material((0.30, 0.19, 0.11, 1.0), 0.3),
-    "pupil": Material((0.02, 0.02, 0.02, 1.0), 0.2),
+    # the FaceKit's pupil and iris are flat discs facing the camera: shiny, they light up
+    # whole, which reads as a hole in the eye
+    "iris": Material((0.30, 0.19, 0.11, 1.0), 0.8),
+    "pupil": Material((0.02, 0.02, 0.02, 1.0), 0.95),
     "lashes": Material((0.20, 0.14, 0.11, 0.25), 0.8),
 }

@@ -53,6 +53,11 @@ VISEME_WEIGHTS: dict[str, dict[str, float]] = {
 
 
 
+#: the eye's pupil and iris radii, as angles (degrees) from its gaze at the eyeball's centre,
+#: the width of their soft edges, and how much darker the iris's rim is (`eye_colors`)
+PUPIL_DEG, IRIS_DEG, EYE_EDGE, LIMBUS = 11.0, 30.0, 2.5, 0.45
+
+
 @dataclass(frozen=True)
 class TalkingHead:
     """The built-in head: neutral vertices, faces by material, blendshape offsets.
@@ -92,6 +97,38 @@ class TalkingHead:
     skin_faces: IndexArray
     eyeballs: tuple[IndexArray, IndexArray]
     lip_weight: FloatArray
+
+    def eye_colors(self, palette: dict) -> FloatArray:
+        """(n, 3) display colours of the eyeballs, by each vertex's angle from its eye's
+        gaze (+z from the eyeball's centre): `palette`'s pupil within `PUPIL_DEG`, its iris
+        to `IRIS_DEG`, darker towards its rim (the limbal ring), its sclera beyond, each edge
+        a smoothstep `EYE_EDGE` degrees wide; the pupil is every vertex that close to the
+        gaze's axis, the FaceKit's pupil being a tunnel through the sphere. Per vertex, the edges between the parts are blended across the faces instead
+        of following them."""
+        col = {k: np.asarray(palette[k].color[:3], dtype=np.float64)
+               for k in ("pupil", "iris", "sclera")}
+        out = np.tile(col["sclera"], (len(self.vertices), 1))
+
+        def step(a: FloatArray, edge: float, width: float = EYE_EDGE) -> FloatArray:
+            x = np.clip((a - edge + width / 2) / width, 0.0, 1.0)
+            return (x * x * (3.0 - 2.0 * x))[:, None]
+
+        for eye in self.eyeballs:   # the two eyes
+            r = self.vertices[eye] - self.vertices[eye].mean(axis=0)
+            radius = np.linalg.norm(r, axis=1)
+            a = np.degrees(np.arccos(np.clip(r[:, 2] / radius, -1, 1)))
+            c = col["iris"] * (1.0 - LIMBUS * step(a, IRIS_DEG - 4.0, 6.0))
+            c = (1 - step(a, IRIS_DEG)) * c + step(a, IRIS_DEG) * col["sclera"]
+            # the pupil by the distance from the gaze's axis: the FaceKit's pupil is a tunnel
+            # through the sphere, whose walls and far end show through it
+            off_axis = np.degrees(np.arcsin(np.clip(np.hypot(r[:, 0], r[:, 1])
+                                                    / radius.mean(), 0, 1)))
+            pupil = 1 - step(off_axis, PUPIL_DEG)
+            # and the sphere's back, which only shows through that tunnel (the lids hide it)
+            behind = np.clip((-r[:, 2] / radius.max() - 0.2) / 0.2, 0.0, 1.0)[:, None]
+            pupil = np.maximum(pupil, behind)
+            out[eye] = (1 - pupil) * c + pupil * col["pupil"]
+        return out
 
     def skin_colors(self, palette: dict) -> FloatArray:
         """(n, 3) display colours of the skin: `palette`'s skin, blended into its lips

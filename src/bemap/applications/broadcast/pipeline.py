@@ -176,7 +176,9 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
         # (their alpha sorts badly), so the glb leaves them out too: it shows the video
         video_parts = parts = {k: v for k, v in parts.items() if k != "lashes"}
         frame_vertices = th.frame_vertices(framing)
-        colors = {"skin": th.skin_colors(MATERIALS)}
+        eyes = th.eye_colors(MATERIALS)   # soft iris and pupil edges, a limbal ring
+        colors = {"skin": th.skin_colors(MATERIALS), "sclera": eyes, "iris": eyes,
+                  "pupil": eyes}
         zoom = 1.3 if framing == "face" else 1.25
         if progress is not None:
             progress(f"the built-in head: {len(frames)} frames, no registration needed")
