@@ -103,7 +103,8 @@ class TalkingHead:
         gaze (+z from the eyeball's centre): `palette`'s pupil within `PUPIL_DEG`, its iris
         to `IRIS_DEG`, darker towards its rim (the limbal ring), its sclera beyond, each edge
         a smoothstep `EYE_EDGE` degrees wide; the pupil is every vertex that close to the
-        gaze's axis, the FaceKit's pupil being a tunnel through the sphere. Per vertex, the edges between the parts are blended across the faces instead
+        gaze's axis (the FaceKit's pupil is a tunnel through the sphere), and the sphere's
+        back. Per vertex, the edges between the parts are blended across the faces instead
         of following them."""
         col = {k: np.asarray(palette[k].color[:3], dtype=np.float64)
                for k in ("pupil", "iris", "sclera")}
