@@ -45,7 +45,8 @@ def _run(addon, case: str, *extra: str, zip_name: str = "bemap_addon.zip",
     res = subprocess.run([*launch,
                           str(HERE / "run_addon.py"), "--", str(tmp / zip_name), case,
                           str(out), *extra], capture_output=True, text=True, timeout=600,
-                         env={**os.environ, **env})
+                         env={**{k: v for k, v in os.environ.items() if k != "PYTHONPATH"},
+                              **env})   # bemap reaches Blender only the add-on's ways
     assert out.is_file(), res.stdout[-3000:] + res.stderr[-3000:]
     return json.loads(out.read_text())
 
