@@ -94,6 +94,21 @@ def test_broadcast_with_the_scanned_faces(tmp_path, monkeypatch):
 
     assert area(fs.surfaces["open"]) > 3 * area(fs.surfaces["neutral"])   # 5x measured
 
+    # no shape stretches more faces than its scan and the neutral scan have themselves
+    from bemap.io import read_mesh
+
+    def long_faces(V, F):
+        L = np.linalg.norm(V[F[:, [1, 2, 0]]] - V[F], axis=2)
+        return int((L.max(axis=1) > 6 * np.median(L)).sum())
+
+    surface = np.setdiff1d(np.arange(len(fs.faces)), fs.opening)
+    neutral = read_mesh(root / "chy_1.ply")
+    base = long_faces(neutral.vertices, neutral.faces)
+    for key, path in shapes.items():
+        scan = read_mesh(path)
+        got = long_faces(fs.surfaces[key], fs.faces[surface])
+        assert got <= base + long_faces(scan.vertices, scan.faces), (key, got)
+
 
 @pytest.mark.parametrize("kind", ["a file", "read-only"])
 def test_a_cache_that_cannot_be_written_is_a_warning(face_dir, monkeypatch, kind):

@@ -234,7 +234,8 @@ def test_open_lips_moves_the_surface_out_of_a_keyframes_opening():
 @pytest.mark.parametrize("target", ["chy_6", "chy_7", "chy_8"])
 def test_a_closed_mouth_is_not_stretched_over_an_open_one(target):
     """The issue's check: in every frame of chy_1 -> an open mouth, no more faces with an edge
-    over 6x the frame's median edge than the two scans have themselves, plus 10."""
+    over 6x the frame's median edge than the two scans have themselves; the first frame's
+    lips closed; the open mouth clear of surface."""
     from bemap.applications.landmarks import read_landmark_list
 
     lm_file = shared_mesh("faces_scans/face_scan_landmarks.json")
@@ -248,11 +249,15 @@ def test_a_closed_mouth_is_not_stretched_over_an_open_one(target):
         L = np.linalg.norm(V[F[:, [1, 2, 0]]] - V[F], axis=2)
         return int((L.max(axis=1) > 6 * np.median(L)).sum())
 
-    allowed = long_faces(ref.vertices, ref.faces) + long_faces(m.vertices, m.faces) + 10
+    allowed = long_faces(ref.vertices, ref.faces) + long_faces(m.vertices, m.faces)
     frames = interpolate_frames(morph, np.linspace(0, 1, 11))
     counts = [long_faces(X, morph.faces[morph.surface_faces]) for X in frames]
     assert max(counts) <= allowed, (counts, allowed)
-    assert morph.info[0]["mouth_split_vertices"] > 20   # the lips were split, not left whole
+    split = morph.info[0]["mouth_split_vertices"]
+    assert split > 20                                   # the lips were split, not left whole
+    # the first frame is closed: each split vertex's copy sits exactly on it (no gap)
+    used = np.unique(morph.faces[morph.surface_faces])
+    assert len(np.unique(morph.keyframes[0][used], axis=0)) == len(used) - split
     # the open mouth, seen from the front (the scans face +z), holds no surface: at most 10
     # remesh vertices inside 95 % of the target's inner-lip polygon (53-59 without the cut)
     from matplotlib.path import Path as Polygon

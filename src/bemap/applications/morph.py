@@ -466,6 +466,7 @@ def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
                                              axis=1)))
     depth = MOUTH_DEPTH * float(np.linalg.norm(np.ptp(K[0], axis=0)))
     placed = []
+    closed = np.vstack([base.uv, base.uv[split.path[1:-1]]])
     mouth_ix = np.asarray(mouth, dtype=np.int64)
     lips_uv = g.uv[mouth_ix]
     for X, (h, edge, m), pairs in zip(K, pulls, [None, *landmarks], strict=True):
@@ -473,9 +474,10 @@ def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
         ring = np.isin(F, split.path).any(axis=1)
         view = np.cross(X[F[ring, 1]] - X[F[ring, 0]], X[F[ring, 2]] - X[F[ring, 0]]).sum(0)
         view /= np.linalg.norm(view)
-        # the reference's lips are closed: its cut is exact; a keyframe's opening is not
-        W = split.uv if pairs is None else open_lips(split.uv, split, lips_uv, h, m.vertices,
-                                                  lips, view, spacing)
+        # the reference's lips are closed: its frame is the remesh itself, each copy on its
+        # original (no gap along the lips); an open keyframe's opening is cleared
+        W = closed if pairs is None else open_lips(split.uv, split, lips_uv, h, m.vertices,
+                                                   lips, view, spacing)
         moved = np.flatnonzero(np.any(W[:n] != base.uv, axis=1))
         at = pull_back(h, m.faces, edge, m.vertices, np.vstack([W[moved], W[n:]]))[0]
         Y = np.vstack([X, at[moved.size:]])
