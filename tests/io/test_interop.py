@@ -258,8 +258,9 @@ def test_the_poem_glb_is_small_valid_and_shows_the_video(tmp_path, capsys):
                 continue
             want = srgb_to_linear(np.array(MATERIALS[m["name"]].color[:3]))
             assert base == pytest.approx(list(want))
-        assert all("COLOR_0" in prims[p]["attributes"]   # the lips; the eyes' soft edges
-                   for p in ("skin", "sclera", "iris", "pupil"))
+        # the lips and the eyes' soft edges: one colour array, stored once
+        assert len({prims[p]["attributes"]["COLOR_0"]
+                    for p in ("skin", "sclera", "iris", "pupil")}) == 1
         assert g["meshes"][0]["extras"]["targetNames"] == list(head.model_names)
         (cam,) = g["cameras"]
         assert cam["perspective"]["yfov"] == pytest.approx(np.radians(30))

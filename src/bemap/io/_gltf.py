@@ -252,6 +252,7 @@ def _write(path: str | os.PathLike[str], faces: IndexArray, base: np.ndarray,
                         "NORMAL": sparse_vec3(dn, NORMAL_TOLERANCE)})
     gltf_materials: list[dict[str, Any]] = []
     prims = []
+    colour_of: dict[int, int] = {}   # parts that share one colour array share its accessor
     for name, idx in parts_.items():
         Fi = F[idx]
         i_idx = add(Fi.ravel(), 34963, {"componentType": 5125, "count": int(Fi.size),
@@ -261,8 +262,11 @@ def _write(path: str | os.PathLike[str], faces: IndexArray, base: np.ndarray,
         attributes = {"POSITION": i_pos, "NORMAL": i_nrm}
         if vertex_colors is not None and name in vertex_colors:
             rgb = np.ones(3)
-            lin = srgb_to_linear(np.asarray(vertex_colors[name], dtype=np.float64))
-            attributes["COLOR_0"] = vec3(np.clip(lin, 0, 1), bounds=False)
+            key = id(vertex_colors[name])
+            if key not in colour_of:
+                lin = srgb_to_linear(np.asarray(vertex_colors[name], dtype=np.float64))
+                colour_of[key] = vec3(np.clip(lin, 0, 1), bounds=False)
+            attributes["COLOR_0"] = colour_of[key]
         material: dict[str, Any] = {
             "name": name, "doubleSided": True, "pbrMetallicRoughness": {
                 "baseColorFactor": [*(float(c) for c in rgb), float(m.color[3])],

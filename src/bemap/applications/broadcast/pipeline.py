@@ -176,9 +176,12 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
         # (their alpha sorts badly), so the glb leaves them out too: it shows the video
         video_parts = parts = {k: v for k, v in parts.items() if k != "lashes"}
         frame_vertices = th.frame_vertices(framing)
-        eyes = th.eye_colors(MATERIALS)   # soft iris and pupil edges, a limbal ring
-        colors = {"skin": th.skin_colors(MATERIALS), "sclera": eyes, "iris": eyes,
-                  "pupil": eyes}
+        # one colour per vertex for the skin (its lips) and the eyes (soft iris and pupil
+        # edges, a limbal ring): one array, so the glb stores it once
+        shade = th.skin_colors(MATERIALS)
+        on_eyes = np.concatenate(th.eyeballs)
+        shade[on_eyes] = th.eye_colors(MATERIALS)[on_eyes]
+        colors = {"skin": shade, "sclera": shade, "iris": shade, "pupil": shade}
         zoom = 1.3 if framing == "face" else 1.25
         if progress is not None:
             progress(f"the built-in head: {len(frames)} frames, no registration needed")
