@@ -13,8 +13,8 @@ from scipy.spatial import Delaunay
 from bemap._typing import FloatArray
 from bemap.mesh.core import TriMesh
 
-__all__ = ["bumpy_cap", "hemisphere", "planar_disk", "polar_disk_points", "relief", "rough_disk",
-           "triangulate"]
+__all__ = ["bumpy_cap", "finger", "finger_conformal_uv", "hemisphere", "planar_disk",
+           "polar_disk_points", "relief", "rough_disk", "triangulate"]
 
 
 def polar_disk_points(rings: int, *, jitter: float = 0.0, rng: int | None = 0) -> FloatArray:
@@ -131,3 +131,93 @@ def rough_disk(rings: int = 8, *, roughness: float = 0.2, rng: int | None = 0) -
     P = polar_disk_points(rings, jitter=0.45, rng=rng)
     z = roughness * np.random.default_rng(rng).normal(size=len(P))
     return TriMesh(np.column_stack([P, z]), triangulate(P))
+
+
+def finger(length: float = 4.0, radius: float = 0.2, *, segments: int = 48) -> TriMesh:
+    """A long thin protrusion on a disk: the unit disk with a tube of `radius` standing
+    `length` high at its centre, a fillet at its foot and a hemispherical tip.
+
+    A surface of revolution about z, meshed in rings of `segments` vertices spaced along
+    the profile as far apart as around it (square cells, a log-polar grid on the flat
+    part), closed by a vertex at the tip. Its conformal factor falls off exponentially up
+    the tube, the hard case of issue 23: the tip maps to a region of the disk about
+    ``exp(-2 pi length / (2 pi radius))`` wide.
+
+    Examples
+    --------
+    >>> m = finger(2.0, 0.25, segments=24)
+    >>> bool(abs(m.vertices[:, 2].max() - 2.25) < 1e-9), m.n_faces == 2 * m.n_vertices - 24 - 2
+    (True, True)
+    """
+    if not (length > 0 and 0 < radius < 0.45 and segments >= 6):
+        raise ValueError(f"finger needs length > 0, 0 < radius < 0.45 and segments >= 6, got "
+                         f"{length}, {radius}, {segments}")
+    r = float(radius)
+    # the profile (rho, z) from the rim inwards, finely sampled, then resampled so each
+    # step along it is the spacing around it (2 pi rho / segments), at least a floor
+    flat = np.linspace(1.0, 2 * r, 400)
+    th = np.linspace(0.0, np.pi / 2, 200)
+    fillet = np.column_stack([2 * r - r * np.sin(th), r - r * np.cos(th)])
+    tube = np.column_stack([np.full(400, r), np.linspace(r, length, 400)])
+    tip = np.column_stack([r * np.cos(th), length + r * np.sin(th)])
+    prof = np.vstack([np.column_stack([flat, np.zeros_like(flat)]), fillet[1:], tube[1:],
+                      tip[1:]])
+    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(prof, axis=0), axis=1))]
+    floor = np.pi * r / segments
+    step = np.maximum(2 * np.pi * prof[:, 0] / segments, floor)
+    # rings where the accumulated steps land: d(ring)/ds = 1 / step(s)
+    count = np.r_[0.0, np.cumsum(np.diff(arc) / step[:-1])]
+    rings = int(np.floor(count[-1]))
+    at = np.interp(np.arange(rings), count, arc)
+    rho, z = np.interp(at, arc, prof[:, 0]), np.interp(at, arc, prof[:, 1])
+    rho[0], z[0] = 1.0, 0.0
+    j = np.arange(segments)
+    ang = 2 * np.pi * (j[None, :] + 0.5 * (np.arange(rings)[:, None] % 2)) / segments
+    V = np.column_stack([(rho[:, None] * np.cos(ang)).ravel(), (rho[:, None] * np.sin(ang)).ravel(),
+                         np.repeat(z, segments)])
+    V = np.vstack([V, [0.0, 0.0, length + r]])
+    i = np.arange(rings - 1)[:, None] * segments
+    a, b = i + j, i + (j + 1) % segments
+    c, d = a + segments, b + segments
+    odd = (np.arange(rings - 1) % 2 == 1)[:, None]   # the next ring is turned half a step
+    t1 = np.where(odd[..., None], np.stack([a, b, c], -1), np.stack([a, b, d], -1))
+    t2 = np.where(odd[..., None], np.stack([b, d, c], -1), np.stack([a, d, c], -1))
+    last = (rings - 1) * segments
+    cap = np.column_stack([last + j, last + (j + 1) % segments, np.full(segments, len(V) - 1)])
+    F = np.vstack([t1.reshape(-1, 3), t2.reshape(-1, 3), cap])
+    return TriMesh(V, F)
+
+
+def finger_conformal_uv(vertices: FloatArray, length: float, radius: float) -> FloatArray:
+    """(n, 2) the exact conformal map of `finger`'s surface onto the unit disk, at
+    `vertices` (an oracle for the discrete maps).
+
+    A surface of revolution with profile (rho(s), z(s)) from the rim maps conformally to
+    the disk by ``w = exp(-sigma(s) + i theta)``, ``sigma(s) = int_0^s dt / rho(t)``: the
+    flat part to ``-log rho``, the fillet by quadrature, the tube by ``(z - r) / r`` more, and
+    the tip by ``log(sec phi + tan phi)``, infinite at the pole (mapped to 0). Deep in a long
+    tube the image radius underflows: ``exp(-length / radius)``.
+    """
+    V = np.asarray(vertices, dtype=np.float64)
+    r, L = float(radius), float(length)
+    rho = np.hypot(V[:, 0], V[:, 1])
+    z = V[:, 2]
+    th = np.linspace(0.0, np.pi / 2, 20001)
+    g = 1.0 / (2.0 - np.sin(th))
+    fillet = np.r_[0.0, np.cumsum(0.5 * (g[1:] + g[:-1]) * np.diff(th))]
+    sigma = np.empty(len(V))
+    flat = (z < 1e-12) & (rho >= 2 * r - 1e-12)
+    sigma[flat] = -np.log(rho[flat])
+    base = -np.log(2 * r)
+    fil = ~flat & (z < r)
+    sigma[fil] = base + np.interp(np.arcsin(np.clip((2 * r - rho[fil]) / r, 0, 1)), th, fillet)
+    top = base + fillet[-1]
+    tube = (z >= r) & (z <= L)
+    sigma[tube] = top + (z[tube] - r) / r
+    tip = z > L
+    phi = np.arcsin(np.clip((z[tip] - L) / r, 0.0, 1.0))
+    with np.errstate(divide="ignore"):
+        sigma[tip] = top + (L - r) / r + np.log(1.0 / np.cos(phi) + np.tan(phi))
+    R = np.exp(-sigma)
+    ang = np.arctan2(V[:, 1], V[:, 0])
+    return np.column_stack([R * np.cos(ang), R * np.sin(ang)])
