@@ -227,25 +227,22 @@ def _lip_sides(U: FloatArray, split: MouthSplit, s: FloatArray, reach: float) ->
     its right (the copies'), 0 elsewhere: the two pieces of the split surface within
     `reach` of the cut and between the corners (there the slit parts them), told apart by
     the faces they hold (next to a zig-zag cut a point's side of the polyline misleads)."""
-    from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
 
+    from bemap.mesh.topology import face_adjacency
+
     n = len(U) - (split.path.size - 2)
-    Fs = split.faces[(split.faces < len(U)).all(axis=1)]
+    surface = TriMesh(np.column_stack([U, np.zeros(len(U))]),
+                      split.faces[(split.faces < len(U)).all(axis=1)])
     near = (cKDTree(U[split.path]).query(U)[0] < reach) & (s > 0.02) & (s < 3.98)
     near[split.path[[0, -1]]] = False
-    F = Fs[near[Fs].all(axis=1)]
-    own = np.zeros(len(U))
-    if len(F) == 0:
-        return own
-    E = np.sort(F[:, [[0, 1], [1, 2], [2, 0]]], axis=2).reshape(-1, 2)
-    key = E[:, 0] * np.int64(len(U)) + E[:, 1]
-    order = np.argsort(key, kind="stable")
-    same = np.flatnonzero(key[order][1:] == key[order][:-1])
-    fa, fb = order[same] // 3, order[same + 1] // 3
-    adj = coo_matrix((np.ones(same.size), (fa, fb)), shape=(len(F), len(F)))
-    _, comp = connected_components(adj, directed=False)
+    sel = np.flatnonzero(near[surface.faces].all(axis=1))
+    if sel.size == 0:
+        return np.zeros(len(U))
+    F = surface.faces[sel]
+    # the split surface's pieces near the cut: faces across the slit share no edge
+    _, comp = connected_components(face_adjacency(surface, sel), directed=False)
     left = np.unique(comp[np.isin(F, split.path[1:-1]).any(axis=1)])
     right = np.unique(comp[(F >= n).any(axis=1)])
     side = np.where(np.isin(comp, left), 1.0, 0.0) - np.where(np.isin(comp, right), 1.0, 0.0)

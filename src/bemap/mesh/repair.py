@@ -227,20 +227,26 @@ def cut_seam(mesh: TriMesh, seam: ArrayLike) -> Repaired:
     """
     from bemap.mesh.checks import require_disk
 
-    path = np.asarray(seam)
-    n = mesh.n_vertices
-    if path.ndim != 1 or path.size < 3 or (path.size and path.dtype.kind not in "iu"):
-        raise ValueError(f"a seam is a list of at least 3 vertex indices (2 edges), got "
-                         f"{path.tolist() if path.size <= 8 else path.shape}")
-    path = path.astype(np.int64)
-    if path.min() < 0 or path.max() >= n:
-        raise ValueError(f"seam vertices must be in [0, {n}), got {path.min()}..{path.max()}")
-    if np.unique(path).size != path.size:
-        raise ValueError("a seam visits each vertex once (a simple path, not a loop); "
-                         f"{path.size - np.unique(path).size} vertices repeat")
+    path = _vertex_path(seam, mesh.n_vertices, "seam")
     _require_sphere(mesh, "cut")
-    out = split_along_path(mesh, path, name="seam")
+    out = _split(mesh, path, "seam")
     require_disk(out.mesh)
+    return out
+
+
+def _vertex_path(path: ArrayLike, n: int, name: str) -> IndexArray:
+    """`path` as distinct vertex indices of an n-vertex mesh, at least 3, or a ValueError
+    naming it as `name`."""
+    out = np.asarray(path)
+    if out.ndim != 1 or out.size < 3 or (out.size and out.dtype.kind not in "iu"):
+        raise ValueError(f"a {name} is a list of at least 3 vertex indices (2 edges), got "
+                         f"{out.tolist() if out.size <= 8 else out.shape}")
+    out = out.astype(np.int64)
+    if out.min() < 0 or out.max() >= n:
+        raise ValueError(f"{name} vertices must be in [0, {n}), got {out.min()}..{out.max()}")
+    if np.unique(out).size != out.size:
+        raise ValueError(f"a {name} visits each vertex once (a simple path, not a loop); "
+                         f"{out.size - np.unique(out).size} vertices repeat")
     return out
 
 
@@ -289,21 +295,15 @@ def split_along_path(mesh: TriMesh, path: ArrayLike, *, name: str = "path") -> R
     >>> np.setdiff1d(below, [9]).tolist()
     [0, 1, 3, 5]
     """
+    return _split(mesh, _vertex_path(path, mesh.n_vertices, name), name)
+
+
+def _split(mesh: TriMesh, path: IndexArray, name: str) -> Repaired:
+    """`split_along_path` of a checked `_vertex_path`."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components as graph_components
 
-    path = np.asarray(path)
     n = mesh.n_vertices
-    if path.ndim != 1 or path.size < 3 or (path.size and path.dtype.kind not in "iu"):
-        raise ValueError(f"a {name} is a list of at least 3 vertex indices (2 edges), got "
-                         f"{path.tolist() if path.size <= 8 else path.shape}")
-    path = path.astype(np.int64)
-    if path.min() < 0 or path.max() >= n:
-        raise ValueError(f"{name} vertices must be in [0, {n}), got "
-                         f"{path.min()}..{path.max()}")
-    if np.unique(path).size != path.size:
-        raise ValueError(f"a {name} visits each vertex once (a simple path, not a loop); "
-                         f"{path.size - np.unique(path).size} vertices repeat")
     a, b = path[:-1], path[1:]
     E = mesh.edges
     codes = E[:, 0] * n + E[:, 1]                     # sorted: the edges come from a sort
