@@ -1,39 +1,79 @@
-"""Hard shapes (a benchmark, issue 23): bemap's maps on long thin protrusions.
+"""Hard shapes (a benchmark, issue 23): bemap's maps on long thin protrusions, beside the peers.
 
-The family so far: `bemap.shapes.finger` (a tube of radius r and length L on the unit disk,
-hemispherical tip), for growing L / r; the conformal factor falls off like exp(-L / r) up
-the tube. Prints, per shape and method, the angle-difference mean (degrees), the area-ratio
-SD, the folds, the seconds and why the iteration stopped (``info["stop"]``), beside the angle
-mean of the exact conformal map (`finger_conformal_uv`, sampled at the vertices: the mesh's
-own floor). No peers are run here yet: Choi-Lui and DiskmapSEM (GNU Octave) are the next step
-of issue 23.
+The family, all bemap's own (`bemap.shapes`) except the shared hand:
 
-    python bench/hard_shapes.py [--segments 48]
+* `finger`: a tube of radius r and length L on the unit disk with a hemispherical tip, for
+  growing L / r; its exact conformal map (`finger_conformal_uv`, sampled at the vertices) is
+  the mesh's own floor;
+* `starfish`: a disk with five capsule arms, the tips mapped to about
+  ``exp(-pi L / (2 r))`` of the disk by a conformal map (1e-9 for the first, 1e-20 for the
+  second: below double precision, where no conformal disk map can be fold-free);
+* `tree`: a trunk that branches three times;
+* ``disk/left_hand`` from ``../shared/meshes`` when it is there (its fingers).
+
+Per shape and method it prints the angle-difference mean (degrees), the area-ratio SD, the
+folds, the seconds and why the iteration stopped (``info["stop"]``), and with ``--peers``
+(see ``bench/peers.py``: GNU Octave and the two peers' repositories) Choi-Lui's conformal map
+and DiskmapSEM's equiareal map on the same mesh, then whether bemap's conformal angle mean
+and equiareal area SD are at or below the peer's.
+
+    python bench/hard_shapes.py [--peers DIR] [--json bench/out/hard_shapes.jsonl]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import sys
 import time
 import warnings
+from collections.abc import Callable
+from pathlib import Path
 
 import bemap
-from bemap.shapes import finger, finger_conformal_uv
+from bemap.shapes import finger, finger_conformal_uv, starfish, tree
 
-SHAPES = [(1.0, 0.2), (2.0, 0.2), (4.0, 0.2), (2.0, 0.1), (4.0, 0.1)]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from peers import default_peers, run_peer, score  # noqa: E402
+
+SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "meshes"
 METHODS = ("conformal", "balanced", "equiareal")
+
+
+def family() -> list[tuple[str, Callable[[], bemap.TriMesh], Callable | None]]:
+    """(label, mesh factory, exact conformal map or None) for each shape."""
+    out: list[tuple[str, Callable[[], bemap.TriMesh], Callable | None]] = []
+    for length, radius in [(1.0, 0.2), (2.0, 0.2), (4.0, 0.2), (2.0, 0.1), (4.0, 0.1)]:
+        out.append((f"finger L={length:g} r={radius:g} (L/r {length / radius:g})",
+                    lambda length=length, radius=radius: finger(length, radius),
+                    lambda V, length=length, radius=radius: finger_conformal_uv(V, length,
+                                                                                radius)))
+    out.append(("starfish, 5 arms L=2 r=0.15", lambda: starfish(5, 2.0, 0.15), None))
+    out.append(("starfish, 5 arms L=3 r=0.1 (tips ~1e-20)",
+                lambda: starfish(5, 3.0, 0.1, spacing=0.025), None))
+    out.append(("tree, 3 branchings", lambda: tree(3), None))
+    hand = SHARED / "disk" / "left_hand.ply"
+    if hand.exists():
+        out.append(("disk/left_hand (shared)", lambda: bemap.read_mesh(hand), None))
+    return out
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--segments", type=int, default=48)
+    ap.add_argument("--peers", type=Path, default=default_peers(),
+                    help="folder with the peers' repositories (default: $BEMAP_PEERS); "
+                         "without it the peers are not run")
+    ap.add_argument("--json", type=Path, help="also write one JSON row per shape here")
     args = ap.parse_args()
+    rows = []
     print("| shape | faces | exact conformal angle mean | method | beta | angle mean | area SD | "
-          "folds | seconds | stop |")
-    print("|---|---:|---:|---|---:|---:|---:|---:|---:|---|")
-    for length, radius in SHAPES:
-        m = finger(length, radius, segments=args.segments)
-        exact = bemap.distortion_summary(m, finger_conformal_uv(m.vertices, length, radius))
+          "folds | seconds | stop | peer | peer angle mean | peer area SD | peer folds |")
+    print("|---|---:|---:|---|---:|---:|---:|---:|---:|---|---|---:|---:|---:|")
+    for label, make, exact_map in family():
+        m = make()
+        exact = ("" if exact_map is None else
+                 f"{bemap.distortion_summary(m, exact_map(m.vertices))['angle_mean']:.3f}")
+        row: dict = {"shape": label, "faces": m.n_faces}
         for method in METHODS:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
@@ -41,10 +81,42 @@ def main() -> int:
                 r = getattr(bemap, f"{method}_disk_map")(m)
                 secs = time.perf_counter() - t0
             s = bemap.distortion_summary(m, r.uv)
+            row[method] = {"beta": r.beta, "angle_mean": s["angle_mean"], "area_sd": s["area_sd"],
+                           "folds": int(s["folds"]), "seconds": secs, "stop": r.info.get("stop")}
+            peer = {"conformal": "choi_lui", "equiareal": "sem"}.get(method)
+            cells = ["", "", "", ""]
+            if peer and args.peers is not None:
+                uv, psecs, why = run_peer(m, peer, args.peers)
+                ps = score(m, uv)
+                row[peer] = {**ps, "seconds": psecs, **({"why": why} if uv is None else {})}
+                cells = ([peer, "failed", why, ""] if ps["failed"] else
+                         [peer, f"{ps['angle_mean']:.3f}", f"{ps['area_sd']:.4f}",
+                          str(ps["folds"])])
             beta = "" if r.beta is None else f"{r.beta:.3f}"
-            print(f"| finger L={length:g} r={radius:g} (L/r {length / radius:g}) | {m.n_faces:,} | "
-                  f"{exact['angle_mean']:.3f} | {method} | {beta} | {s['angle_mean']:.3f} | "
-                  f"{s['area_sd']:.4f} | {s['folds']} | {secs:.2f} | {r.info.get('stop', '')} |")
+            print(f"| {label} | {m.n_faces:,} | {exact} | {method} | {beta} | "
+                  f"{s['angle_mean']:.3f} | {s['area_sd']:.4f} | {s['folds']} | {secs:.2f} | "
+                  f"{r.info.get('stop', '')} | " + " | ".join(cells) + " |", flush=True)
+        rows.append(row)
+    if args.peers is not None:
+        print("\n| shape | conformal angle mean: bemap / Choi-Lui (folds) | holds | "
+              "equiareal area SD: bemap / SEM (folds) | holds |")
+        print("|---|---|---|---|---|")
+        for row in rows:
+            c, e, cl, sem = row["conformal"], row["equiareal"], row["choi_lui"], row["sem"]
+
+            def fmt(p: dict, key: str, digits: int) -> str:
+                return "failed" if p["failed"] else f"{p[key]:.{digits}f} ({p['folds']})"
+
+            def holds(b: dict, p: dict, key: str) -> str:
+                ok = b["folds"] == 0 and (p["failed"] or b[key] <= p[key])
+                return "yes" if ok else "**no**"
+            print(f"| {row['shape']} | {c['angle_mean']:.3f} ({c['folds']}) / "
+                  f"{fmt(cl, 'angle_mean', 3)} | {holds(c, cl, 'angle_mean')} | "
+                  f"{e['area_sd']:.4f} ({e['folds']}) / {fmt(sem, 'area_sd', 4)} | "
+                  f"{holds(e, sem, 'area_sd')} |")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text("".join(json.dumps(r) + "\n" for r in rows))
     return 0
 
 

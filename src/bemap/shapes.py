@@ -11,10 +11,12 @@ import numpy as np
 from scipy.spatial import Delaunay
 
 from bemap._typing import FloatArray
+from bemap.errors import MeshError
+from bemap.mesh.checks import require_disk
 from bemap.mesh.core import TriMesh
 
-__all__ = ["bumpy_cap", "finger", "finger_conformal_uv", "hemisphere", "planar_disk",
-           "polar_disk_points", "relief", "rough_disk", "triangulate"]
+__all__ = ["bumpy_cap", "capsules", "finger", "finger_conformal_uv", "hemisphere", "planar_disk",
+           "polar_disk_points", "relief", "rough_disk", "starfish", "tree", "triangulate"]
 
 
 def polar_disk_points(rings: int, *, jitter: float = 0.0, rng: int | None = 0) -> FloatArray:
@@ -221,3 +223,142 @@ def finger_conformal_uv(vertices: FloatArray, length: float, radius: float) -> F
     R = np.exp(-sigma)
     ang = np.arctan2(V[:, 1], V[:, 0])
     return np.column_stack([R * np.cos(ang), R * np.sin(ang)])
+
+
+def _segment_distances(P: FloatArray, seg: FloatArray) -> FloatArray:
+    """(n, k) distances from points `P` (n, 2) to the segments `seg` (k, 2, 2)."""
+    a, b = seg[:, 0], seg[:, 1]
+    ab = b - a
+    den = np.maximum(np.einsum("kd,kd->k", ab, ab), 1e-300)
+    t = np.clip(np.einsum("nkd,kd->nk", P[:, None, :] - a[None], ab) / den, 0.0, 1.0)
+    q = a[None] + t[..., None] * ab[None]
+    return np.linalg.norm(P[:, None, :] - q, axis=2)
+
+
+def capsules(segments: FloatArray, radii: FloatArray, *, spacing: float,
+             inflate: float = 1.0) -> TriMesh:
+    """A disk shaped as a union of capsules (segments thickened by their radii), inflated.
+
+    The planar domain ``{p : min_k (d_k(p) - r_k) <= 0}``, ``d_k`` the distance to
+    segment k, is sampled on its boundary every `spacing` and inside on a hexagonal
+    lattice of that spacing, Delaunay-triangulated and trimmed to the triangles whose
+    centroid lies inside. Each point is then lifted to ``inflate * max_k (r_k^2 -
+    d_k^2) / (2 r_k)``: a parabolic cross-section whose slope is `inflate` at the rim.
+    The union must be connected and simply connected (a tree of capsules).
+
+    Parameters
+    ----------
+    segments : (k, 2, 2) float array
+        Segment endpoints; a zero-length segment is a round disk.
+    radii : (k,) float array
+        Their radii, each at least 2 `spacing`.
+    spacing : float
+        Target edge length.
+    inflate : float
+        Slope of the lifted surface at the rim (0 keeps it planar).
+
+    Raises
+    ------
+    ValueError
+        When the result is not a single disk (for example capsules that enclose a hole).
+    """
+    seg = np.asarray(segments, dtype=np.float64).reshape(-1, 2, 2)
+    r = np.asarray(radii, dtype=np.float64).reshape(-1)
+    h = float(spacing)
+    if r.shape != (len(seg),) or not (h > 0 and np.all(r >= 2 * h)):
+        raise ValueError(f"capsules needs one radius per segment, each >= 2 spacing "
+                         f"({2 * h:g}), got radii {r.tolist()}")
+    # the boundary: each capsule's rim (two sides, two half circles) every `spacing`,
+    # less what lies inside another capsule
+    rims = []
+    for k, ((a, b), rk) in enumerate(zip(seg, r, strict=True)):
+        d = b - a
+        length = float(np.hypot(*d))
+        u = d / length if length > 0 else np.array([1.0, 0.0])
+        nrm = np.array([-u[1], u[0]])
+        m = max(int(np.ceil(np.pi * rk / h)), 3)
+        th = np.pi * (np.arange(m) + 0.5) / m
+        cap = np.cos(th)[:, None] * nrm + np.sin(th)[:, None] * u  # the half circle about b
+        pts = [b + rk * cap, a - rk * cap]
+        if length > 0:
+            s = np.linspace(0.0, 1.0, max(int(np.ceil(length / h)), 1) + 1)[:, None]
+            pts += [a + s * d + rk * nrm, a + s * d - rk * nrm]
+        rim = np.vstack(pts)
+        others = np.delete(np.arange(len(seg)), k)
+        if others.size:
+            gap = _segment_distances(rim, seg[others]) - r[others]
+            rim = rim[gap.min(axis=1) > 0.4 * h]
+        rims.append(rim)
+    rim = np.vstack(rims)
+    lo = np.min(seg.reshape(-1, 2), axis=0) - r.max()
+    hi = np.max(seg.reshape(-1, 2), axis=0) + r.max()
+    ys = np.arange(lo[1], hi[1] + h, h * np.sqrt(3) / 2)
+    xs = np.arange(lo[0], hi[0] + h, h)
+    X, Y = np.meshgrid(xs, ys)
+    X = X + 0.5 * h * (np.arange(len(ys)) % 2)[:, None]
+    lattice = np.column_stack([X.ravel(), Y.ravel()])
+    phi = (_segment_distances(lattice, seg) - r).min(axis=1)
+    P = np.vstack([rim, lattice[phi < -0.5 * h]])
+    F = triangulate(P)
+    cen = P[F].mean(axis=1)
+    F = F[(_segment_distances(cen, seg) - r).min(axis=1) < 0]
+    used = np.unique(F)
+    remap = np.full(len(P), -1, dtype=np.int64)
+    remap[used] = np.arange(used.size)
+    P, F = P[used], remap[F]
+    d = _segment_distances(P, seg)
+    z = inflate * np.max((r ** 2 - d ** 2) / (2 * r), axis=1).clip(min=0.0)
+    mesh = TriMesh(np.column_stack([P, z]), F)
+    try:
+        require_disk(mesh)
+    except MeshError as exc:
+        raise ValueError(f"the capsules do not make one disk: {exc}") from exc
+    return mesh
+
+
+def starfish(arms: int = 5, length: float = 2.0, radius: float = 0.15, *,
+             spacing: float = 0.03, inflate: float = 1.0) -> TriMesh:
+    """A starfish: a unit disk with `arms` capsules of `radius` reaching `length` beyond
+    its rim, evenly around it (`capsules`). Each arm tip maps to a region of the disk
+    about ``exp(-pi length / (2 radius))`` across under a conformal map.
+
+    Examples
+    --------
+    >>> m = starfish(3, 0.5, 0.2, spacing=0.06)
+    >>> m.euler_characteristic
+    1
+    """
+    if arms < 1 or not length > 0:
+        raise ValueError(f"starfish needs arms >= 1 and length > 0, got {arms}, {length}")
+    ang = 2 * np.pi * np.arange(arms) / arms + np.pi / 2
+    u = np.column_stack([np.cos(ang), np.sin(ang)])
+    seg = np.concatenate([np.zeros((1, 2, 2)),
+                          np.stack([0.5 * u, (1.0 + length) * u], axis=1)])
+    return capsules(seg, np.r_[1.0, np.full(arms, radius)], spacing=spacing, inflate=inflate)
+
+
+def tree(depth: int = 3, *, length: float = 1.0, radius: float = 0.2, shrink: float = 0.75,
+         spread: float = 0.6, spacing: float = 0.025, inflate: float = 1.0) -> TriMesh:
+    """A branching tree: a trunk of `length` and `radius` that splits into two branches
+    `depth` times, each generation `shrink` times as long and as thick, turned by
+    ``+-spread`` radians (`capsules`). Its deepest tips are the most crowded part of a
+    conformal map: each generation's branch adds its own exponential factor.
+
+    Examples
+    --------
+    >>> tree(1, radius=0.2, spacing=0.06).euler_characteristic
+    1
+    """
+    if depth < 0:
+        raise ValueError(f"tree needs depth >= 0, got {depth}")
+    segs, radii = [], []
+    tips = [(np.zeros(2), np.pi / 2, float(length), float(radius))]
+    for _ in range(depth + 1):
+        nxt = []
+        for p, a, ln, rr in tips:
+            q = p + ln * np.array([np.cos(a), np.sin(a)])
+            segs.append([p, q])
+            radii.append(rr)
+            nxt += [(q, a + s * spread, ln * shrink, rr * shrink) for s in (-1.0, 1.0)]
+        tips = nxt
+    return capsules(np.array(segs), np.array(radii), spacing=spacing, inflate=inflate)

@@ -9,6 +9,15 @@ Two steps, each measured against the public peers (see ``docs/accuracy.md``):
     at beta = 0 converges slowly on the low frequencies of the boundary; this
     finishes the job. The boundary centroid is held at the origin by a penalty,
     the Moebius normalisation of (2.8).
+`boundary_first_disk`
+    A disk conformal map built from log scale factors instead of positions,
+    after Sawhney and Crane's boundary first flattening (BFF, 2017): the
+    boundary's scale factors u are iterated until the flattened boundary turns
+    like a circle, then the boundary is placed on the unit circle by its new
+    arc length and the interior is harmonic. On a shape whose limbs map to
+    exponentially small arcs, u is merely large and negative there, while the
+    energy minimised by the two other steps scales with the square of the image
+    size and no longer sees those limbs (it stalls, and folds them).
 `conformal_correction`
     Iteratively reweighted least-squares conformal maps with the boundary fixed:
     face f's conformal energy is weighted by :math:`1 / (|f(\tau)| \max(|\mu_f|, \epsilon))`
@@ -38,7 +47,8 @@ from bemap.operators.geometry import (
 from bemap.parameterization._system import DiskSystem, to_uv
 from bemap.solvers.sparse import SPDPattern
 
-__all__ = ["conformal_correction", "map_measures", "optimise_conformal_boundary"]
+__all__ = ["boundary_first_disk", "conformal_correction", "map_measures",
+           "optimise_conformal_boundary"]
 
 
 def map_measures(mesh: TriMesh, z: np.ndarray) -> dict[str, float]:
@@ -110,6 +120,75 @@ def optimise_conformal_boundary(system: DiskSystem, z: np.ndarray, *, max_iter: 
     out = base.copy()
     out[B] = np.exp(1j * res.x)
     return s.solve_interior(w, out), count[0]
+
+
+def boundary_first_disk(mesh: TriMesh, system: DiskSystem, *, iterations: int = 10
+                        ) -> tuple[np.ndarray, dict[str, Any]]:
+    r"""A disk conformal map from boundary scale factors (boundary first flattening).
+
+    With :math:`L` the cotangent Laplacian, :math:`\Omega_i = 2\pi - \sum \theta` the
+    interior angle defects and :math:`k_i = \pi - \sum \theta` the boundary turning
+    angles, log scale factors u make the surface flat inside and turn its boundary
+    by :math:`\tilde k = k + (L u)_B` when :math:`(L u)_I = -\Omega_I` (a discrete
+    Yamabe equation). Each iteration sets the circle's turning for the current
+    boundary lengths :math:`\tilde\ell_{ij} = e^{(u_i + u_j) / 2} \ell_{ij}`,
+    :math:`\tilde k_i = \pi (\tilde\ell_{i-1} + \tilde\ell_i) / \sum \tilde\ell`,
+    and solves that Neumann problem for u (consistent by Gauss-Bonnet; one
+    vertex pinned, one factorization of L for all iterations). The boundary is
+    then put on the unit circle at its new arc length, and the interior is the
+    cotangent-harmonic extension. The iteration settles in a few steps, then
+    drifts slowly along the disk's Moebius automorphisms, which change the map
+    little; `iterations` (10) stops it there.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    system : DiskSystem
+        The mesh's disk system.
+    iterations : int
+        Scale-factor iterations.
+
+    Returns
+    -------
+    z : (n,) complex array
+        Boundary on the unit circle, interior harmonic.
+    info : dict
+        ``iterations`` and ``log_scale_range`` (the boundary's max - min u: how
+        many e-folds the map shrinks its most crowded boundary part by).
+    """
+    s = system
+    n = mesh.n_vertices
+    B = s.B
+    asum = np.bincount(mesh.faces.ravel(), corner_angles(mesh.vertices, mesh.faces).ravel(), n)
+    rhs0 = asum - 2.0 * np.pi   # -Omega inside
+    k = np.pi - asum[B]
+    V = mesh.vertices
+    ell = np.linalg.norm(np.take(V, np.roll(B, -1), axis=0) - np.take(V, B, axis=0), axis=1)
+    pinned = int(s.I[0]) if s.I.size else n - 1
+    keep = np.ones(n, dtype=bool)
+    keep[pinned] = False
+    blk = s.interior
+    blk.factor_subset(s.w_d, s.degree(s.w_d), keep)
+    ub = np.zeros(B.size)
+
+    def lengths(ub: np.ndarray) -> np.ndarray:
+        g = 0.5 * (ub + np.roll(ub, -1))
+        return np.exp(g - g.max()) * ell
+
+    for _ in range(iterations):
+        lt = lengths(ub)
+        rhs = rhs0.copy()
+        rhs[B] = np.pi * (lt + np.roll(lt, 1)) / lt.sum() - k
+        rhs[pinned] = 0.0
+        u = blk.pattern.solve(np.where(keep, rhs, 0.0)[:, None])[:, 0]
+        ub = np.take(u, B)
+        ub = ub - ub.max()
+    lt = lengths(ub)
+    theta = 2.0 * np.pi * np.concatenate([[0.0], np.cumsum(lt[:-1])]) / lt.sum()
+    z = np.zeros(n, dtype=np.complex128)
+    z[B] = np.exp(1j * theta)
+    z = s.solve_interior(s.w_d, z)
+    return z, {"iterations": iterations, "log_scale_range": float(-ub.min())}
 
 
 class _LSCMInterior:

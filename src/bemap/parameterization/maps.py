@@ -34,6 +34,7 @@ from bemap.operators.geometry import count_folds
 from bemap.parameterization._engine import STOPS, Engine, initial_map
 from bemap.parameterization._folds import fold_free
 from bemap.parameterization._refine import (
+    boundary_first_disk,
     conformal_correction,
     map_measures,
     optimise_conformal_boundary,
@@ -246,7 +247,12 @@ def _bem(mesh: TriMesh, opt: _Options, *, beta: float | str, xatol: float = 1e-4
 
 
 def _refine_conformal(prep: _Prepared, z: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
-    """The boundary by L-BFGS, then the L1-reweighted interior (`_refine`)."""
+    """The boundary by L-BFGS, then the L1-reweighted interior (`_refine`).
+
+    When that map still folds (a shape whose limbs map to exponentially small
+    arcs: the energy no longer sees them), the boundary-first map, corrected the
+    same way, replaces it if it folds no more faces and is more conformal.
+    """
     F = prep.mesh.faces
     folds_in = count_folds(to_uv(z), F)
     z_b, solves = optimise_conformal_boundary(prep.system, z)
@@ -254,6 +260,26 @@ def _refine_conformal(prep: _Prepared, z: np.ndarray) -> tuple[np.ndarray, dict[
         z = z_b
     z, corr = conformal_correction(prep.mesh, prep.system, z, backend=prep.system.backend)
     corr["boundary_solves"] = solves
+    corr["start"] = "bem"
+    folds = count_folds(to_uv(z), F)
+    if folds:
+        z_f, first = boundary_first_disk(prep.mesh, prep.system)
+        raw = map_measures(prep.mesh, z_f)["angle_mean"]
+        first["angle_mean_uncorrected"] = raw
+        # the correction lowers a map's angle mean by at most 2.5x on the benchmark meshes:
+        # a candidate 3x worse than the map at hand is not corrected (the face scans)
+        kept = raw < 3.0 * corr["angle_mean_after"]
+        if kept:
+            z_f, corr_f = conformal_correction(prep.mesh, prep.system, z_f,
+                                               backend=prep.system.backend)
+            folds_f = count_folds(to_uv(z_f), F)
+            first.update(folds=folds_f, angle_mean=corr_f["angle_mean_after"])
+            kept = folds_f <= folds and corr_f["angle_mean_after"] < corr["angle_mean_after"]
+        if kept:
+            corr_f.update(start="boundary_first", boundary_solves=solves,
+                          bem={"folds": folds, "angle_mean": corr["angle_mean_after"]})
+            z, corr = z_f, corr_f
+        corr["boundary_first"] = first
     return z, corr
 
 

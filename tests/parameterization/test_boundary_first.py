@@ -1,0 +1,66 @@
+"""The boundary-first conformal map (log scale factors) and where the default conformal map
+uses it: shapes whose limbs map to exponentially small arcs."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+import bemap
+from bemap.mesh import require_disk
+from bemap.parameterization._refine import boundary_first_disk
+from bemap.parameterization._system import DiskSystem, to_uv
+from bemap.shapes import finger, finger_conformal_uv, planar_disk, starfish
+
+
+def _bff(mesh):
+    system = DiskSystem(mesh, require_disk(mesh))
+    return boundary_first_disk(mesh, system)
+
+
+def test_the_unit_disk_maps_to_itself():
+    m = planar_disk(rings=10, jitter=0.3)
+    z, info = _bff(m)
+    # its boundary already turns like a circle at its own lengths: u = 0, the map is the
+    # harmonic extension of the rim as it is, i.e. the identity on a planar mesh
+    assert info["log_scale_range"] < 1e-9
+    assert np.abs(to_uv(z) - m.vertices[:, :2]).max() < 1e-9
+
+
+def test_on_a_long_finger_it_reaches_the_exact_maps_floor():
+    m = finger(4.0, 0.1, segments=32)
+    z, info = _bff(m)
+    s = bemap.distortion_summary(m, to_uv(z))
+    exact = bemap.distortion_summary(m, finger_conformal_uv(m.vertices, 4.0, 0.1))
+    assert s["folds"] == 0
+    assert s["angle_mean"] < 1.02 * exact["angle_mean"]
+    # the tip's image is exp(-40) small; the scale factors say so without underflow
+    assert info["log_scale_range"] < 1e-6  # the rim of a finger is a round circle already
+    r_tip = np.abs(z).min()
+    assert 0 < r_tip < 1e-10
+
+
+def test_the_default_conformal_map_of_a_starfish_is_fold_free_and_beats_choi_lui():
+    # five arms, tips about exp(-pi L / 2r) = 1e-9 of the disk: the energy steps stall and
+    # fold the arms (775 faces before the repair, angle mean 15.6 after it, until 2026-12-19)
+    m = starfish()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = bemap.conformal_disk_map(m)
+    s = bemap.distortion_summary(m, r.uv)
+    cr = r.info["conformal_refinement"]
+    assert cr["start"] == "boundary_first" and cr["bem"]["folds"] > 0
+    assert s["folds"] == 0
+    # Choi and Lui's disk_conformal_map on this mesh (GNU Octave 7.3, bench/peers.py,
+    # 2026-12-19): angle mean 4.279 with 1 folded face
+    assert s["angle_mean"] < 4.279
+    assert cr["boundary_first"]["log_scale_range"] > 15
+
+
+def test_a_map_the_energy_steps_make_fold_free_never_tries_it():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = bemap.conformal_disk_map(finger(2.0, 0.2, segments=24))
+    assert r.info["conformal_refinement"]["start"] == "bem"
+    assert "boundary_first" not in r.info["conformal_refinement"]
