@@ -34,7 +34,7 @@ import bemap
 from bemap.shapes import finger, finger_conformal_uv, starfish, tree
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from peers import default_peers, run_peer, score  # noqa: E402
+from peers import default_peers, run_peer, score
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "meshes"
 METHODS = ("conformal", "balanced", "equiareal")

@@ -67,6 +67,10 @@ def run(args: argparse.Namespace) -> int:
     result, out_mesh, out_uv = job.result, job.mesh, job.uv
     mesh = result.mesh   # what was mapped: the filled mesh with --fill-holes
     log(f"{describe_map(result)}, {result.seconds['total']:.2f} s")
+    conv = result.info.get("convergence")
+    if conv is not None:
+        log(f"{'converged' if conv['converged'] else 'stopped without converging'}: "
+            f"{conv['why']}")
     extra: dict[str, float] = {}
     if args.plot:  # first: a plot that fails leaves no output behind
         from bemap.viz import plot_disk_maps

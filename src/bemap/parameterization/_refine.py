@@ -60,7 +60,8 @@ def map_measures(mesh: TriMesh, z: np.ndarray) -> dict[str, float]:
 
 
 def optimise_conformal_boundary(system: DiskSystem, z: np.ndarray, *, max_iter: int = 40,
-                                centre_weight: float = 1.0) -> tuple[np.ndarray, int]:
+                                centre_weight: float = 1.0
+                                ) -> tuple[np.ndarray, int, dict[str, Any]]:
     """Minimise :math:`E_D - |f(M)|` over the boundary angles; return the map and solves.
 
     Parameters
@@ -79,6 +80,9 @@ def optimise_conformal_boundary(system: DiskSystem, z: np.ndarray, *, max_iter: 
         Boundary on the unit circle, interior harmonic (cotangent weights).
     evaluations : int
         Energy and gradient evaluations (one interior solve of two columns each).
+    stop : dict
+        ``stop`` ("converged": L-BFGS met its tolerance, "max_iter", or "stationary": its
+        line search found no lower energy), ``iterations`` and scipy's ``message``.
     """
     s = system
     w = s.w_d
@@ -119,7 +123,11 @@ def optimise_conformal_boundary(system: DiskSystem, z: np.ndarray, *, max_iter: 
                    options={"maxiter": max_iter, "maxcor": 20, "gtol": 1e-12, "ftol": 1e-15})
     out = base.copy()
     out[B] = np.exp(1j * res.x)
-    return s.solve_interior(w, out), count[0]
+    # scipy's status: 0 its tolerance met, 1 the iteration limit, 2 the line search found
+    # no step that lowers E_C measurably (at the precision of the energy)
+    stop = {"stop": {0: "converged", 1: "max_iter"}.get(int(res.status), "stationary"),
+            "iterations": int(res.nit), "message": str(res.message)}
+    return s.solve_interior(w, out), count[0], stop
 
 
 def boundary_first_disk(mesh: TriMesh, system: DiskSystem, *, iterations: int = 10
@@ -153,8 +161,9 @@ def boundary_first_disk(mesh: TriMesh, system: DiskSystem, *, iterations: int = 
     z : (n,) complex array
         Boundary on the unit circle, interior harmonic.
     info : dict
-        ``iterations`` and ``log_scale_range`` (the boundary's max - min u: how
-        many e-folds the map shrinks its most crowded boundary part by).
+        ``iterations``, ``log_scale_range`` (the boundary's max - min u: how many
+        e-folds the map shrinks its most crowded boundary part by) and
+        ``last_change`` (the largest change of a boundary u in the last iteration).
     """
     s = system
     n = mesh.n_vertices
@@ -170,6 +179,7 @@ def boundary_first_disk(mesh: TriMesh, system: DiskSystem, *, iterations: int = 
     blk = s.interior
     blk.factor_subset(s.w_d, s.degree(s.w_d), keep)
     ub = np.zeros(B.size)
+    change = np.inf
 
     def lengths(ub: np.ndarray) -> np.ndarray:
         g = 0.5 * (ub + np.roll(ub, -1))
@@ -181,14 +191,17 @@ def boundary_first_disk(mesh: TriMesh, system: DiskSystem, *, iterations: int = 
         rhs[B] = np.pi * (lt + np.roll(lt, 1)) / lt.sum() - k
         rhs[pinned] = 0.0
         u = blk.pattern.solve(np.where(keep, rhs, 0.0)[:, None])[:, 0]
-        ub = np.take(u, B)
-        ub = ub - ub.max()
+        new = np.take(u, B)
+        new = new - new.max()
+        change = float(np.abs(new - ub).max())
+        ub = new
     lt = lengths(ub)
     theta = 2.0 * np.pi * np.concatenate([[0.0], np.cumsum(lt[:-1])]) / lt.sum()
     z = np.zeros(n, dtype=np.complex128)
     z[B] = np.exp(1j * theta)
     z = s.solve_interior(s.w_d, z)
-    return z, {"iterations": iterations, "log_scale_range": float(-ub.min())}
+    return z, {"iterations": iterations, "log_scale_range": float(-ub.min()),
+               "last_change": change}
 
 
 class _LSCMInterior:

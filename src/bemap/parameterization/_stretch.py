@@ -262,6 +262,7 @@ def finish_equiareal(engine: Engine, z: np.ndarray, *, lbfgs_iter: int, fallback
         ev = more.run(1.0)
         out = ev.map
         info["fallback_steps"] = ev.iterations
+        info["fallback_stop"] = ev.stop
         info["e_beta"] = list(ev.energies[1:])
         info["energies"] = list(more.objective)
         info["excess_after"] = engine.stretch_ratio(out)[1] - 1.0

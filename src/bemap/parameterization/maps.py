@@ -235,6 +235,7 @@ def _bem(mesh: TriMesh, opt: _Options, *, beta: float | str, xatol: float = 1e-4
         warnings.warn(f"the {opt.method} map has {folds} folded faces", FoldoverWarning,
                       stacklevel=3)
     t3 = time.perf_counter()
+    info["convergence"] = _convergence(info, best.stop, best.iterations)
     info["factorizations"] = system.factorizations
     info["folds"] = folds
     bem = BEMReport(beta=beta_v, energy=float(E), iterations=best.iterations,
@@ -246,6 +247,51 @@ def _bem(mesh: TriMesh, opt: _Options, *, beta: float | str, xatol: float = 1e-4
                    info=info)
 
 
+def _convergence(info: dict[str, Any], stop: str, iterations: int) -> dict[str, Any]:
+    """Whether the stage that made the map stopped at its own tolerance, and why it stopped.
+
+    ``converged`` is True when the stage stopped because no step it can take lowers
+    its energy by more than its tolerance ("converged", or "stationary" where a line
+    search finds no lower energy), False at an iteration limit or at a step that
+    raised the energy (the published stop of (2.7)-(2.10)).
+
+    The stage is the last one that set the map: the conformal refinement's boundary
+    L-BFGS or the boundary-first iteration, the equiareal map's L-BFGS stage or its
+    fixed-point fallback, else the g(beta) evaluation of (2.7)-(2.10).
+    """
+    cr = info.get("conformal_refinement")
+    sr = info.get("stretch_refinement")
+    if cr is not None and cr["start"] == "boundary_first":
+        bf = cr["boundary_first"]
+        return {"stage": "boundary_first", "converged": False, "stop": "max_iter",
+                "why": f"{bf['iterations']} scale-factor iterations, by design (the last "
+                       f"changed u by {bf['last_change']:.2g}; the iteration then drifts along "
+                       "the disk's Moebius maps)"}
+    if cr is not None:
+        lb = cr["boundary_lbfgs"]
+        why = (f"L-BFGS on the boundary angles, iterations: {lb['iterations']}: "
+               f"{_LBFGS_STOPS[lb['stop']]} ({lb['message'].strip()})")
+        if "discarded" in lb:
+            why += f"; its map was discarded: {lb['discarded']}"
+        return {"stage": "conformal_boundary", "converged": lb["stop"] != "max_iter",
+                "stop": lb["stop"], "why": why}
+    if sr is not None and not sr["fallback"]:
+        return {"stage": "stretch_lbfgs", "converged": sr["stop"] != "max_iter",
+                "stop": sr["stop"],
+                "why": f"L-BFGS on the stretch energy, iterations: {sr['iterations']}: "
+                       f"{_LBFGS_STOPS[sr['stop']]}"}
+    if sr is not None:
+        stop, iterations = sr["fallback_stop"], sr["fallback_steps"]
+    return {"stage": "fixed_point", "converged": stop in ("converged", "stationary"),
+            "stop": stop,
+            "why": f"(2.7)-(2.10), steps accepted: {iterations}: {STOPS[stop]}"}
+
+
+_LBFGS_STOPS = {"max_iter": "the iteration limit",
+                "converged": "a step lowered the energy by less than the tolerance",
+                "stationary": "no step along the search direction lowers the energy"}
+
+
 def _refine_conformal(prep: _Prepared, z: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
     """The boundary by L-BFGS, then the L1-reweighted interior (`_refine`).
 
@@ -255,11 +301,14 @@ def _refine_conformal(prep: _Prepared, z: np.ndarray) -> tuple[np.ndarray, dict[
     """
     F = prep.mesh.faces
     folds_in = count_folds(to_uv(z), F)
-    z_b, solves = optimise_conformal_boundary(prep.system, z)
+    z_b, solves, lbfgs = optimise_conformal_boundary(prep.system, z)
     if count_folds(to_uv(z_b), F) <= folds_in:
         z = z_b
+    else:
+        lbfgs["discarded"] = "it folded more faces than its start"
     z, corr = conformal_correction(prep.mesh, prep.system, z, backend=prep.system.backend)
     corr["boundary_solves"] = solves
+    corr["boundary_lbfgs"] = lbfgs
     corr["start"] = "bem"
     folds = count_folds(to_uv(z), F)
     if folds:
@@ -276,7 +325,7 @@ def _refine_conformal(prep: _Prepared, z: np.ndarray) -> tuple[np.ndarray, dict[
             first.update(folds=folds_f, angle_mean=corr_f["angle_mean_after"])
             kept = folds_f <= folds and corr_f["angle_mean_after"] < corr["angle_mean_after"]
         if kept:
-            corr_f.update(start="boundary_first", boundary_solves=solves,
+            corr_f.update(start="boundary_first", boundary_solves=solves, boundary_lbfgs=lbfgs,
                           bem={"folds": folds, "angle_mean": corr["angle_mean_after"]})
             z, corr = z_f, corr_f
         corr["boundary_first"] = first

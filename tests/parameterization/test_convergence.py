@@ -1,0 +1,58 @@
+"""info["convergence"]: which stage made the map, whether it stopped at its own tolerance, why."""
+
+from __future__ import annotations
+
+import warnings
+
+import bemap
+from bemap.shapes import bumpy_cap, starfish
+
+
+def _maps(mesh, **kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return {f.__name__: f(mesh, **kw) for f in (bemap.conformal_disk_map,
+                                                    bemap.balanced_disk_map,
+                                                    bemap.equiareal_disk_map)}
+
+
+def test_every_map_says_which_stage_stopped_and_why():
+    for name, r in _maps(bumpy_cap(8)).items():
+        c = r.info["convergence"]
+        assert set(c) == {"stage", "converged", "stop", "why"}, name
+        assert isinstance(c["converged"], bool) and c["why"]
+    stages = {n: r.info["convergence"]["stage"] for n, r in _maps(bumpy_cap(8)).items()}
+    assert stages == {"conformal_disk_map": "conformal_boundary",
+                      "balanced_disk_map": "fixed_point",
+                      "equiareal_disk_map": "stretch_lbfgs"}
+
+
+def test_an_iteration_limit_is_not_called_converged():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = bemap.balanced_disk_map(bumpy_cap(8), beta=0.5, max_iter=1)
+    c = r.info["convergence"]
+    assert r.bem.iterations == 1 and c["stop"] == "max_iter" and not c["converged"]
+    assert "the iteration limit" in c["why"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = bemap.equiareal_disk_map(bumpy_cap(8), stretch_iter=1)
+    c = r.info["convergence"]
+    assert c["stage"] == "stretch_lbfgs" and not c["converged"]
+
+
+def test_a_paper_map_reports_the_published_stop():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = bemap.conformal_disk_map(bumpy_cap(8), paper=True)
+    c = r.info["convergence"]
+    assert c["stage"] == "fixed_point" and c["stop"] == r.info["stop"]
+
+
+def test_the_boundary_first_map_reports_its_own_stop():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = bemap.conformal_disk_map(starfish(4, 1.5, 0.15, spacing=0.04))
+    assert r.info["conformal_refinement"]["start"] == "boundary_first"  # its arms fold otherwise
+    c = r.info["convergence"]
+    assert c["stage"] == "boundary_first" and not c["converged"] and "Moebius" in c["why"]
