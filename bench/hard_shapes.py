@@ -108,8 +108,11 @@ def main() -> int:
                 return "failed" if p["failed"] else f"{p[key]:.{digits}f} ({p['folds']})"
 
             def holds(b: dict, p: dict, key: str) -> str:
-                ok = b["folds"] == 0 and (p["failed"] or b[key] <= p[key])
-                return "yes" if ok else "**no**"
+                if b["folds"]:
+                    return "**no** (folds)"
+                if p["failed"] or b[key] <= p[key]:
+                    return "yes"
+                return "tie (1e-5)" if b[key] <= p[key] * (1 + 1e-5) else "**no**"
             print(f"| {row['shape']} | {c['angle_mean']:.3f} ({c['folds']}) / "
                   f"{fmt(cl, 'angle_mean', 3)} | {holds(c, cl, 'angle_mean')} | "
                   f"{e['area_sd']:.4f} ({e['folds']}) / {fmt(sem, 'area_sd', 4)} | "

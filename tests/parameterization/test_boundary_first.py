@@ -11,7 +11,7 @@ import bemap
 from bemap.mesh import require_disk
 from bemap.parameterization._refine import boundary_first_disk
 from bemap.parameterization._system import DiskSystem, to_uv
-from bemap.shapes import finger, finger_conformal_uv, planar_disk, starfish
+from bemap.shapes import finger, finger_conformal_uv, planar_disk, starfish, tree
 
 
 def _bff(mesh):
@@ -64,3 +64,20 @@ def test_a_map_the_energy_steps_make_fold_free_never_tries_it():
         r = bemap.conformal_disk_map(finger(2.0, 0.2, segments=24))
     assert r.info["conformal_refinement"]["start"] == "bem"
     assert "boundary_first" not in r.info["conformal_refinement"]
+
+
+def test_the_equiareal_map_of_a_tree_beats_sem_fold_free():
+    # the fixed-point steps fold the twigs (45 faces); L-BFGS then takes no step that adds a
+    # fold, and its map (lower stretch energy than the fixed-point fallback's) is kept
+    m = tree(3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = bemap.equiareal_disk_map(m)
+    s = bemap.distortion_summary(m, r.uv)
+    sr = r.info["stretch_refinement"]
+    assert sr["folds_before"] > 0 and not sr["fallback"]
+    assert sr["folds_after"] <= sr["folds_before"]
+    assert s["folds"] == 0
+    # DiskmapSEM on this mesh (GNU Octave 7.3, bench/peers.py, 2026-12-19): area SD 0.4970
+    # with 48 folded faces; bemap's was 0.4085 before the fold-aware line search
+    assert s["area_sd"] < 0.2

@@ -116,6 +116,8 @@ def minimise_stretch(system: DiskSystem, z: np.ndarray, w: np.ndarray, surface_a
         and ``energies`` (R per step, the start first).
     """
     s = system
+    F = s.mesh.faces
+    folds = count_folds(to_uv(z), F)
     fun = _Stretch(s, surface_area)
     x = fun.pack(z)
     R, g, _ = fun(x)
@@ -169,7 +171,14 @@ def minimise_stretch(system: DiskSystem, z: np.ndarray, w: np.ndarray, surface_a
         while True:
             xn = x + t * d
             Rn, gn, _ = fun(xn)
-            if np.isfinite(Rn) and Rn <= R + 1e-4 * t * slope:
+            # Armijo; from a folded map also no step that folds more faces than it has
+            # (R sees squared areas, so a step can pass a triangle through zero area).
+            # From a fold-free map the check is left out: it costs a fold count per trial
+            # and shortened steps that fold only on the way (camel_head: area SD 0.0083 ->
+            # 0.0128); a map that ends folded is replaced by the fixed-point one
+            # (`finish_equiareal`)
+            if (np.isfinite(Rn) and Rn <= R + 1e-4 * t * slope
+                    and (not folds or count_folds(to_uv(fun.unpack(xn)), F) <= folds)):
                 break
             t *= 0.5
             if t < 1e-10:
@@ -227,9 +236,13 @@ def finish_equiareal(engine: Engine, z: np.ndarray, *, lbfgs_iter: int, fallback
 
     If the result folds any face (the stretch energy sees squared areas, so L-BFGS can
     flip triangles: on david_head_open it left 16 where the fixed-point iteration left
-    5, and the repaired map's area SD was 18 % higher), it is discarded and the
-    fixed-point iteration goes on from `z` instead, at most `fallback_iter` more steps
-    (what the equiareal map did before the L-BFGS stage).
+    5, and the repaired map's area SD was 18 % higher), the fixed-point iteration goes
+    on from `z` instead, at most `fallback_iter` more steps (what the equiareal map did
+    before the L-BFGS stage). When `z` itself is folded (the thin limbs of a crowded
+    shape), L-BFGS's line search takes no step that folds more faces than `z` has, and
+    of the two maps the one with the lower stretch energy is kept (``info["fallback"]``;
+    the other's folds and excess in ``fallback_declined``): on a branching tree the
+    area SD falls from 0.41 to 0.09.
     """
     s = engine.sys
     F = s.mesh.faces
@@ -238,6 +251,7 @@ def finish_equiareal(engine: Engine, z: np.ndarray, *, lbfgs_iter: int, fallback
     out, info = minimise_stretch(s, z, ws, engine.surface_area, max_iter=lbfgs_iter, rtol=0.0,
                                  failures=engine.failures)
     polished = 0
+    folds_lbfgs = count_folds(to_uv(out), F)
     w, R = engine.stretch_ratio(out)
     for _ in range(POLISH_ITER):
         try:
@@ -246,7 +260,7 @@ def finish_equiareal(engine: Engine, z: np.ndarray, *, lbfgs_iter: int, fallback
             engine.failures.append(str(exc))
             break
         w_new, R_new = engine.stretch_ratio(new)
-        if not R_new <= R:
+        if not R_new <= R or count_folds(to_uv(new), F) > folds_lbfgs:
             break
         out, w, R, polished = new, w_new, R_new, polished + 1
         info["e_beta"].append(engine.weights(1.0, out)[1])
@@ -260,6 +274,13 @@ def finish_equiareal(engine: Engine, z: np.ndarray, *, lbfgs_iter: int, fallback
         more = Engine(s, z, max_iter=fallback_iter, energy_rtol=rtol, ratio=True,
                       paper=False)
         ev = more.run(1.0)
+        folds_fp = count_folds(to_uv(ev.map), F)
+        # from a folded start (the thin limbs of crowded shapes) the stage's map stays
+        # when its energy is the lower one: its steps never add a fold to that start
+        if folds_in and more.objective[-1] >= R:
+            info["fallback"] = False
+            info["fallback_declined"] = {"folds": folds_fp, "excess": more.objective[-1] - 1.0}
+            return out, info
         out = ev.map
         info["fallback_steps"] = ev.iterations
         info["fallback_stop"] = ev.stop
