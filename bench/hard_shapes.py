@@ -12,7 +12,7 @@ The family, all bemap's own (`bemap.shapes`) except the shared hand:
 * ``disk/left_hand`` from ``../shared/meshes`` when it is there (its fingers).
 
 Per shape and method it prints the angle-difference mean (degrees), the area-ratio SD, the
-folds, the seconds and why the iteration stopped (``info["stop"]``), and with ``--peers``
+folds, the seconds and how the last stage stopped (``info["convergence"]``), and with ``--peers``
 (see ``bench/peers.py``: GNU Octave and the two peers' repositories) Choi-Lui's conformal map
 and DiskmapSEM's equiareal map on the same mesh, then whether bemap's conformal angle mean
 and equiareal area SD are at or below the peer's.
@@ -67,7 +67,8 @@ def main() -> int:
     args = ap.parse_args()
     rows = []
     print("| shape | faces | exact conformal angle mean | method | beta | angle mean | area SD | "
-          "folds | seconds | stop | peer | peer angle mean | peer area SD | peer folds |")
+          "folds | seconds | last stage: stop | peer | peer angle mean | peer area SD | "
+          "peer folds |")
     print("|---|---:|---:|---|---:|---:|---:|---:|---:|---|---|---:|---:|---:|")
     for label, make, exact_map in family():
         m = make()
@@ -81,8 +82,10 @@ def main() -> int:
                 r = getattr(bemap, f"{method}_disk_map")(m)
                 secs = time.perf_counter() - t0
             s = bemap.distortion_summary(m, r.uv)
+            conv = r.info["convergence"]
             row[method] = {"beta": r.beta, "angle_mean": s["angle_mean"], "area_sd": s["area_sd"],
-                           "folds": int(s["folds"]), "seconds": secs, "stop": r.info.get("stop")}
+                           "folds": int(s["folds"]), "seconds": secs, "convergence": conv,
+                           "start": r.info.get("conformal_refinement", {}).get("start")}
             peer = {"conformal": "choi_lui", "equiareal": "sem"}.get(method)
             cells = ["", "", "", ""]
             if peer and args.peers is not None:
@@ -95,7 +98,7 @@ def main() -> int:
             beta = "" if r.beta is None else f"{r.beta:.3f}"
             print(f"| {label} | {m.n_faces:,} | {exact} | {method} | {beta} | "
                   f"{s['angle_mean']:.3f} | {s['area_sd']:.4f} | {s['folds']} | {secs:.2f} | "
-                  f"{r.info.get('stop', '')} | " + " | ".join(cells) + " |", flush=True)
+                  f"{conv['stage']}: {conv['stop']} | " + " | ".join(cells) + " |", flush=True)
         rows.append(row)
     if args.peers is not None:
         print("\n| shape | conformal angle mean: bemap / Choi-Lui (folds) | holds | "
