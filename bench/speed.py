@@ -11,7 +11,7 @@ Large meshes are made here by 1-to-4 midpoint subdivision with a small normal
 jitter (not trivially smooth) of ``disk/left_hand`` and ``disk/matterhorn``.
 
     pip install -e '.[bench]'
-    python bench/speed.py [--repeats 3] [--large] [--out bench/out]
+    python bench/speed.py [--repeats 3] [--large | --huge] [--out bench/out]
 """
 
 from __future__ import annotations
@@ -127,6 +127,21 @@ def make_large(out: Path) -> list[tuple[str, Path]]:
     return made
 
 
+def make_huge(out: Path) -> list[tuple[str, Path]]:
+    """matterhorn subdivided three times: 11.9 M faces (issue 20's 10 M-face target)."""
+    from bemap import read_mesh, write_mesh
+    from bemap.mesh import TriMesh
+
+    path = out / "matterhorn_x64.ply"
+    if not path.exists():
+        mt = read_mesh(SHARED / "matterhorn.ply")
+        V, F = np.array(mt.vertices), np.array(mt.faces)
+        for level in range(3):
+            V, F = subdivide(V, F, jitter=0.05, seed=11 + level)
+        write_mesh(path, TriMesh(V, F))
+    return [("matterhorn subdivided x64", path)]
+
+
 def child(code: str, *args: str) -> dict:
     out = subprocess.run([sys.executable, "-c", code, *args], check=True, capture_output=True,
                          text=True)
@@ -143,14 +158,21 @@ def main() -> int:
     ap.add_argument("--also", nargs="*", default=["conformal", "equiareal"],
                     help="other methods timed beside the balanced map (default: conformal "
                          "equiareal; none: --also)")
+    ap.add_argument("--huge", action="store_true",
+                    help="only the balanced map of matterhorn subdivided x64 (11.9 M faces), "
+                         "once: the 10 M-face target")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "out")
     args = ap.parse_args()
+    if args.huge:
+        args.repeats, args.also, args.no_igl, args.no_paper_mode = 1, [], True, True
     if not SHARED.is_dir():
         print(f"the meshes are not here ({SHARED})", file=sys.stderr)
         return 1
     args.out.mkdir(parents=True, exist_ok=True)
     meshes = [(k, SHARED / f"{k}.ply") for k in PAPER_SECONDS]
-    if args.large:
+    if args.huge:
+        meshes = make_huge(args.out)
+    elif args.large:
         meshes += make_large(args.out)
     rows, records = [], []
     for label, path in meshes:
