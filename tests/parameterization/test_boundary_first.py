@@ -81,3 +81,33 @@ def test_the_equiareal_map_of_a_tree_beats_sem_fold_free():
     # DiskmapSEM on this mesh (GNU Octave 7.3, bench/peers.py, 2026-12-19): area SD 0.4970
     # with 48 folded faces; bemap's was 0.4085 before the fold-aware line search
     assert s["area_sd"] < 0.2
+
+
+def test_a_limb_below_double_precision_gets_a_fold_free_map_and_says_so():
+    # three arms whose tips a conformal map shrinks to exp(-47) of the disk: no conformal map
+    # of it is representable (the published one folds 630 faces; the repaired one 254)
+    m = starfish(3, 3.0, 0.1, spacing=0.05)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = bemap.conformal_disk_map(m)
+    cr = r.info["conformal_refinement"]
+    assert cr["start"] == "boundary_first_floored"
+    assert cr["scale_floor"]["folded_map"]["folds"] > 0
+    assert bemap.distortion_summary(m, r.uv)["folds"] == 0 and r.info["folds"] == 0
+    # the floor is the largest of SCALE_FLOORS that is fold-free: the next larger one folds
+    from bemap.parameterization.maps import SCALE_FLOORS
+    floor = cr["scale_floor"]["floor"]
+    bigger = [f for f in SCALE_FLOORS if f > floor]
+    system = DiskSystem(m, require_disk(m))
+    for f in bigger:
+        z, _ = boundary_first_disk(m, system, floor=f)
+        assert bemap.distortion_summary(m, to_uv(z))["folds"] > 0
+    assert "double precision" in r.info["convergence"]["why"]
+
+
+def test_the_floor_holds_the_boundary_scale_factors():
+    m = starfish()
+    system = DiskSystem(m, require_disk(m))
+    _, free = boundary_first_disk(m, system)
+    _, held = boundary_first_disk(m, system, floor=10.0)
+    assert free["log_scale_range"] > 15 and held["log_scale_range"] <= 10.0 + 1e-12

@@ -130,8 +130,8 @@ def optimise_conformal_boundary(system: DiskSystem, z: np.ndarray, *, max_iter: 
     return s.solve_interior(w, out), count[0], stop
 
 
-def boundary_first_disk(mesh: TriMesh, system: DiskSystem, *, iterations: int = 10
-                        ) -> tuple[np.ndarray, dict[str, Any]]:
+def boundary_first_disk(mesh: TriMesh, system: DiskSystem, *, iterations: int = 10,
+                        floor: float | None = None) -> tuple[np.ndarray, dict[str, Any]]:
     r"""A disk conformal map from boundary scale factors (boundary first flattening).
 
     With :math:`L` the cotangent Laplacian, :math:`\Omega_i = 2\pi - \sum \theta` the
@@ -155,6 +155,11 @@ def boundary_first_disk(mesh: TriMesh, system: DiskSystem, *, iterations: int = 
         The mesh's disk system.
     iterations : int
         Scale-factor iterations.
+    floor : float, optional
+        Hold every boundary u at or above ``-floor``: no part of the boundary shrinks
+        by more than ``exp(-floor)``. A limb that a conformal map shrinks below what
+        double precision resolves (its map folds whatever is done) is then mapped
+        larger, and less conformally, instead.
 
     Returns
     -------
@@ -193,6 +198,8 @@ def boundary_first_disk(mesh: TriMesh, system: DiskSystem, *, iterations: int = 
         u = blk.pattern.solve(np.where(keep, rhs, 0.0)[:, None])[:, 0]
         new = np.take(u, B)
         new = new - new.max()
+        if floor is not None:
+            new = np.maximum(new, -floor)
         change = float(np.abs(new - ub).max())
         ub = new
     lt = lengths(ub)

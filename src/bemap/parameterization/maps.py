@@ -231,6 +231,10 @@ def _bem(mesh: TriMesh, opt: _Options, *, beta: float | str, xatol: float = 1e-4
             info["fold_repair"] = repair
             _, E = engine.weights(beta_v, z)
             folds = repair["folds_after"]
+    if folds and refine_conformal:
+        z, folds = _representable_conformal(prep, z, folds, info)
+        if not folds:
+            E = engine.weights(0.0, z)[1]
     if folds:
         warnings.warn(f"the {opt.method} map has {folds} folded faces", FoldoverWarning,
                       stacklevel=3)
@@ -261,6 +265,12 @@ def _convergence(info: dict[str, Any], stop: str, iterations: int) -> dict[str, 
     """
     cr = info.get("conformal_refinement")
     sr = info.get("stretch_refinement")
+    if cr is not None and cr["start"] == "boundary_first_floored":
+        sf = cr["scale_floor"]
+        return {"stage": "boundary_first", "converged": False, "stop": "max_iter",
+                "why": f"{sf['iterations']} scale-factor iterations with the boundary's scale "
+                       f"held above exp(-{sf['floor']:g}): the conformal map folded "
+                       f"{sf['folded_map']['folds']} faces below double precision"}
     if cr is not None and cr["start"] == "boundary_first":
         bf = cr["boundary_first"]
         return {"stage": "boundary_first", "converged": False, "stop": "max_iter",
@@ -290,6 +300,34 @@ def _convergence(info: dict[str, Any], stop: str, iterations: int) -> dict[str, 
 _LBFGS_STOPS = {"max_iter": "the iteration limit",
                 "converged": "a step lowered the energy by less than the tolerance",
                 "stationary": "no step along the search direction lowers the energy"}
+
+
+#: the boundary-first map's floors on log scale factors tried, in turn, when the conformal
+#: map folds even after the repair (exp(-25) = 1.4e-11 of the disk ... exp(-10) = 4.5e-5)
+SCALE_FLOORS = (25.0, 20.0, 15.0, 10.0)
+
+
+def _representable_conformal(prep: _Prepared, z: np.ndarray, folds: int,
+                             info: dict[str, Any]) -> tuple[np.ndarray, int]:
+    """A fold-free map in place of a conformal map that folds after the repair.
+
+    Where a conformal map shrinks a limb below what double precision resolves (a
+    starfish whose tips map to 1e-20 of the disk), no repair can unfold it. The
+    boundary-first map is then made with its boundary scale factors held above
+    ``-floor`` (`SCALE_FLOORS`, the largest first), and the first that is fold-free
+    is kept: the most conformal map found that is a bijection
+    (``info["conformal_refinement"]["scale_floor"]``).
+    """
+    F = prep.mesh.faces
+    for floor in SCALE_FLOORS:
+        z_f, first = boundary_first_disk(prep.mesh, prep.system, floor=floor)
+        if count_folds(to_uv(z_f), F) == 0:
+            cr = info["conformal_refinement"]
+            cr["scale_floor"] = {"floor": floor, "folded_map": {
+                "folds": folds, **map_measures(prep.mesh, z)}, **first}
+            cr["start"] = "boundary_first_floored"
+            return z_f, 0
+    return z, folds
 
 
 def _refine_conformal(prep: _Prepared, z: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
