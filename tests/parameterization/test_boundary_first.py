@@ -111,3 +111,26 @@ def test_the_floor_holds_the_boundary_scale_factors():
     _, free = boundary_first_disk(m, system)
     _, held = boundary_first_disk(m, system, floor=10.0)
     assert free["log_scale_range"] > 15 and held["log_scale_range"] <= 10.0 + 1e-12
+
+
+def test_a_long_tubes_equiareal_map_is_also_run_from_its_start():
+    # the harmonic start shrinks the tube's end to exp(-40): the finish stalls far from
+    # equiareal (area SD 0.4589 here until 2026-12-19); L-BFGS from the start, taking no step
+    # that folds, gets further, and its map is kept for its lower area SD
+    m = finger(4.0, 0.1, segments=24)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = bemap.equiareal_disk_map(m)
+    fs = r.info["stretch_refinement"]["from_start"]
+    s = bemap.distortion_summary(m, r.uv)
+    assert fs["kept"] and fs["area_sd"] < fs["repaired_area_sd"]
+    assert s["folds"] == 0 and abs(s["area_sd"] - fs["area_sd"]) < 1e-12
+    assert s["area_sd"] < 0.4589
+    assert "from the start map" in r.info["convergence"]["why"]
+
+
+def test_an_ordinary_equiareal_map_never_runs_from_its_start():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = bemap.equiareal_disk_map(finger(1.0, 0.2, segments=24))
+    assert "from_start" not in r.info["stretch_refinement"]

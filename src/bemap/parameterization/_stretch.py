@@ -90,7 +90,8 @@ class _Stretch:
 
 def minimise_stretch(system: DiskSystem, z: np.ndarray, w: np.ndarray, surface_area: float,
                      *, max_iter: int = 30, rtol: float = 2e-3,
-                     failures: list[str] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+                     failures: list[str] | None = None, guard: bool | None = None
+                     ) -> tuple[np.ndarray, dict[str, Any]]:
     """Lower the scale-free stretch energy of `z` by preconditioned L-BFGS.
 
     Parameters
@@ -106,6 +107,8 @@ def minimise_stretch(system: DiskSystem, z: np.ndarray, w: np.ndarray, surface_a
         L-BFGS steps.
     rtol : float
         Stop once a step removes less than this fraction of the excess R - 1.
+    guard : bool, optional
+        Take no step that folds more faces than `z` has. Default: when `z` is folded.
 
     Returns
     -------
@@ -118,6 +121,7 @@ def minimise_stretch(system: DiskSystem, z: np.ndarray, w: np.ndarray, surface_a
     s = system
     F = s.mesh.faces
     folds = count_folds(to_uv(z), F)
+    guard = bool(folds) if guard is None else guard
     fun = _Stretch(s, surface_area)
     x = fun.pack(z)
     R, g, _ = fun(x)
@@ -178,7 +182,7 @@ def minimise_stretch(system: DiskSystem, z: np.ndarray, w: np.ndarray, surface_a
             # 0.0128); a map that ends folded is replaced by the fixed-point one
             # (`finish_equiareal`)
             if (np.isfinite(Rn) and Rn <= R + 1e-4 * t * slope
-                    and (not folds or count_folds(to_uv(fun.unpack(xn)), F) <= folds)):
+                    and (not guard or count_folds(to_uv(fun.unpack(xn)), F) <= folds)):
                 break
             t *= 0.5
             if t < 1e-10:

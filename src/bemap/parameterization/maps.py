@@ -40,7 +40,7 @@ from bemap.parameterization._refine import (
     optimise_conformal_boundary,
 )
 from bemap.parameterization._registry import BEMReport, DiskMap, GEvaluation, register_method
-from bemap.parameterization._stretch import finish_equiareal
+from bemap.parameterization._stretch import finish_equiareal, minimise_stretch
 from bemap.parameterization._system import DiskSystem, to_uv
 from bemap.parameterization.search import near_bound, search_beta
 from bemap.solvers.threads import blas_single_thread
@@ -231,6 +231,10 @@ def _bem(mesh: TriMesh, opt: _Options, *, beta: float | str, xatol: float = 1e-4
             info["fold_repair"] = repair
             _, E = engine.weights(beta_v, z)
             folds = repair["folds_after"]
+    sr = info.get("stretch_refinement")
+    if sr is not None and (sr["folds_before"] or sr["excess_after"] > FAR_FROM_EQUIAREAL):
+        z, folds = _equiareal_from_start(engine, z, folds, info, 2 * stretch_iter)
+        E = engine.weights(1.0, z)[1]
     if folds and refine_conformal:
         z, folds = _representable_conformal(prep, z, folds, info)
         if not folds:
@@ -285,6 +289,13 @@ def _convergence(info: dict[str, Any], stop: str, iterations: int) -> dict[str, 
             why += f"; its map was discarded: {lb['discarded']}"
         return {"stage": "conformal_boundary", "converged": lb["stop"] != "max_iter",
                 "stop": lb["stop"], "why": why}
+    if sr is not None and sr.get("from_start", {}).get("kept"):
+        fs = sr["from_start"]
+        return {"stage": "stretch_lbfgs", "converged": fs["stop"] != "max_iter",
+                "stop": fs["stop"],
+                "why": f"L-BFGS on the stretch energy from the start map (its map was more "
+                       f"equiareal than the finished one), iterations: {fs['iterations']}: "
+                       f"{_LBFGS_STOPS[fs['stop']]}"}
     if sr is not None and not sr["fallback"]:
         return {"stage": "stretch_lbfgs", "converged": sr["stop"] != "max_iter",
                 "stop": sr["stop"],
@@ -300,6 +311,38 @@ def _convergence(info: dict[str, Any], stop: str, iterations: int) -> dict[str, 
 _LBFGS_STOPS = {"max_iter": "the iteration limit",
                 "converged": "a step lowered the energy by less than the tolerance",
                 "stationary": "no step along the search direction lowers the energy"}
+
+
+#: the stretch energy's excess R - 1 above which the equiareal map is also run from its start
+#: (<= 0.005 on the 31 benchmark meshes; 0.08 to 0.8 on the hard shapes)
+FAR_FROM_EQUIAREAL = 0.05
+
+
+def _equiareal_from_start(engine: Engine, z: np.ndarray, folds: int, info: dict[str, Any],
+                          lbfgs_iter: int) -> tuple[np.ndarray, int]:
+    """When the equiareal map went wrong: L-BFGS from the start map as well.
+
+    On shapes with thin limbs the steps (2.7)-(2.10) fold the limbs at once, and the
+    map is finished from there and repaired; on a long tube, whose start shrinks the
+    far end below double precision, the finish stalls far from equiareal (an excess
+    above `FAR_FROM_EQUIAREAL`). L-BFGS on the stretch energy from the
+    fold-free start, taking no step that folds a face, is the other candidate; the
+    map with the lower area-ratio SD (4.2) is kept, the fold-free one if only one is
+    (``info["stretch_refinement"]["from_start"]``).
+    """
+    s = engine.sys
+    F = s.mesh.faces
+    if count_folds(to_uv(engine.f0), F):
+        return z, folds
+    ws, _ = engine.stretch_ratio(engine.f0)
+    cand, ci = minimise_stretch(s, engine.f0, ws, engine.surface_area, max_iter=lbfgs_iter,
+                                rtol=0.0, failures=engine.failures, guard=True)
+    mine, theirs = map_measures(s.mesh, cand)["area_sd"], map_measures(s.mesh, z)["area_sd"]
+    kept = folds > 0 or mine < theirs
+    info["stretch_refinement"]["from_start"] = {
+        "iterations": ci["iterations"], "stop": ci["stop"], "area_sd": mine,
+        "repaired_area_sd": theirs, "kept": kept}
+    return (cand, 0) if kept else (z, folds)
 
 
 #: the boundary-first map's floors on log scale factors tried, in turn, when the conformal
