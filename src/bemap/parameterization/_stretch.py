@@ -88,6 +88,15 @@ class _Stretch:
         return es * scale, g, ws
 
 
+def _fold_count(z: np.ndarray, corners: list[np.ndarray]) -> int:
+    """`count_folds` of the complex map `z` (faces given as their three corner columns), in
+    a third of its time: the line search's fold check runs once per trial step."""
+    a = np.take(z, corners[0])
+    d1, d2 = np.take(z, corners[1]) - a, np.take(z, corners[2]) - a
+    area = d1.real * d2.imag - d1.imag * d2.real
+    return int(np.count_nonzero(area * (1.0 if area.sum() >= 0 else -1.0) <= 0))
+
+
 def minimise_stretch(system: DiskSystem, z: np.ndarray, w: np.ndarray, surface_area: float,
                      *, max_iter: int = 30, rtol: float = 2e-3,
                      failures: list[str] | None = None, guard: bool | None = None
@@ -119,8 +128,8 @@ def minimise_stretch(system: DiskSystem, z: np.ndarray, w: np.ndarray, surface_a
         and ``energies`` (R per step, the start first).
     """
     s = system
-    F = s.mesh.faces
-    folds = count_folds(to_uv(z), F)
+    corners = [np.ascontiguousarray(s.mesh.faces[:, k]) for k in range(3)]
+    folds = _fold_count(z, corners)
     guard = bool(folds) if guard is None else guard
     fun = _Stretch(s, surface_area)
     x = fun.pack(z)
@@ -182,7 +191,7 @@ def minimise_stretch(system: DiskSystem, z: np.ndarray, w: np.ndarray, surface_a
             # 0.0128); a map that ends folded is replaced by the fixed-point one
             # (`finish_equiareal`)
             if (np.isfinite(Rn) and Rn <= R + 1e-4 * t * slope
-                    and (not guard or count_folds(to_uv(fun.unpack(xn)), F) <= folds)):
+                    and (not guard or _fold_count(fun.unpack(xn), corners) <= folds)):
                 break
             t *= 0.5
             if t < 1e-10:
@@ -243,8 +252,9 @@ def finish_equiareal(engine: Engine, z: np.ndarray, *, lbfgs_iter: int, fallback
     5, and the repaired map's area SD was 18 % higher), the fixed-point iteration goes
     on from `z` instead, at most `fallback_iter` more steps (what the equiareal map did
     before the L-BFGS stage). When `z` itself is folded (the thin limbs of a crowded
-    shape), L-BFGS's line search takes no step that folds more faces than `z` has, and
-    of the two maps the one with the lower stretch energy is kept (``info["fallback"]``;
+    shape) and L-BFGS folded more, it is run again taking no step that folds more faces
+    than `z` has (``info["guarded"]``), and of the two maps the one with the lower
+    stretch energy is kept (``info["fallback"]``;
     the other's folds and excess in ``fallback_declined``): on a branching tree the
     area SD falls from 0.41 to 0.09.
     """
@@ -253,9 +263,16 @@ def finish_equiareal(engine: Engine, z: np.ndarray, *, lbfgs_iter: int, fallback
     folds_in = count_folds(to_uv(z), F)
     ws, _ = engine.stretch_ratio(z)
     out, info = minimise_stretch(s, z, ws, engine.surface_area, max_iter=lbfgs_iter, rtol=0.0,
-                                 failures=engine.failures)
-    polished = 0
+                                 failures=engine.failures, guard=False)
     folds_lbfgs = count_folds(to_uv(out), F)
+    if folds_in and folds_lbfgs > folds_in:
+        # from a folded start (thin limbs) it folded more: again, taking no step that adds
+        # a fold (the check costs a fold count per trial, so only where it is needed)
+        out, info = minimise_stretch(s, z, ws, engine.surface_area, max_iter=lbfgs_iter,
+                                     rtol=0.0, failures=engine.failures, guard=True)
+        info["guarded"] = True
+        folds_lbfgs = count_folds(to_uv(out), F)
+    polished = 0
     w, R = engine.stretch_ratio(out)
     for _ in range(POLISH_ITER):
         try:
@@ -264,7 +281,7 @@ def finish_equiareal(engine: Engine, z: np.ndarray, *, lbfgs_iter: int, fallback
             engine.failures.append(str(exc))
             break
         w_new, R_new = engine.stretch_ratio(new)
-        if not R_new <= R or count_folds(to_uv(new), F) > folds_lbfgs:
+        if not R_new <= R or (folds_in and count_folds(to_uv(new), F) > folds_lbfgs):
             break
         out, w, R, polished = new, w_new, R_new, polished + 1
         info["e_beta"].append(engine.weights(1.0, out)[1])

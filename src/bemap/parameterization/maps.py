@@ -232,7 +232,7 @@ def _bem(mesh: TriMesh, opt: _Options, *, beta: float | str, xatol: float = 1e-4
             _, E = engine.weights(beta_v, z)
             folds = repair["folds_after"]
     sr = info.get("stretch_refinement")
-    if sr is not None and (sr["folds_before"] or sr["excess_after"] > FAR_FROM_EQUIAREAL):
+    if sr is not None and (info["folds_bem"] or sr["excess_after"] > FAR_FROM_EQUIAREAL):
         z, folds = _equiareal_from_start(engine, z, folds, info, 2 * stretch_iter)
         E = engine.weights(1.0, z)[1]
     if folds and refine_conformal:
@@ -323,7 +323,7 @@ def _equiareal_from_start(engine: Engine, z: np.ndarray, folds: int, info: dict[
     """When the equiareal map went wrong: L-BFGS from the start map as well.
 
     On shapes with thin limbs the steps (2.7)-(2.10) fold the limbs at once, and the
-    map is finished from there and repaired; on a long tube, whose start shrinks the
+    map finished from there still folds and is repaired; on a long tube, whose start shrinks the
     far end below double precision, the finish stalls far from equiareal (an excess
     above `FAR_FROM_EQUIAREAL`). L-BFGS on the stretch energy from the
     fold-free start, taking no step that folds a face, is the other candidate; the
