@@ -15,13 +15,14 @@ Yueh's MATLAB code), both run in GNU Octave 7.3 and scored with ``bemap metrics`
 on their ``(n, 2)`` maps, vertex order unchanged (bemap issue 12).
 
     python bench/accuracy.py [--out bench/out/accuracy.md] [--json bench/out/accuracy.jsonl]
-                             [--only NAME ...]
+                             [--only NAME ...] [--hard [--peers DIR]]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 import warnings
 from pathlib import Path
@@ -68,6 +69,11 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=None, help="also write the Markdown here")
     ap.add_argument("--json", type=Path, default=None, help="also write one JSON row per map")
     ap.add_argument("--only", nargs="*", default=None, help="mesh stems to run")
+    ap.add_argument("--hard", action="store_true",
+                    help="also the hard shapes (bench/hard_shapes.py) and, with --peers, "
+                         "issue 23's targets on them")
+    ap.add_argument("--peers", type=Path, default=None,
+                    help="folder with the peers' repositories, for --hard (bench/peers.py)")
     args = ap.parse_args()
     if not SHARED.is_dir():
         raise SystemExit(f"{SHARED} is absent: this benchmark needs the shared meshes")
@@ -87,6 +93,13 @@ def main() -> None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text("".join(json.dumps(r) + "\n" for r in rows))
     md = table(rows)
+    if args.hard:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from hard_shapes import measure, target_table
+
+        hard = measure(args.peers)
+        if args.peers is not None:
+            md += "\n\n## Hard shapes: issue 23's targets\n\n" + target_table(hard) + "\n"
     print(md)
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)

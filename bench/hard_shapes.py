@@ -58,13 +58,8 @@ def family() -> list[tuple[str, Callable[[], bemap.TriMesh], Callable | None]]:
     return out
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--peers", type=Path, default=default_peers(),
-                    help="folder with the peers' repositories (default: $BEMAP_PEERS); "
-                         "without it the peers are not run")
-    ap.add_argument("--json", type=Path, help="also write one JSON row per shape here")
-    args = ap.parse_args()
+def measure(peers: Path | None) -> list[dict]:
+    """Every shape's three maps (and the peers' with `peers`), printed as a table row by row."""
     rows = []
     print("| shape | faces | exact conformal angle mean | method | beta | angle mean | area SD | "
           "folds | seconds | last stage: stop | peer | peer angle mean | peer area SD | "
@@ -88,8 +83,8 @@ def main() -> int:
                            "start": r.info.get("conformal_refinement", {}).get("start")}
             peer = {"conformal": "choi_lui", "equiareal": "sem"}.get(method)
             cells = ["", "", "", ""]
-            if peer and args.peers is not None:
-                uv, psecs, why = run_peer(m, peer, args.peers)
+            if peer and peers is not None:
+                uv, psecs, why = run_peer(m, peer, peers)
                 ps = score(m, uv)
                 row[peer] = {**ps, "seconds": psecs, **({"why": why} if uv is None else {})}
                 cells = ([peer, "failed", why, ""] if ps["failed"] else
@@ -100,26 +95,45 @@ def main() -> int:
                   f"{s['angle_mean']:.3f} | {s['area_sd']:.4f} | {s['folds']} | {secs:.2f} | "
                   f"{conv['stage']}: {conv['stop']} | " + " | ".join(cells) + " |", flush=True)
         rows.append(row)
+    return rows
+
+
+def _fmt(p: dict, key: str, digits: int) -> str:
+    return "failed" if p["failed"] else f"{p[key]:.{digits}f} ({p['folds']})"
+
+
+def _holds(b: dict, p: dict, key: str) -> str:
+    if b["folds"]:
+        return "**no** (folds)"
+    if p["failed"] or b[key] <= p[key]:
+        return "yes"
+    return "tie (1e-5)" if b[key] <= p[key] * (1 + 1e-5) else "**no**"
+
+
+def target_table(rows: list[dict]) -> str:
+    """Issue 23's targets per shape: bemap's conformal angle mean and equiareal area SD at or
+    below the peer's, fold-free (rows measured with the peers)."""
+    out = ["| shape | conformal angle mean: bemap / Choi-Lui (folds) | holds | "
+           "equiareal area SD: bemap / SEM (folds) | holds |", "|---|---|---|---|---|"]
+    for row in rows:
+        c, e, cl, sem = row["conformal"], row["equiareal"], row["choi_lui"], row["sem"]
+        out.append(f"| {row['shape']} | {c['angle_mean']:.3f} ({c['folds']}) / "
+                   f"{_fmt(cl, 'angle_mean', 3)} | {_holds(c, cl, 'angle_mean')} | "
+                   f"{e['area_sd']:.4f} ({e['folds']}) / {_fmt(sem, 'area_sd', 4)} | "
+                   f"{_holds(e, sem, 'area_sd')} |")
+    return "\n".join(out)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--peers", type=Path, default=default_peers(),
+                    help="folder with the peers' repositories (default: $BEMAP_PEERS); "
+                         "without it the peers are not run")
+    ap.add_argument("--json", type=Path, help="also write one JSON row per shape here")
+    args = ap.parse_args()
+    rows = measure(args.peers)
     if args.peers is not None:
-        print("\n| shape | conformal angle mean: bemap / Choi-Lui (folds) | holds | "
-              "equiareal area SD: bemap / SEM (folds) | holds |")
-        print("|---|---|---|---|---|")
-        for row in rows:
-            c, e, cl, sem = row["conformal"], row["equiareal"], row["choi_lui"], row["sem"]
-
-            def fmt(p: dict, key: str, digits: int) -> str:
-                return "failed" if p["failed"] else f"{p[key]:.{digits}f} ({p['folds']})"
-
-            def holds(b: dict, p: dict, key: str) -> str:
-                if b["folds"]:
-                    return "**no** (folds)"
-                if p["failed"] or b[key] <= p[key]:
-                    return "yes"
-                return "tie (1e-5)" if b[key] <= p[key] * (1 + 1e-5) else "**no**"
-            print(f"| {row['shape']} | {c['angle_mean']:.3f} ({c['folds']}) / "
-                  f"{fmt(cl, 'angle_mean', 3)} | {holds(c, cl, 'angle_mean')} | "
-                  f"{e['area_sd']:.4f} ({e['folds']}) / {fmt(sem, 'area_sd', 4)} | "
-                  f"{holds(e, sem, 'area_sd')} |")
+        print("\n" + target_table(rows))
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text("".join(json.dumps(r) + "\n" for r in rows))
