@@ -134,3 +134,27 @@ def test_an_ordinary_equiareal_map_never_runs_from_its_start():
         warnings.simplefilter("ignore")
         r = bemap.equiareal_disk_map(finger(1.0, 0.2, segments=24))
     assert "from_start" not in r.info["stretch_refinement"]
+
+
+def test_a_balanced_map_that_folds_beyond_repair_is_run_from_the_arclength_start():
+    # the dipole start shrinks the tips to exp(-47): the map at beta* folds 169 faces that the
+    # repair cannot unfold; the iteration from the arc-length start at the same beta can be
+    m = starfish(3, 3.0, 0.1, spacing=0.05)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = bemap.balanced_disk_map(m)
+        p = bemap.balanced_disk_map(m, paper=True)
+    af = r.info["arclength_fallback"]
+    assert af["kept"] and af["folded_map"]["folds"] > 0
+    assert bemap.distortion_summary(m, r.uv)["folds"] == 0 and r.info["folds"] == 0
+    assert bemap.distortion_summary(m, p.uv)["folds"] > 0   # the published map folds
+    assert "arc-length start" in r.info["convergence"]["why"]
+    # beta* is the search's, not searched again
+    assert r.beta == r.bem.beta and 0 < r.beta < 1
+
+
+def test_a_fold_free_balanced_map_never_falls_back():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = bemap.balanced_disk_map(finger(1.0, 0.2, segments=24))
+    assert "arclength_fallback" not in r.info

@@ -128,6 +128,7 @@ def map_report(result: DiskMap, summary: dict[str, Any]) -> dict[str, Any]:
     # the same keys every time: null where a step did not run
     out["fold_repair"] = info.get("fold_repair")  # its "path": boundary | local | tutte
     out["convergence"] = info.get("convergence")
+    out["arclength_fallback"] = info.get("arclength_fallback")
     out["conformal_refinement"] = info.get("conformal_refinement")
     stretch = info.get("stretch_refinement")  # its energies per step are in "energies"
     out["stretch_refinement"] = None if stretch is None else {

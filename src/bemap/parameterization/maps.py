@@ -239,6 +239,8 @@ def _bem(mesh: TriMesh, opt: _Options, *, beta: float | str, xatol: float = 1e-4
         z, folds = _representable_conformal(prep, z, folds, info)
         if not folds:
             E = engine.weights(0.0, z)[1]
+    if folds and not opt.paper and not refine_conformal and not ratio and 0.0 < beta_v < 1.0:
+        z, folds, E = _balanced_from_arclength(prep, opt, beta_v, z, folds, E, info)
     if folds:
         warnings.warn(f"the {opt.method} map has {folds} folded faces", FoldoverWarning,
                       stacklevel=3)
@@ -269,6 +271,13 @@ def _convergence(info: dict[str, Any], stop: str, iterations: int) -> dict[str, 
     """
     cr = info.get("conformal_refinement")
     sr = info.get("stretch_refinement")
+    af = info.get("arclength_fallback")
+    if af is not None and af["kept"]:
+        return {"stage": "fixed_point", "converged": af["stop"] in ("converged", "stationary"),
+                "stop": af["stop"],
+                "why": f"(2.7)-(2.10) from the arc-length start at beta* (the map from the "
+                       f"dipole start folded {af['folded_map']['folds']} faces beyond repair), "
+                       f"steps accepted: {af['iterations']}: {STOPS[af['stop']]}"}
     if cr is not None and cr["start"] == "boundary_first_floored":
         sf = cr["scale_floor"]
         return {"stage": "boundary_first", "converged": False, "stop": "max_iter",
@@ -311,6 +320,38 @@ def _convergence(info: dict[str, Any], stop: str, iterations: int) -> dict[str, 
 _LBFGS_STOPS = {"max_iter": "the iteration limit",
                 "converged": "a step lowered the energy by less than the tolerance",
                 "stationary": "no step along the search direction lowers the energy"}
+
+
+def _balanced_from_arclength(prep: _Prepared, opt: _Options, beta: float, z: np.ndarray,
+                             folds: int, E: float, info: dict[str, Any]
+                             ) -> tuple[np.ndarray, int, float]:
+    """A fold-free balanced map in place of one that folds after the repair.
+
+    The dipole start of (2.5) is nearly conformal: on a shape whose limbs it shrinks
+    below double precision (a starfish whose tips map to 1e-20), the iteration at
+    beta* folds them beyond repair. The iteration (2.7)-(2.10) at the same beta is
+    then run from the arc-length start, which does not shrink the limbs, and
+    repaired; its map is kept when it is fold-free (``info["arclength_fallback"]``:
+    the folded map's folds and measures, and the fallback's). beta* is not searched
+    again.
+    """
+    system = prep.system
+    f0 = initial_map(prep.mesh, system, mass_centre=opt.mass_centre, boundary_init="arclength")
+    engine = Engine(system, f0, max_iter=opt.max_iter, energy_rtol=opt.energy_rtol)
+    ev = engine.run(beta)
+    cand = ev.map
+    if count_folds(to_uv(cand), prep.mesh.faces):
+        w, _ = engine.weights(beta, cand)
+        cand, _ = fold_free(system, cand, w, theta=min(beta, 0.9))
+    left = count_folds(to_uv(cand), prep.mesh.faces)
+    info["arclength_fallback"] = {"folded_map": {"folds": folds,
+                                                 **map_measures(prep.mesh, z)},
+                                  "iterations": ev.iterations, "stop": ev.stop,
+                                  "folds": left, **map_measures(prep.mesh, cand),
+                                  "kept": left == 0}
+    if left:
+        return z, folds, E
+    return cand, 0, engine.weights(beta, cand)[1]
 
 
 #: the stretch energy's excess R - 1 above which the equiareal map is also run from its start
