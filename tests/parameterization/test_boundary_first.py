@@ -95,7 +95,7 @@ def test_a_limb_below_double_precision_gets_a_fold_free_map_and_says_so():
     assert cr["scale_floor"]["folded_map"]["folds"] > 0
     assert bemap.distortion_summary(m, r.uv)["folds"] == 0 and r.info["folds"] == 0
     # the floor is the largest of SCALE_FLOORS that is fold-free: the next larger one folds
-    from bemap.parameterization.maps import SCALE_FLOORS
+    from bemap.parameterization._finish import SCALE_FLOORS
     floor = cr["scale_floor"]["floor"]
     bigger = [f for f in SCALE_FLOORS if f > floor]
     system = DiskSystem(m, require_disk(m))

@@ -32,15 +32,18 @@ from bemap.mesh.checks import require_disk, require_well_conditioned
 from bemap.mesh.core import TriMesh, unit_scaled
 from bemap.operators.geometry import count_folds
 from bemap.parameterization._engine import STOPS, Engine, initial_map
-from bemap.parameterization._folds import fold_free
-from bemap.parameterization._refine import (
-    boundary_first_disk,
-    conformal_correction,
-    map_measures,
-    optimise_conformal_boundary,
+from bemap.parameterization._finish import (
+    FAR_FROM_EQUIAREAL,
+    balanced_from_arclength,
+    conformal_refinement,
+    convergence,
+    equiareal_from_start,
+    representable_conformal,
 )
+from bemap.parameterization._folds import fold_free
+from bemap.parameterization._refine import map_measures
 from bemap.parameterization._registry import BEMReport, DiskMap, GEvaluation, register_method
-from bemap.parameterization._stretch import finish_equiareal, minimise_stretch
+from bemap.parameterization._stretch import finish_equiareal
 from bemap.parameterization._system import DiskSystem, to_uv
 from bemap.parameterization.search import near_bound, search_beta
 from bemap.solvers.threads import blas_single_thread
@@ -194,7 +197,7 @@ def _bem(mesh: TriMesh, opt: _Options, *, beta: float | str, xatol: float = 1e-4
         if best.iterations == 0:
             info["note_start_map"] = (f"the map is the initial map: {STOPS[best.stop]}")
         if refine_conformal:
-            z, info["conformal_refinement"] = _refine_conformal(prep, z)
+            z, info["conformal_refinement"] = conformal_refinement(prep.mesh, system, z)
             E = engine.weights(0.0, z)[1]
         if ratio and stretch_iter:
             z, info["stretch_refinement"] = finish_equiareal(
@@ -233,19 +236,21 @@ def _bem(mesh: TriMesh, opt: _Options, *, beta: float | str, xatol: float = 1e-4
             folds = repair["folds_after"]
     sr = info.get("stretch_refinement")
     if sr is not None and (info["folds_bem"] or sr["excess_after"] > FAR_FROM_EQUIAREAL):
-        z, folds = _equiareal_from_start(engine, z, folds, info, 2 * stretch_iter)
+        z, folds = equiareal_from_start(engine, z, folds, info, 2 * stretch_iter)
         E = engine.weights(1.0, z)[1]
     if folds and refine_conformal:
-        z, folds = _representable_conformal(prep, z, folds, info)
+        z, folds = representable_conformal(prep.mesh, system, z, folds, info)
         if not folds:
             E = engine.weights(0.0, z)[1]
     if folds and not opt.paper and not refine_conformal and not ratio and 0.0 < beta_v < 1.0:
-        z, folds, E = _balanced_from_arclength(prep, opt, beta_v, z, folds, E, info)
+        z, folds, E = balanced_from_arclength(
+            prep.mesh, system, beta_v, z, folds, E, info, mass_centre=opt.mass_centre,
+            max_iter=opt.max_iter, energy_rtol=opt.energy_rtol)
     if folds:
         warnings.warn(f"the {opt.method} map has {folds} folded faces", FoldoverWarning,
                       stacklevel=3)
     t3 = time.perf_counter()
-    info["convergence"] = _convergence(info, best.stop, best.iterations)
+    info["convergence"] = convergence(info, best.stop, best.iterations)
     info["factorizations"] = system.factorizations
     info["folds"] = folds
     bem = BEMReport(beta=beta_v, energy=float(E), iterations=best.iterations,
@@ -255,203 +260,6 @@ def _bem(mesh: TriMesh, opt: _Options, *, beta: float | str, xatol: float = 1e-4
                    seconds={"initial": prep.t1 - prep.t0, "search": t2 - prep.t1,
                             "fold_repair": t3 - t2, "total": t3 - prep.t0},
                    info=info)
-
-
-def _convergence(info: dict[str, Any], stop: str, iterations: int) -> dict[str, Any]:
-    """Whether the stage that made the map stopped at its own tolerance, and why it stopped.
-
-    ``converged`` is True when the stage stopped because no step it can take lowers
-    its energy by more than its tolerance ("converged", or "stationary" where a line
-    search finds no lower energy), False at an iteration limit or at a step that
-    raised the energy (the published stop of (2.7)-(2.10)).
-
-    The stage is the last one that set the map: the conformal refinement's boundary
-    L-BFGS or the boundary-first iteration, the equiareal map's L-BFGS stage or its
-    fixed-point fallback, else the g(beta) evaluation of (2.7)-(2.10).
-    """
-    cr = info.get("conformal_refinement")
-    sr = info.get("stretch_refinement")
-    af = info.get("arclength_fallback")
-    if af is not None and af["kept"]:
-        return {"stage": "fixed_point", "converged": af["stop"] in ("converged", "stationary"),
-                "stop": af["stop"],
-                "why": f"(2.7)-(2.10) from the arc-length start at beta* (the map from the "
-                       f"dipole start folded {af['folded_map']['folds']} faces beyond repair), "
-                       f"steps accepted: {af['iterations']}: {STOPS[af['stop']]}"}
-    if cr is not None and cr["start"] == "boundary_first_floored":
-        sf = cr["scale_floor"]
-        return {"stage": "boundary_first", "converged": False, "stop": "max_iter",
-                "why": f"{sf['iterations']} scale-factor iterations with the boundary's scale "
-                       f"held above exp(-{sf['floor']:g}): the conformal map folded "
-                       f"{sf['folded_map']['folds']} faces below double precision"}
-    if cr is not None and cr["start"] == "boundary_first":
-        bf = cr["boundary_first"]
-        return {"stage": "boundary_first", "converged": False, "stop": "max_iter",
-                "why": f"{bf['iterations']} scale-factor iterations, by design (the last "
-                       f"changed u by {bf['last_change']:.2g}; the iteration then drifts along "
-                       "the disk's Moebius maps)"}
-    if cr is not None:
-        lb = cr["boundary_lbfgs"]
-        why = (f"L-BFGS on the boundary angles, iterations: {lb['iterations']}: "
-               f"{_LBFGS_STOPS[lb['stop']]} ({lb['message'].strip()})")
-        if "discarded" in lb:
-            why += f"; its map was discarded: {lb['discarded']}"
-        return {"stage": "conformal_boundary", "converged": lb["stop"] != "max_iter",
-                "stop": lb["stop"], "why": why}
-    if sr is not None and sr.get("from_start", {}).get("kept"):
-        fs = sr["from_start"]
-        return {"stage": "stretch_lbfgs", "converged": fs["stop"] != "max_iter",
-                "stop": fs["stop"],
-                "why": f"L-BFGS on the stretch energy from the start map (its map was more "
-                       f"equiareal than the finished one), iterations: {fs['iterations']}: "
-                       f"{_LBFGS_STOPS[fs['stop']]}"}
-    if sr is not None and not sr["fallback"]:
-        return {"stage": "stretch_lbfgs", "converged": sr["stop"] != "max_iter",
-                "stop": sr["stop"],
-                "why": f"L-BFGS on the stretch energy, iterations: {sr['iterations']}: "
-                       f"{_LBFGS_STOPS[sr['stop']]}"}
-    if sr is not None:
-        stop, iterations = sr["fallback_stop"], sr["fallback_steps"]
-    return {"stage": "fixed_point", "converged": stop in ("converged", "stationary"),
-            "stop": stop,
-            "why": f"(2.7)-(2.10), steps accepted: {iterations}: {STOPS[stop]}"}
-
-
-_LBFGS_STOPS = {"max_iter": "the iteration limit",
-                "converged": "a step lowered the energy by less than the tolerance",
-                "stationary": "no step along the search direction lowers the energy"}
-
-
-def _balanced_from_arclength(prep: _Prepared, opt: _Options, beta: float, z: np.ndarray,
-                             folds: int, E: float, info: dict[str, Any]
-                             ) -> tuple[np.ndarray, int, float]:
-    """A fold-free balanced map in place of one that folds after the repair.
-
-    The dipole start of (2.5) is nearly conformal: on a shape whose limbs it shrinks
-    below double precision (a starfish whose tips map to 1e-20), the iteration at
-    beta* folds them beyond repair. The iteration (2.7)-(2.10) at the same beta is
-    then run from the arc-length start, which does not shrink the limbs, and
-    repaired; its map is kept when it is fold-free (``info["arclength_fallback"]``:
-    the folded map's folds and measures, and the fallback's). beta* is not searched
-    again.
-    """
-    system = prep.system
-    f0 = initial_map(prep.mesh, system, mass_centre=opt.mass_centre, boundary_init="arclength")
-    engine = Engine(system, f0, max_iter=opt.max_iter, energy_rtol=opt.energy_rtol)
-    ev = engine.run(beta)
-    cand = ev.map
-    if count_folds(to_uv(cand), prep.mesh.faces):
-        w, _ = engine.weights(beta, cand)
-        cand, _ = fold_free(system, cand, w, theta=min(beta, 0.9))
-    left = count_folds(to_uv(cand), prep.mesh.faces)
-    info["arclength_fallback"] = {"folded_map": {"folds": folds,
-                                                 **map_measures(prep.mesh, z)},
-                                  "iterations": ev.iterations, "stop": ev.stop,
-                                  "folds": left, **map_measures(prep.mesh, cand),
-                                  "kept": left == 0}
-    if left:
-        return z, folds, E
-    return cand, 0, engine.weights(beta, cand)[1]
-
-
-#: the stretch energy's excess R - 1 above which the equiareal map is also run from its start
-#: (<= 0.005 on the 31 benchmark meshes; 0.08 to 0.8 on the hard shapes)
-FAR_FROM_EQUIAREAL = 0.05
-
-
-def _equiareal_from_start(engine: Engine, z: np.ndarray, folds: int, info: dict[str, Any],
-                          lbfgs_iter: int) -> tuple[np.ndarray, int]:
-    """When the equiareal map went wrong: L-BFGS from the start map as well.
-
-    On shapes with thin limbs the steps (2.7)-(2.10) fold the limbs at once, and the
-    map finished from there still folds and is repaired; on a long tube, whose start shrinks the
-    far end below double precision, the finish stalls far from equiareal (an excess
-    above `FAR_FROM_EQUIAREAL`). L-BFGS on the stretch energy from the
-    fold-free start, taking no step that folds a face, is the other candidate; the
-    map with the lower area-ratio SD (4.2) is kept, the fold-free one if only one is
-    (``info["stretch_refinement"]["from_start"]``).
-    """
-    s = engine.sys
-    F = s.mesh.faces
-    if count_folds(to_uv(engine.f0), F):
-        return z, folds
-    ws, _ = engine.stretch_ratio(engine.f0)
-    cand, ci = minimise_stretch(s, engine.f0, ws, engine.surface_area, max_iter=lbfgs_iter,
-                                rtol=0.0, failures=engine.failures, guard=True)
-    mine, theirs = map_measures(s.mesh, cand)["area_sd"], map_measures(s.mesh, z)["area_sd"]
-    kept = folds > 0 or mine < theirs
-    info["stretch_refinement"]["from_start"] = {
-        "iterations": ci["iterations"], "stop": ci["stop"], "area_sd": mine,
-        "repaired_area_sd": theirs, "kept": kept}
-    return (cand, 0) if kept else (z, folds)
-
-
-#: the boundary-first map's floors on log scale factors tried, in turn, when the conformal
-#: map folds even after the repair (exp(-25) = 1.4e-11 of the disk ... exp(-10) = 4.5e-5)
-SCALE_FLOORS = (25.0, 20.0, 15.0, 10.0)
-
-
-def _representable_conformal(prep: _Prepared, z: np.ndarray, folds: int,
-                             info: dict[str, Any]) -> tuple[np.ndarray, int]:
-    """A fold-free map in place of a conformal map that folds after the repair.
-
-    Where a conformal map shrinks a limb below what double precision resolves (a
-    starfish whose tips map to 1e-20 of the disk), no repair can unfold it. The
-    boundary-first map is then made with its boundary scale factors held above
-    ``-floor`` (`SCALE_FLOORS`, the largest first), and the first that is fold-free
-    is kept: the most conformal map found that is a bijection
-    (``info["conformal_refinement"]["scale_floor"]``).
-    """
-    F = prep.mesh.faces
-    for floor in SCALE_FLOORS:
-        z_f, first = boundary_first_disk(prep.mesh, prep.system, floor=floor)
-        if count_folds(to_uv(z_f), F) == 0:
-            cr = info["conformal_refinement"]
-            cr["scale_floor"] = {"floor": floor, "folded_map": {
-                "folds": folds, **map_measures(prep.mesh, z)}, **first}
-            cr["start"] = "boundary_first_floored"
-            return z_f, 0
-    return z, folds
-
-
-def _refine_conformal(prep: _Prepared, z: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
-    """The boundary by L-BFGS, then the L1-reweighted interior (`_refine`).
-
-    When that map still folds (a shape whose limbs map to exponentially small
-    arcs: the energy no longer sees them), the boundary-first map, corrected the
-    same way, replaces it if it folds no more faces and is more conformal.
-    """
-    F = prep.mesh.faces
-    folds_in = count_folds(to_uv(z), F)
-    z_b, solves, lbfgs = optimise_conformal_boundary(prep.system, z)
-    if count_folds(to_uv(z_b), F) <= folds_in:
-        z = z_b
-    else:
-        lbfgs["discarded"] = "it folded more faces than its start"
-    z, corr = conformal_correction(prep.mesh, prep.system, z, backend=prep.system.backend)
-    corr["boundary_solves"] = solves
-    corr["boundary_lbfgs"] = lbfgs
-    corr["start"] = "bem"
-    folds = count_folds(to_uv(z), F)
-    if folds:
-        z_f, first = boundary_first_disk(prep.mesh, prep.system)
-        raw = map_measures(prep.mesh, z_f)["angle_mean"]
-        first["angle_mean_uncorrected"] = raw
-        # the correction lowers a map's angle mean by at most 2.5x on the benchmark meshes:
-        # a candidate 3x worse than the map at hand is not corrected (the face scans)
-        kept = raw < 3.0 * corr["angle_mean_after"]
-        if kept:
-            z_f, corr_f = conformal_correction(prep.mesh, prep.system, z_f,
-                                               backend=prep.system.backend)
-            folds_f = count_folds(to_uv(z_f), F)
-            first.update(folds=folds_f, angle_mean=corr_f["angle_mean_after"])
-            kept = folds_f <= folds and corr_f["angle_mean_after"] < corr["angle_mean_after"]
-        if kept:
-            corr_f.update(start="boundary_first", boundary_solves=solves, boundary_lbfgs=lbfgs,
-                          bem={"folds": folds, "angle_mean": corr["angle_mean_after"]})
-            z, corr = z_f, corr_f
-        corr["boundary_first"] = first
-    return z, corr
 
 
 @register_method("balanced")
