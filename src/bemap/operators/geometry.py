@@ -110,9 +110,14 @@ def signed_areas(uv: FloatArray, faces: IndexArray) -> FloatArray:
     """
     U = np.asarray(uv, dtype=np.float64)
     F = np.asarray(faces)
-    a = U[F[:, 1]] - U[F[:, 0]]
-    b = U[F[:, 2]] - U[F[:, 0]]
-    return 0.5 * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+    # contiguous coordinate and corner columns gathered with np.take: the same arithmetic
+    # as row gathers of (n, 2) uv, in a third of the time (fold checks run per trial step)
+    u, v = np.ascontiguousarray(U[:, 0]), np.ascontiguousarray(U[:, 1])
+    i, j, k = (np.ascontiguousarray(F[:, c]) for c in range(3))
+    ui, vi = np.take(u, i), np.take(v, i)
+    ax, ay = np.take(u, j) - ui, np.take(v, j) - vi
+    bx, by = np.take(u, k) - ui, np.take(v, k) - vi
+    return 0.5 * (ax * by - ay * bx)
 
 
 def corner_dots(vertices: FloatArray, faces: IndexArray) -> FloatArray:

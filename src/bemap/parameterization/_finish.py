@@ -139,13 +139,13 @@ FAR_FROM_EQUIAREAL = 0.05
 
 
 def equiareal_from_start(engine: Engine, z: np.ndarray, folds: int, info: dict[str, Any],
-                          lbfgs_iter: int) -> tuple[np.ndarray, int]:
+                         lbfgs_iter: int) -> tuple[np.ndarray, int]:
     """When the equiareal map went wrong: L-BFGS from the start map as well.
 
     On shapes with thin limbs the steps (2.7)-(2.10) fold the limbs at once, and the
-    map finished from there still folds and is repaired; on a long tube, whose start shrinks the
-    far end below double precision, the finish stalls far from equiareal (an excess
-    above `FAR_FROM_EQUIAREAL`). L-BFGS on the stretch energy from the
+    map finished from there still folds and is repaired; on a long tube, whose start
+    shrinks the far end below double precision, the finish stalls far from equiareal
+    (an excess above `FAR_FROM_EQUIAREAL`). L-BFGS on the stretch energy from the
     fold-free start, taking no step that folds a face, is the other candidate; the
     map with the lower area-ratio SD (4.2) is kept, the fold-free one if only one is
     (``info["stretch_refinement"]["from_start"]``).
@@ -194,7 +194,7 @@ def representable_conformal(mesh: TriMesh, system: DiskSystem, z: np.ndarray, fo
 
 
 def conformal_refinement(mesh: TriMesh, system: DiskSystem, z: np.ndarray
-                     ) -> tuple[np.ndarray, dict[str, Any]]:
+                         ) -> tuple[np.ndarray, dict[str, Any]]:
     """The boundary by L-BFGS, then the L1-reweighted interior (`_refine`).
 
     When that map still folds (a shape whose limbs map to exponentially small

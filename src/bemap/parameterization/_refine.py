@@ -194,7 +194,6 @@ def boundary_first_disk(mesh: TriMesh, system: DiskSystem, *, iterations: int = 
         lt = lengths(ub)
         rhs = rhs0.copy()
         rhs[B] = np.pi * (lt + np.roll(lt, 1)) / lt.sum() - k
-        rhs[pinned] = 0.0
         u = blk.pattern.solve(np.where(keep, rhs, 0.0)[:, None])[:, 0]
         new = np.take(u, B)
         new = new - new.max()

@@ -88,15 +88,6 @@ class _Stretch:
         return es * scale, g, ws
 
 
-def _fold_count(z: np.ndarray, corners: list[np.ndarray]) -> int:
-    """`count_folds` of the complex map `z` (faces given as their three corner columns), in
-    a third of its time: the line search's fold check runs once per trial step."""
-    a = np.take(z, corners[0])
-    d1, d2 = np.take(z, corners[1]) - a, np.take(z, corners[2]) - a
-    area = d1.real * d2.imag - d1.imag * d2.real
-    return int(np.count_nonzero(area * (1.0 if area.sum() >= 0 else -1.0) <= 0))
-
-
 def minimise_stretch(system: DiskSystem, z: np.ndarray, w: np.ndarray, surface_area: float,
                      *, max_iter: int = 30, rtol: float = 2e-3,
                      failures: list[str] | None = None, guard: bool | None = None
@@ -128,8 +119,8 @@ def minimise_stretch(system: DiskSystem, z: np.ndarray, w: np.ndarray, surface_a
         and ``energies`` (R per step, the start first).
     """
     s = system
-    corners = [np.ascontiguousarray(s.mesh.faces[:, k]) for k in range(3)]
-    folds = _fold_count(z, corners)
+    F = s.mesh.faces
+    folds = count_folds(to_uv(z), F) if guard is not False else 0
     guard = bool(folds) if guard is None else guard
     fun = _Stretch(s, surface_area)
     x = fun.pack(z)
@@ -191,7 +182,7 @@ def minimise_stretch(system: DiskSystem, z: np.ndarray, w: np.ndarray, surface_a
             # 0.0128); a map that ends folded is replaced by the fixed-point one
             # (`finish_equiareal`)
             if (np.isfinite(Rn) and Rn <= R + 1e-4 * t * slope
-                    and (not guard or _fold_count(fun.unpack(xn), corners) <= folds)):
+                    and (not guard or count_folds(to_uv(fun.unpack(xn)), F) <= folds)):
                 break
             t *= 0.5
             if t < 1e-10:
@@ -295,12 +286,12 @@ def finish_equiareal(engine: Engine, z: np.ndarray, *, lbfgs_iter: int, fallback
         more = Engine(s, z, max_iter=fallback_iter, energy_rtol=rtol, ratio=True,
                       paper=False)
         ev = more.run(1.0)
-        folds_fp = count_folds(to_uv(ev.map), F)
         # from a folded start (the thin limbs of crowded shapes) the stage's map stays
         # when its energy is the lower one: its steps never add a fold to that start
         if folds_in and more.objective[-1] >= R:
             info["fallback"] = False
-            info["fallback_declined"] = {"folds": folds_fp, "excess": more.objective[-1] - 1.0}
+            info["fallback_declined"] = {"folds": count_folds(to_uv(ev.map), F),
+                                         "excess": more.objective[-1] - 1.0}
             return out, info
         out = ev.map
         info["fallback_steps"] = ev.iterations
