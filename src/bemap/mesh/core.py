@@ -229,6 +229,14 @@ class TriMesh:
         return _frozen(d)
 
     @cached_property
+    def corner_angles(self) -> np.ndarray:
+        """(m, 3) interior angle (radians) of each face at each of its corners
+        (`bemap.operators.geometry.corner_angles` of the vertices, computed once)."""
+        from bemap.operators.geometry import corner_angles
+
+        return _frozen(corner_angles(self.vertices, self.faces))
+
+    @cached_property
     def vertex_face_counts(self) -> IndexArray:
         """(n,) number of faces at each vertex (0 means unreferenced)."""
         return _frozen(np.bincount(self.faces.ravel(), minlength=self.n_vertices))

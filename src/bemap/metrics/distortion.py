@@ -56,7 +56,7 @@ def angle_distortion(mesh: TriMesh, uv: FloatArray) -> FloatArray:
     """
     U = _check_uv(mesh, uv)
     mesh = unit_scaled(mesh)   # the same angles; no overflow for a mesh in units of 1e100
-    d = corner_angles(mesh.vertices, mesh.faces) - corner_angles(U, mesh.faces)
+    d = mesh.corner_angles - corner_angles(U, mesh.faces)
     return np.degrees(np.abs(d))
 
 

@@ -13,6 +13,7 @@ __all__ = [
     "corner_dots",
     "count_folds",
     "face_areas",
+    "face_frames",
     "face_normals",
     "facing_rotation",
     "flipped_faces",
@@ -141,15 +142,24 @@ def corner_angles(vertices: FloatArray, faces: IndexArray) -> FloatArray:
     """
     V = np.asarray(vertices, dtype=np.float64)
     F = np.asarray(faces)
-    P = V[F]
-    a = np.roll(P, -1, axis=1) - P
-    b = np.roll(P, -2, axis=1) - P
-    dot = np.einsum("fcd,fcd->fc", a, b)
+    out = np.empty((len(F), 3))
+    # each corner's two edges from contiguous gathers (the same arithmetic as edge vectors
+    # of V[F] rolled, in half the time: the maps measure their angles in their loops)
+    idx = [np.ascontiguousarray(F[:, c]) for c in range(3)]
     if V.shape[1] == 2:
-        cross = np.abs(a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0])
-    else:
-        cross = np.linalg.norm(np.cross(a, b), axis=-1)
-    return np.arctan2(cross, dot)
+        u, v = np.ascontiguousarray(V[:, 0]), np.ascontiguousarray(V[:, 1])
+        P = [(np.take(u, i), np.take(v, i)) for i in idx]
+        for c in range(3):
+            (px, py), (qx, qy), (rx, ry) = P[c], P[(c + 1) % 3], P[(c + 2) % 3]
+            ax, ay, bx, by = qx - px, qy - py, rx - px, ry - py
+            out[:, c] = np.arctan2(np.abs(ax * by - ay * bx), ax * bx + ay * by)
+        return out
+    Q = [np.take(V, i, axis=0) for i in idx]
+    for c in range(3):
+        a, b = Q[(c + 1) % 3] - Q[c], Q[(c + 2) % 3] - Q[c]
+        out[:, c] = np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1),
+                               np.einsum("fd,fd->f", a, b))
+    return out
 
 
 def flipped_faces(uv: FloatArray, faces: IndexArray) -> IndexArray:
@@ -258,12 +268,42 @@ def count_folds(uv: FloatArray, faces: IndexArray) -> int:
     return int(flipped_faces(uv, faces).size)
 
 
-def beltrami_coefficients(vertices: FloatArray, faces: IndexArray, uv: FloatArray
+def face_frames(vertices: FloatArray, faces: IndexArray) -> tuple[np.ndarray, np.ndarray,
+                                                                  np.ndarray]:
+    """Each triangle laid out in its own plane, for `beltrami_coefficients`.
+
+    Returns
+    -------
+    p1, p2 : (m,) complex arrays
+        The second and third corners, the first at 0 and the first edge along the
+        real axis (``p1`` real and positive, ``p2`` in the upper half plane).
+    det : (m,) complex array
+        ``p1 conj(p2) - conj(p1) p2``.
+    """
+    V = np.asarray(vertices, dtype=np.float64)
+    F = np.asarray(faces)
+    e1 = V[F[:, 1]] - V[F[:, 0]]
+    e2 = V[F[:, 2]] - V[F[:, 0]]
+    if V.shape[1] == 2:
+        e1 = np.column_stack([e1, np.zeros(len(F))])
+        e2 = np.column_stack([e2, np.zeros(len(F))])
+    l1 = np.linalg.norm(e1, axis=1)
+    x = e1 / l1[:, None]
+    x2 = np.einsum("ij,ij->i", e2, x)
+    y2 = np.linalg.norm(e2 - x2[:, None] * x, axis=1)
+    p1 = l1.astype(np.complex128)
+    p2 = x2 + 1j * y2
+    return p1, p2, p1 * np.conj(p2) - np.conj(p1) * p2
+
+
+def beltrami_coefficients(vertices: FloatArray, faces: IndexArray, uv: FloatArray, *,
+                          frames: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
                           ) -> np.ndarray:
     """(m,) complex Beltrami coefficient mu = f_zbar / f_z of the piecewise-linear map.
 
     Each 3D triangle is laid out in its own plane (first edge along the real axis,
-    third vertex in the upper half plane) and the affine map to its image in `uv`
+    third vertex in the upper half plane, `face_frames`; pass them as `frames` when
+    several maps of one mesh are measured) and the affine map to its image in `uv`
     is written ``f(p) = a p + b conj(p) + c``; ``mu = b / a``. ``|mu| = 0`` for a
     similarity, ``|mu| < 1`` where the image keeps the face's orientation, ``> 1``
     on a folded face; ``(1 + |mu|) / (1 - |mu|)`` is the face's quasi-conformal
@@ -278,24 +318,13 @@ def beltrami_coefficients(vertices: FloatArray, faces: IndexArray, uv: FloatArra
     >>> float(round(abs(beltrami_coefficients(V, F, V[:, :2] * [2.0, 1.0])[0]), 6))  # (K-1)/(K+1)
     0.333333
     """
-    V = np.asarray(vertices, dtype=np.float64)
     F = np.asarray(faces)
     U = np.asarray(uv, dtype=np.float64)
-    e1 = V[F[:, 1]] - V[F[:, 0]]
-    e2 = V[F[:, 2]] - V[F[:, 0]]
-    if V.shape[1] == 2:
-        e1 = np.column_stack([e1, np.zeros(len(F))])
-        e2 = np.column_stack([e2, np.zeros(len(F))])
-    l1 = np.linalg.norm(e1, axis=1)
-    x = e1 / l1[:, None]
-    x2 = np.einsum("ij,ij->i", e2, x)
-    y2 = np.linalg.norm(e2 - x2[:, None] * x, axis=1)
-    p1 = l1.astype(np.complex128)
-    p2 = x2 + 1j * y2
-    z = U[:, 0] + 1j * U[:, 1]
-    q1 = z[F[:, 1]] - z[F[:, 0]]
-    q2 = z[F[:, 2]] - z[F[:, 0]]
-    det = p1 * np.conj(p2) - np.conj(p1) * p2
+    p1, p2, det = face_frames(vertices, F) if frames is None else frames
+    z = np.ascontiguousarray(U[:, 0]) + 1j * np.ascontiguousarray(U[:, 1])
+    z0 = np.take(z, np.ascontiguousarray(F[:, 0]))
+    q1 = np.take(z, np.ascontiguousarray(F[:, 1])) - z0
+    q2 = np.take(z, np.ascontiguousarray(F[:, 2])) - z0
     a = (q1 * np.conj(p2) - np.conj(p1) * q2) / det
     b = (p1 * q2 - q1 * p2) / det
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -41,7 +41,9 @@ from bemap.mesh.core import TriMesh
 from bemap.operators.geometry import (
     beltrami_coefficients,
     corner_angles,
+    face_frames,
     flipped_faces,
+    signed_areas,
     vertex_area_ratios,
 )
 from bemap.parameterization._system import DiskSystem, to_uv
@@ -54,7 +56,7 @@ __all__ = ["boundary_first_disk", "conformal_correction", "map_measures",
 def map_measures(mesh: TriMesh, z: np.ndarray) -> dict[str, float]:
     """Angle-difference mean (4.1, degrees) and area-ratio SD (4.2) of a map."""
     uv = to_uv(z)
-    d = np.abs(corner_angles(mesh.vertices, mesh.faces) - corner_angles(uv, mesh.faces))
+    d = np.abs(mesh.corner_angles - corner_angles(uv, mesh.faces))
     ratios = vertex_area_ratios(mesh.vertices, mesh.faces, uv)
     return {"angle_mean": float(np.degrees(d.mean())), "area_sd": float(ratios.std(ddof=1))}
 
@@ -173,7 +175,7 @@ def boundary_first_disk(mesh: TriMesh, system: DiskSystem, *, iterations: int = 
     s = system
     n = mesh.n_vertices
     B = s.B
-    asum = np.bincount(mesh.faces.ravel(), corner_angles(mesh.vertices, mesh.faces).ravel(), n)
+    asum = np.bincount(mesh.faces.ravel(), mesh.corner_angles.ravel(), n)
     rhs0 = asum - 2.0 * np.pi   # -Omega inside
     k = np.pi - asum[B]
     V = mesh.vertices
@@ -229,11 +231,10 @@ class _LSCMInterior:
         E = mesh.edges
         pos = np.full(n, -1, dtype=np.int64)
         pos[system.I] = np.arange(system.I.size)
-        F = mesh.faces
         H = mesh.halfedges
         self.h_edge = mesh.halfedge_edges
         self.h_face = np.arange(3 * mesh.n_faces) // 3
-        cot = 1.0 / np.tan(corner_angles(mesh.vertices, F))
+        cot = 1.0 / np.tan(mesh.corner_angles)
         # halfedge 3f + c (F[f, c] -> F[f, c+1]) is opposite corner (c + 2) % 3
         self.h_cot = np.roll(cot, -2, axis=1).ravel()
         # +1 where the halfedge runs along its edge's (i < j) direction
@@ -292,7 +293,7 @@ def conformal_correction(mesh: TriMesh, system: DiskSystem, z: np.ndarray, *,
     start and `iterations` reweighted solves that fold no more faces than the start.
     """
     V, F = mesh.vertices, mesh.faces
-    ang3 = corner_angles(V, F)
+    ang3 = mesh.corner_angles
 
     def angle_mean(zz: np.ndarray) -> float:
         return float(np.abs(ang3 - corner_angles(to_uv(zz), F)).mean())
@@ -303,12 +304,11 @@ def conformal_correction(mesh: TriMesh, system: DiskSystem, z: np.ndarray, *,
     system_l = _LSCMInterior(mesh, system, backend)
     cur = z
     taken = 0
+    frames = face_frames(V, F)
     for it in range(iterations):
         uv = to_uv(cur)
-        mu = np.abs(beltrami_coefficients(V, F, uv))
-        a = uv[F[:, 1]] - uv[F[:, 0]]
-        b = uv[F[:, 2]] - uv[F[:, 0]]
-        a2 = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+        mu = np.abs(beltrami_coefficients(V, F, uv, frames=frames))
+        a2 = np.abs(2.0 * signed_areas(uv, F))   # twice the image areas
         a2 = np.maximum(a2, 1e-3 * float(np.median(a2)))
         c = 1.0 / (a2 * np.maximum(mu, eps))
         c /= c.mean()

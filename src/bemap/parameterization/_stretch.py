@@ -46,6 +46,7 @@ class _Stretch:
         self.kI = system.I.size
         self.area = surface_area
         self.evaluations = 0
+        self._last: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # x, sq, ws
 
     def pack(self, z: np.ndarray) -> np.ndarray:
         s = self.s
@@ -59,10 +60,14 @@ class _Stretch:
         return z
 
     def e_beta(self, x: np.ndarray) -> float:
-        """E_1 = E_S / ||L_S||_F at x, the energy (2.3) that `DiskMap.energies` reports."""
-        z = self.unpack(x)
-        sq = self.s.edge_sq(z)
-        ws = self.s.stretch_weights(z, sq)
+        """E_1 = E_S / ||L_S||_F at x, the energy (2.3) that `DiskMap.energies` reports
+        (from the image edges of the last evaluation when that was at x)."""
+        if self._last is not None and self._last[0] is x:
+            _, sq, ws = self._last
+        else:
+            z = self.unpack(x)
+            sq = self.s.edge_sq(z)
+            ws = self.s.stretch_weights(z, sq)
         return 0.5 * float(np.dot(ws, sq)) / self.s.norm(ws)
 
     def __call__(self, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
@@ -74,6 +79,7 @@ class _Stretch:
         du, dv = D @ np.ascontiguousarray(z.real), D @ np.ascontiguousarray(z.imag)
         sq = du * du + dv * dv  # the image edges, once for the energy and the gradient
         ws = s.stretch_weights(z, sq)
+        self._last = (x, sq, ws)
         es = 0.5 * float(np.dot(ws, sq))
         theta = x[2 * k:]
         step = np.roll(theta, -1) - theta

@@ -253,11 +253,6 @@ class DiskSystem:
             shape=(k, self.n)))
         return D, sp.csr_array(D.T)
 
-    @functools.cached_property
-    def _stretch_t(self) -> sp.csr_array:
-        """K^T, as CSR (a product with it is then as fast as with K)."""
-        return sp.csr_array(self._stretch.T)
-
     def apply(self, w: np.ndarray, z: ComplexArray) -> ComplexArray:
         """(n,) ``L z`` for the Laplacian with edge weights `w` (``D^T diag(w) D z``)."""
         D, DT = self.difference
@@ -265,9 +260,13 @@ class DiskSystem:
         im = DT @ (w * (D @ np.ascontiguousarray(z.imag)))
         return re + 1j * im
 
-    def stretch_gradient_weights(self, sq: np.ndarray, ws: np.ndarray) -> np.ndarray:
-        """(e,) G with ``grad E_S = 2 L_G f`` (E_S = sq^T K sq / 2, so G = (K + K^T) sq / 2)."""
-        return 0.5 * (ws + self._stretch_t @ sq)
+    @staticmethod
+    def stretch_gradient_weights(sq: np.ndarray, ws: np.ndarray) -> np.ndarray:
+        """(e,) G with ``grad E_S = 2 L_G f``: E_S = sq^T K sq / 2, so G = (K + K^T) sq / 2,
+        which is ``ws = K sq`` itself, K being symmetric (edges a and e of one face
+        add that face's 1 / (8 |tau|) to both K[a, e] and K[e, a], and two edges share
+        at most one face)."""
+        return ws
 
     def energy_gradient_weights(self, beta: float, z: ComplexArray, *, ratio: bool = False
                                 ) -> np.ndarray:
@@ -292,7 +291,7 @@ class DiskSystem:
         d = self.degree(ws)
         ns = self.norm(ws)
         es = 0.5 * float(np.dot(ws, sq))
-        dn = np.asarray(self._stretch_t @ (2.0 * ws + self._incidence.T @ d)) / ns
+        dn = np.asarray(self._stretch @ (2.0 * ws + self._incidence.T @ d)) / ns
         return g + beta * (grad_s / ns - es / ns ** 2 * dn)
 
     def solve_pinned(self, w: np.ndarray, rhs: np.ndarray, pinned: int) -> ComplexArray:
