@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import minimize_scalar
 
@@ -39,6 +39,8 @@ def test_a_parabola_is_found_exactly_in_four_evaluations():
 @settings(max_examples=60, deadline=None)
 @given(c=st.floats(0.05, 0.95), skew=st.floats(-2.0, 2.0), p=st.sampled_from([2.0, 4.0]),
        xatol=st.sampled_from([1e-3, 2e-3, 5e-3]))
+# the parabola through 0.382, 0.497 and 0.618 puts its vertex at 0.497 again: 3.1e-3 off
+@example(c=0.5, skew=2.0, p=2.0, xatol=1e-3)
 def test_smooth_unimodal_maxima_within_a_few_xatol_and_no_more_evaluations_than_fminbnd(
         c, skew, p, xatol):
     # unimodal on [0, 1]: an even power with a smooth skew that keeps the slope sign

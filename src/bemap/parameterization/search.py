@@ -19,10 +19,16 @@ from collections.abc import Callable
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-__all__ = ["BOUND_TOL", "maximise_scalar", "search_beta"]
+__all__ = ["BOUND_TOL", "CUBIC_AGREEMENT", "maximise_scalar", "search_beta"]
 
 #: beta* within max(this, 2 xatol) of 0 or 1 is "on the bound" (fminbnd never evaluates 0 or 1)
 BOUND_TOL = 1e-3
+
+#: how far (in xatol) the cubic's maximum may lie from the best point when the parabola's
+#: vertex stops the default search: on the 31 meshes of bench/accuracy.py the two agree
+#: within 2.45 xatol, so their searches are unchanged, while a parabola through a wide
+#: bracket of a strongly skewed function (an even power times 1 + 0.4 tanh) misses by 3
+CUBIC_AGREEMENT = 2.5
 
 _GOLD = 0.5 * (3.0 - 5.0 ** 0.5)  # 0.381966..., the golden-section fraction
 
@@ -37,6 +43,28 @@ def _vertex(x: tuple[float, float, float], y: tuple[float, float, float]) -> flo
     return 0.5 * (x0 + x1) - d1 / (2.0 * curvature)
 
 
+def _cubic_vertex(X: list[float], Y: list[float], k: int, left: float, right: float
+                  ) -> float | None:
+    """The maximum in (left, right) of the cubic through the best point X[k], its two
+    neighbours and the nearer next point; None with fewer than 4 points or no maximum."""
+    if len(X) < 4:
+        return None
+    lo, hi = k - 1, k + 1
+    if lo == 0 or (hi + 1 < len(X) and X[hi + 1] - X[k] < X[k] - X[lo - 1]):
+        hi += 1
+    else:
+        lo -= 1
+    x = np.asarray(X[lo:hi + 1]) - X[k]
+    c = np.polynomial.polynomial.polyfit(x, np.asarray(Y[lo:hi + 1]), 3)
+    # critical points: c1 + 2 c2 t + 3 c3 t^2 = 0, a maximum where 2 c2 + 6 c3 t < 0
+    roots = np.roots([3.0 * c[3], 2.0 * c[2], c[1]]) if c[3] != 0.0 else (
+        np.array([-c[1] / (2.0 * c[2])]) if c[2] != 0.0 else np.array([]))
+    t = [float(r.real) for r in np.atleast_1d(roots) if abs(r.imag) < 1e-12
+         and 2.0 * c[2] + 6.0 * c[3] * r.real < 0.0
+         and left < X[k] + r.real < right]
+    return X[k] + t[0] if t else None
+
+
 def maximise_scalar(fun: Callable[[float], float], lo: float = 0.0, hi: float = 1.0, *,
                     xatol: float = 1e-2, max_evals: int = 30) -> tuple[float, int]:
     """Maximise a smooth unimodal `fun` on [lo, hi] with few evaluations.
@@ -45,9 +73,11 @@ def maximise_scalar(fun: Callable[[float], float], lo: float = 0.0, hi: float = 
     neighbours, with golden-section steps where the parabola is not concave,
     points outside the bracket, or converges slowly (Brent's rule: a parabolic
     step must be shorter than half the step before last). It stops when the
-    next parabolic vertex lies within `xatol` of the best evaluated point
-    (fminbnd would still evaluate points until its bracket has shrunk to about
-    2 `xatol`), when the bracket is narrower than 2 `xatol`, or when the best
+    next parabolic vertex lies within `xatol` of the best evaluated point and
+    the maximum of the cubic through it, its neighbours and the next nearest
+    point within `CUBIC_AGREEMENT` `xatol` (a parabola through a wide bracket of a skewed function
+    misplaces its vertex; fminbnd would still evaluate points until its bracket
+    has shrunk to about 2 `xatol`), when the bracket is narrower than 2 `xatol`, or when the best
     point is within `xatol` of a bound; when the best point is an end of the
     evaluated set it never stops on the vertex alone, since that is an
     extrapolation. The starting points are fminbnd's (``lo + 0.382 (hi - lo)``, then
@@ -80,6 +110,7 @@ def maximise_scalar(fun: Callable[[float], float], lo: float = 0.0, hi: float = 
     xs: list[float] = []
     ys: list[float] = []
     steps: list[float] = []  # distance of each new point from the best point before it
+    cubic_taken = False
 
     def ev(x: float) -> None:
         xs.append(float(x))
@@ -111,8 +142,24 @@ def maximise_scalar(fun: Callable[[float], float], lo: float = 0.0, hi: float = 
             if right - left <= 2.0 * xatol:
                 break
             v = _vertex((left, best, right), (Y[k - 1], Y[k], Y[k + 1]))
-            if v is not None and abs(v - best) <= xatol:
-                break  # converged: the parabola's vertex is the best point, to xatol
+            if v is not None and abs(v - best) <= xatol and len(X) >= 4:
+                # the parabola's vertex is the best point, to xatol; on a wide bracket a
+                # skewed function biases that vertex, so the cubic through four points
+                # must agree to CUBIC_AGREEMENT xatol, or its maximum is evaluated next,
+                # once; where that is no better (a flat maximum, which the cubic fits no
+                # better than the parabola) the best point stands
+                c = None if cubic_taken else _cubic_vertex(X, Y, k, left, right)
+                if (c is None or abs(c - best) <= CUBIC_AGREEMENT * xatol
+                        or min(abs(c - x) for x in xs) < 0.5 * xatol):
+                    break  # converged
+                cubic_taken = True
+                steps.append(abs(c - best))
+                ev(c)
+                if ys[-1] <= Y[k]:
+                    break
+                continue
+            # with three points there is no cubic to confirm the vertex: the golden step
+            # below adds a fourth
         # Brent's safeguard: a parabolic step must be under half the step before last
         slow = v is not None and len(steps) >= 2 and abs(v - best) >= 0.5 * steps[-2]
         if (v is None or slow or not left + xatol < v < right - xatol
