@@ -41,6 +41,8 @@ def test_a_parabola_is_found_exactly_in_four_evaluations():
        xatol=st.sampled_from([1e-3, 2e-3, 5e-3]))
 # the parabola through 0.382, 0.497 and 0.618 puts its vertex at 0.497 again: 3.1e-3 off
 @example(c=0.5, skew=2.0, p=2.0, xatol=1e-3)
+# the vertex of the first three points is the first point, 6.5e-3 off: three points only
+@example(c=0.375447031199972, skew=-1.471060512107739, p=2.0, xatol=2e-3)
 def test_smooth_unimodal_maxima_within_a_few_xatol_and_no_more_evaluations_than_fminbnd(
         c, skew, p, xatol):
     # unimodal on [0, 1]: an even power with a smooth skew that keeps the slope sign
