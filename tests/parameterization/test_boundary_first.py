@@ -6,6 +6,7 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
+import pytest
 
 import bemap
 from bemap.mesh import require_disk
@@ -103,6 +104,13 @@ def test_a_limb_below_double_precision_gets_a_fold_free_map_and_says_so():
         z, _ = boundary_first_disk(m, system, floor=f)
         assert bemap.distortion_summary(m, to_uv(z))["folds"] > 0
     assert "double precision" in r.info["convergence"]["why"]
+    # the floored map's squeezed limbs are opened by the MIPS descent, which never folds:
+    # angle mean 21.0 -> 14.9 here; the map returned is its best iterate
+    mi = cr["mips"]
+    assert r.info["convergence"]["stage"] == "mips"
+    assert mi["iterations"] > 0 and mi["energy_after"] < mi["energy_before"]
+    assert mi["angle_mean_after"] < 0.8 * mi["angle_mean_before"]
+    assert abs(bemap.distortion_summary(m, r.uv)["angle_mean"] - mi["angle_mean_after"]) < 1e-9
 
 
 def test_the_floor_holds_the_boundary_scale_factors():
@@ -158,3 +166,24 @@ def test_a_fold_free_balanced_map_never_falls_back():
         warnings.simplefilter("ignore")
         r = bemap.balanced_disk_map(finger(1.0, 0.2, segments=24))
     assert "arclength_fallback" not in r.info
+
+
+def test_the_mips_descent_never_folds_and_lowers_the_angle_distortion():
+    # a fold-free but strongly distorted start: the harmonic map of a bumpy cap with its
+    # boundary on the circle, then squeezed towards one side (a Moebius-like crowding)
+    from bemap.parameterization._folds import minimise_mips
+    from bemap.shapes import bumpy_cap
+
+    m = bumpy_cap(rings=10)
+    system = DiskSystem(m, require_disk(m))
+    r = bemap.conformal_disk_map(m)
+    z = r.uv[:, 0] + 1j * r.uv[:, 1]
+    w = z * np.abs(z) ** 3          # radial squeeze: injective, far from conformal
+    before = bemap.distortion_summary(m, to_uv(w))
+    assert before["folds"] == 0
+    out, info = minimise_mips(m, w, system.is_b, max_iter=30)
+    after = bemap.distortion_summary(m, to_uv(out))
+    assert after["folds"] == 0
+    assert np.array_equal(out[system.B], w[system.B])        # the fixed vertices stay
+    assert after["angle_mean"] < 0.5 * before["angle_mean"]
+    assert info["angle_mean_after"] == pytest.approx(after["angle_mean"], abs=1e-9)

@@ -17,7 +17,7 @@ import numpy as np
 from bemap.mesh.core import TriMesh
 from bemap.operators.geometry import count_folds
 from bemap.parameterization._engine import STOPS, Engine, initial_map
-from bemap.parameterization._folds import fold_free
+from bemap.parameterization._folds import fold_free, minimise_mips
 from bemap.parameterization._refine import (
     boundary_first_disk,
     conformal_correction,
@@ -60,15 +60,17 @@ def convergence(info: dict[str, Any], stop: str, iterations: int) -> dict[str, A
                         f"steps accepted: {af['iterations']}: {STOPS[af['stop']]}")
     if cr is not None and cr["start"] in ("boundary_first", "boundary_first_floored"):
         if cr["start"] == "boundary_first_floored":
-            sf = cr["scale_floor"]
-            why = (f"{sf['iterations']} scale-factor iterations with the boundary's scale held "
-                   f"above exp(-{sf['floor']:g}): the conformal map folded "
-                   f"{sf['folded_map']['folds']} faces below double precision")
-        else:
-            bf = cr["boundary_first"]
-            why = (f"{bf['iterations']} scale-factor iterations, by design (the last changed u "
-                   f"by {bf['last_change']:.2g}; the iteration then drifts along the disk's "
-                   "Moebius maps)")
+            sf, mi = cr["scale_floor"], cr["mips"]
+            return _stopped("mips", mi["stop"],
+                            f"Newton on the MIPS energy from the boundary-first map with the "
+                            f"boundary's scale held above exp(-{sf['floor']:g}) (the conformal "
+                            f"map folded {sf['folded_map']['folds']} faces below double "
+                            f"precision), iterations: {mi['iterations']}: "
+                            f"{_LBFGS_STOPS[mi['stop']]}")
+        bf = cr["boundary_first"]
+        why = (f"{bf['iterations']} scale-factor iterations, by design (the last changed u "
+               f"by {bf['last_change']:.2g}; the iteration then drifts along the disk's "
+               "Moebius maps)")
         return _stopped("boundary_first", "max_iter", why)
     if cr is not None:
         lb = cr["boundary_lbfgs"]
@@ -178,8 +180,12 @@ def representable_conformal(mesh: TriMesh, system: DiskSystem, z: np.ndarray, fo
     starfish whose tips map to 1e-20 of the disk), no repair can unfold it. The
     boundary-first map is then made with its boundary scale factors held above
     ``-floor`` (`SCALE_FLOORS`, the largest first), and the first that is fold-free
-    is kept: the most conformal map found that is a bijection
-    (``info["conformal_refinement"]["scale_floor"]``).
+    is the start of a projected Newton descent of the scale-free MIPS energy that
+    never folds a face (`bemap.parameterization._folds.minimise_mips`): the
+    floor's harmonic interior squeezes the limbs' triangles, which this descent
+    opens again, putting the distortion into area instead of angles (the L = 3
+    starfish: angle mean 28.07 -> 18.23). ``info["conformal_refinement"]
+    ["scale_floor"]`` reports the floor and ``["mips"]`` the descent.
     """
     F = mesh.faces
     for floor in SCALE_FLOORS:
@@ -188,8 +194,9 @@ def representable_conformal(mesh: TriMesh, system: DiskSystem, z: np.ndarray, fo
             cr = info["conformal_refinement"]
             cr["scale_floor"] = {"floor": floor, "folded_map": {
                 "folds": folds, **map_measures(mesh, z)}, **first}
+            z_f, cr["mips"] = minimise_mips(mesh, z_f, system.is_b, backend=system.backend)
             cr["start"] = "boundary_first_floored"
-            return z_f, 0
+            return z_f, count_folds(to_uv(z_f), F)
     return z, folds
 
 

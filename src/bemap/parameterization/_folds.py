@@ -18,12 +18,15 @@ from typing import Any
 import numpy as np
 
 from bemap._typing import IndexArray
+from bemap.errors import SolverError
 from bemap.mesh.core import TriMesh
-from bemap.operators.geometry import count_folds, flipped_faces
+from bemap.operators.geometry import corner_angles, count_folds, flipped_faces
 from bemap.parameterization._engine import solve_interior_safe
 from bemap.parameterization._system import DiskSystem, to_uv
+from bemap.solvers.sparse import SPDPattern
 
-__all__ = ["fold_free", "monotone_boundary", "near_folds", "tutte_clamp", "untangle"]
+__all__ = ["fold_free", "minimise_mips", "monotone_boundary", "near_folds", "tutte_clamp",
+           "untangle"]
 
 
 def monotone_boundary(mesh: TriMesh, B: IndexArray, fb: np.ndarray) -> tuple[np.ndarray, int]:
@@ -343,3 +346,131 @@ def untangle(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, theta: float = 
         k *= 2
     info["folds_after"] = int(flipped_faces(uv, F).size)
     return uv[:, 0] + 1j * uv[:, 1], info
+
+
+def minimise_mips(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, max_iter: int = 60,
+                  rtol: float = 1e-4, backend: str = "auto"
+                  ) -> tuple[np.ndarray, dict[str, Any]]:
+    r"""Lower the angle distortion of a fold-free map, keeping it fold-free.
+
+    Projected Newton on the MIPS energy :math:`\frac1m \sum_f \mathrm{tr}(J_f^T J_f) /
+    \det J_f` (each face's conformal distortion, the same weight for every face as in
+    the angle-difference mean (4.1)), with the per-face PSD-projected Hessian on one
+    symbolic analysis and a backtracking line search that takes no step through a
+    zero-area face. The energy is scale-free, so a limb that a conformal map would
+    shrink below what double precision resolves keeps representable triangles: the
+    distortion goes into area, which this energy does not see.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    z : (n,) complex array
+        A fold-free map.
+    fixed : (n,) bool array
+        Vertices that do not move (the boundary).
+    max_iter : int
+        Newton steps.
+    rtol : float
+        Stop once a step lowers the energy by less than this fraction of it.
+    backend : str
+        Sparse backend for the Newton systems.
+
+    Returns
+    -------
+    z : (n,) complex array
+        The iterate with the lowest angle-difference mean (the start included).
+    info : dict
+        ``iterations``, ``stop`` ("converged", "max_iter" or "stationary": no step
+        along the Newton direction lowers the energy), ``energy_before``,
+        ``energy_after``, ``angle_mean_before`` and ``angle_mean_after`` (degrees),
+        ``best_iteration``.
+    """
+    F = mesh.faces
+    R = _reference_inverse(mesh)
+    idx = np.flatnonzero(~fixed)
+    where = np.full(mesh.n_vertices, -1)
+    where[idx] = np.arange(idx.size)
+    k2 = 2 * idx.size
+    # d vec(J) / d (x0, y0, x1, y1, x2, y2): (f, 4, 6)
+    Mj = np.zeros((F.shape[0], 4, 6))
+    for row, (rc, coord) in enumerate([(0, 0), (1, 0), (0, 1), (1, 1)]):
+        r0, r1 = R[:, 0, rc], R[:, 1, rc]
+        Mj[:, row, coord] = -(r0 + r1)
+        Mj[:, row, 2 + coord] = r0
+        Mj[:, row, 4 + coord] = r1
+    dof = np.where(~fixed[F][:, :, None], 2 * where[F][:, :, None] + np.arange(2), -1)
+    dof = dof.reshape(-1, 6)
+    ok = dof >= 0
+    both = ok[:, :, None] & ok[:, None, :]
+    rows = np.broadcast_to(dof[:, :, None], both.shape)[both]
+    cols = np.broadcast_to(dof[:, None, :], both.shape)[both]
+    upper = rows <= cols
+    # the Hessian's upper triangle on one pattern: each face's entries summed into slots
+    key = rows[upper] * k2 + cols[upper]
+    diag = np.arange(k2) * (k2 + 1)
+    slots, slot_of = np.unique(np.concatenate([key, diag]), return_inverse=True)
+    slot_of_entry = slot_of[:key.size]
+    on_diag = np.zeros(slots.size)
+    on_diag[slot_of[key.size:]] = 1.0
+    pattern = SPDPattern(k2, slots // k2, slots % k2, backend=backend)
+    weight = 1.0 / F.shape[0]
+    A3 = mesh.corner_angles
+    X = to_uv(z).copy()
+
+    def evaluate(x: np.ndarray, hessian: bool) -> tuple[float, np.ndarray, np.ndarray | None]:
+        X[idx] = x.reshape(-1, 2)
+        P = np.stack([X[F[:, 1]] - X[F[:, 0]], X[F[:, 2]] - X[F[:, 0]]], axis=-1)
+        J = P @ R
+        if not (J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0] > 0.0).all():
+            return np.inf, np.zeros(0), None
+        e, g, H = _barrier_terms(J, 0.0, 0.0, hessian)   # eps = 0: MIPS itself
+        gx = np.einsum("fjc,fj->fc", Mj, g) * weight
+        grad = np.bincount(dof[ok], gx[ok], k2)
+        vals = None
+        if H is not None:
+            Hx = np.einsum("fja,fjk,fkb->fab", Mj, H, Mj) * weight
+            vals = np.bincount(slot_of_entry, Hx[both][upper], slots.size)
+        return float(e.sum() * weight), grad, vals
+
+    def angle_mean(x: np.ndarray) -> float:
+        X[idx] = x.reshape(-1, 2)
+        return float(np.degrees(np.abs(A3 - corner_angles(X, F)).mean()))
+
+    x = X[idx].ravel().copy()
+    E, g, vals = evaluate(x, True)
+    E0 = E
+    best_x, best_a = x.copy(), angle_mean(x)
+    a0, best_it = best_a, 0
+    stop, it = "max_iter", 0
+    for it in range(1, max_iter + 1):
+        assert vals is not None
+        vals = vals + 1e-9 * float(vals[on_diag > 0].max()) * on_diag   # positive definite
+        try:
+            pattern.factor(vals)
+            step = -pattern.solve(g)
+        except SolverError:
+            stop, it = "stationary", it - 1
+            break
+        slope = float(np.dot(g, step))
+        t = 1.0
+        while t > 1e-8:
+            E_new = evaluate(x + t * step, False)[0]
+            if E_new <= E + 1e-4 * t * slope:
+                break
+            t *= 0.5
+        if not slope < 0.0 or t <= 1e-8:
+            stop, it = "stationary", it - 1
+            break
+        x = x + t * step
+        small = E - E_new <= rtol * E_new
+        E, g, vals = evaluate(x, True)
+        a = angle_mean(x)
+        if a < best_a:
+            best_x, best_a, best_it = x.copy(), a, it
+        if small:
+            stop = "converged"
+            break
+    X[idx] = best_x.reshape(-1, 2)
+    return X[:, 0] + 1j * X[:, 1], {
+        "iterations": it, "stop": stop, "energy_before": E0, "energy_after": E,
+        "angle_mean_before": a0, "angle_mean_after": best_a, "best_iteration": best_it}
