@@ -187,3 +187,44 @@ def test_the_mips_descent_never_folds_and_lowers_the_angle_distortion():
     assert np.array_equal(out[system.B], w[system.B])        # the fixed vertices stay
     assert after["angle_mean"] < 0.5 * before["angle_mean"]
     assert info["angle_mean_after"] == pytest.approx(after["angle_mean"], abs=1e-9)
+
+
+def test_a_crowded_conformal_map_is_finished_on_its_crowded_faces():
+    # a tube of L/r 20: the conformal map shrinks it to 1e-18 of its area share, and the
+    # L1-reweighted correction keeps none of its solves there; the MIPS descent on the
+    # crowded faces lowers the angle mean (6.217 -> 6.121) without folding a face
+    m = finger(2.0, 0.1, segments=24)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = bemap.conformal_disk_map(m)
+    cr = r.info["conformal_refinement"]
+    assert cr["iterations"] < 4
+    mi = cr["crowded_mips"]
+    assert mi["kept"] and 0 < mi["moved_vertices"] < m.n_vertices
+    s = bemap.distortion_summary(m, r.uv)
+    assert s["folds"] == 0
+    assert s["angle_mean"] == pytest.approx(mi["angle_mean_after"], abs=1e-9)
+    assert mi["angle_mean_after"] < mi["angle_mean_before"] - 0.05
+
+
+def test_a_mesh_the_correction_handles_is_not_polished():
+    # a smooth cap: the correction keeps all its solves, nothing is crowded or moved
+    from bemap.shapes import bumpy_cap
+
+    r = bemap.conformal_disk_map(bumpy_cap(rings=10))
+    assert "crowded_mips" not in r.info["conformal_refinement"]
+
+
+def test_a_stalled_equiareal_map_is_opened_by_newton_on_the_area_distortion():
+    # the branching tree's twigs stay crushed under the stretch energy (area SD 0.090);
+    # Newton on det J + 1/det J, never folding, opens them (0.027)
+    m = tree(3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = bemap.equiareal_disk_map(m)
+    an = r.info["stretch_refinement"]["area_newton"]
+    s = bemap.distortion_summary(m, r.uv)
+    assert s["folds"] == 0
+    assert s["area_sd"] == pytest.approx(an["area_sd_after"], abs=1e-12)
+    assert an["area_sd_after"] < 0.5 * an["area_sd_before"] and s["area_sd"] < 0.04
+    assert r.info["convergence"]["stage"] == "area_newton"

@@ -49,10 +49,16 @@ def test_a_paper_map_reports_the_published_stop():
     assert c["stage"] == "fixed_point" and c["stop"] == r.info["stop"]
 
 
-def test_the_boundary_first_map_reports_its_own_stop():
+def test_the_last_stage_of_a_crowded_map_reports_its_own_stop():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         r = bemap.conformal_disk_map(starfish(4, 1.5, 0.15, spacing=0.04))
-    assert r.info["conformal_refinement"]["start"] == "boundary_first"  # its arms fold otherwise
+    cr = r.info["conformal_refinement"]
+    assert cr["start"] == "boundary_first"  # its arms fold otherwise
+    # the boundary-first map's arms are crowded, so the MIPS descent finishes them last
+    mi = cr["crowded_mips"]
+    assert mi["kept"] and mi["angle_mean_after"] < mi["angle_mean_before"]
     c = r.info["convergence"]
-    assert c["stage"] == "boundary_first" and not c["converged"] and "Moebius" in c["why"]
+    assert c["stage"] == "mips" and "crowded" in c["why"]
+    assert c["stop"] == mi["stop"] and c["converged"] == (mi["stop"] in ("converged",
+                                                                           "stationary"))

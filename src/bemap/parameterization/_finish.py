@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from bemap.mesh.core import TriMesh
-from bemap.operators.geometry import count_folds
+from bemap.operators.geometry import count_folds, signed_areas
 from bemap.parameterization._engine import STOPS, Engine, initial_map
 from bemap.parameterization._folds import fold_free, minimise_mips
 from bemap.parameterization._refine import (
@@ -28,11 +28,15 @@ from bemap.parameterization._stretch import minimise_stretch
 from bemap.parameterization._system import DiskSystem, to_uv
 
 __all__ = [
+    "AREA_NEWTON_ITER",
+    "CORRECTION_ITER",
+    "CROWDED",
     "FAR_FROM_EQUIAREAL",
     "SCALE_FLOORS",
     "balanced_from_arclength",
     "conformal_refinement",
     "convergence",
+    "crowded_mips",
     "equiareal_from_start",
     "representable_conformal",
 ]
@@ -47,8 +51,9 @@ def convergence(info: dict[str, Any], stop: str, iterations: int) -> dict[str, A
     raised the energy (the published stop of (2.7)-(2.10)).
 
     The stage is the last one that set the map: the conformal refinement's boundary
-    L-BFGS or the boundary-first iteration, the equiareal map's L-BFGS stage or its
-    fixed-point fallback, else the g(beta) evaluation of (2.7)-(2.10).
+    L-BFGS, the boundary-first iteration or a MIPS Newton descent, the equiareal map's
+    L-BFGS stage, its Newton descent or its fixed-point fallback, else the g(beta)
+    evaluation of (2.7)-(2.10).
     """
     cr = info.get("conformal_refinement")
     sr = info.get("stretch_refinement")
@@ -58,15 +63,21 @@ def convergence(info: dict[str, Any], stop: str, iterations: int) -> dict[str, A
                         f"(2.7)-(2.10) from the arc-length start at beta* (the map from the "
                         f"dipole start folded {af['folded_map']['folds']} faces beyond repair), "
                         f"steps accepted: {af['iterations']}: {STOPS[af['stop']]}")
-    if cr is not None and cr["start"] in ("boundary_first", "boundary_first_floored"):
-        if cr["start"] == "boundary_first_floored":
-            sf, mi = cr["scale_floor"], cr["mips"]
-            return _stopped("mips", mi["stop"],
-                            f"Newton on the MIPS energy from the boundary-first map with the "
-                            f"boundary's scale held above exp(-{sf['floor']:g}) (the conformal "
-                            f"map folded {sf['folded_map']['folds']} faces below double "
-                            f"precision), iterations: {mi['iterations']}: "
-                            f"{_LBFGS_STOPS[mi['stop']]}")
+    if cr is not None and cr["start"] == "boundary_first_floored":
+        sf, mi = cr["scale_floor"], cr["mips"]
+        return _stopped("mips", mi["stop"],
+                        f"Newton on the MIPS energy from the boundary-first map with the "
+                        f"boundary's scale held above exp(-{sf['floor']:g}) (the conformal "
+                        f"map folded {sf['folded_map']['folds']} faces below double "
+                        f"precision), iterations: {mi['iterations']}: "
+                        f"{_LBFGS_STOPS[mi['stop']]}")
+    if cr is not None and cr.get("crowded_mips", {}).get("kept"):
+        mi = cr["crowded_mips"]
+        return _stopped("mips", mi["stop"],
+                        f"Newton on the MIPS energy of the crowded faces ({mi['moved_vertices']} "
+                        f"vertices moved), iterations: {mi['iterations']}: "
+                        f"{_LBFGS_STOPS[mi['stop']]}")
+    if cr is not None and cr["start"] == "boundary_first":
         bf = cr["boundary_first"]
         why = (f"{bf['iterations']} scale-factor iterations, by design (the last changed u "
                f"by {bf['last_change']:.2g}; the iteration then drifts along the disk's "
@@ -79,6 +90,12 @@ def convergence(info: dict[str, Any], stop: str, iterations: int) -> dict[str, A
         if "discarded" in lb:
             why += f"; its map was discarded: {lb['discarded']}"
         return _stopped("conformal_boundary", lb["stop"], why)
+    if sr is not None and sr.get("area_newton", {}).get("best_iteration"):
+        an = sr["area_newton"]
+        return _stopped("area_newton", an["stop"],
+                        f"Newton on the area distortion after the stretch energy stalled "
+                        f"({an['moved_vertices']} vertices moved), iterations: "
+                        f"{an['iterations']}: {_LBFGS_STOPS[an['stop']]}")
     if sr is not None and (sr.get("from_start", {}).get("kept") or not sr["fallback"]):
         fs = sr["from_start"] if sr.get("from_start", {}).get("kept") else sr
         where = (" from the start map (its map was more equiareal than the finished one)"
@@ -101,7 +118,8 @@ def _stopped(stage: str, stop: str, why: str) -> dict[str, Any]:
 
 _LBFGS_STOPS = {"max_iter": "the iteration limit",
                 "converged": "a step lowered the energy by less than the tolerance",
-                "stationary": "no step along the search direction lowers the energy"}
+                "stationary": "no step along the search direction lowers the energy",
+                "no_progress": "steps no longer lowered the measure it keeps"}
 
 
 def balanced_from_arclength(mesh: TriMesh, system: DiskSystem, beta: float, z: np.ndarray,
@@ -142,7 +160,7 @@ FAR_FROM_EQUIAREAL = 0.05
 
 def equiareal_from_start(engine: Engine, z: np.ndarray, folds: int, info: dict[str, Any],
                          lbfgs_iter: int) -> tuple[np.ndarray, int]:
-    """When the equiareal map went wrong: L-BFGS from the start map as well.
+    """When the equiareal map went wrong: L-BFGS from the start map as well, then Newton.
 
     On shapes with thin limbs the steps (2.7)-(2.10) fold the limbs at once, and the
     map finished from there still folds and is repaired; on a long tube, whose start
@@ -151,20 +169,40 @@ def equiareal_from_start(engine: Engine, z: np.ndarray, folds: int, info: dict[s
     fold-free start, taking no step that folds a face, is the other candidate; the
     map with the lower area-ratio SD (4.2) is kept, the fold-free one if only one is
     (``info["stretch_refinement"]["from_start"]``).
+
+    Both stall for the same reason: the stretch energy weighs a face by its image
+    area, so faces shrunk by orders of magnitude barely pull. The kept map, when
+    fold-free, is then finished by projected Newton on the scale-free area
+    distortion ``det J + 1 / det J`` (`minimise_mips` with ``measure="area"``,
+    `AREA_NEWTON_ITER` steps, never folding, ended after 20 without a lower area SD;
+    its iterate with the lowest area SD),
+    which does pull them open: the L = 3 starfish's area SD 0.474 -> 0.084
+    (``info["stretch_refinement"]["area_newton"]``).
     """
     s = engine.sys
     F = s.mesh.faces
-    if count_folds(to_uv(engine.f0), F):
-        return z, folds
-    ws, _ = engine.stretch_ratio(engine.f0)
-    cand, ci = minimise_stretch(s, engine.f0, ws, engine.surface_area, max_iter=lbfgs_iter,
-                                rtol=0.0, failures=engine.failures, guard=True)
-    mine, theirs = map_measures(s.mesh, cand)["area_sd"], map_measures(s.mesh, z)["area_sd"]
-    kept = folds > 0 or mine < theirs
-    info["stretch_refinement"]["from_start"] = {
-        "iterations": ci["iterations"], "stop": ci["stop"], "area_sd": mine,
-        "repaired_area_sd": theirs, "kept": kept}
-    return (cand, 0) if kept else (z, folds)
+    sr = info["stretch_refinement"]
+    if not count_folds(to_uv(engine.f0), F):
+        ws, _ = engine.stretch_ratio(engine.f0)
+        cand, ci = minimise_stretch(s, engine.f0, ws, engine.surface_area,
+                                    max_iter=lbfgs_iter, rtol=0.0, failures=engine.failures,
+                                    guard=True)
+        mine = map_measures(s.mesh, cand)["area_sd"]
+        theirs = map_measures(s.mesh, z)["area_sd"]
+        kept = folds > 0 or mine < theirs
+        sr["from_start"] = {"iterations": ci["iterations"], "stop": ci["stop"],
+                            "area_sd": mine, "repaired_area_sd": theirs, "kept": kept}
+        if kept:
+            z, folds = cand, 0
+    if not folds:
+        z, sr["area_newton"] = minimise_mips(s.mesh, z, s.is_b, max_iter=AREA_NEWTON_ITER,
+                                             measure="area", patience=20,
+                                             backend=s.backend)
+    return z, folds
+
+
+#: Newton steps on the area distortion of an equiareal map that stalled
+AREA_NEWTON_ITER = 80
 
 
 #: the boundary-first map's floors on log scale factors tried, in turn, when the conformal
@@ -215,7 +253,8 @@ def conformal_refinement(mesh: TriMesh, system: DiskSystem, z: np.ndarray
         z = z_b
     else:
         lbfgs["discarded"] = "it folded more faces than its start"
-    z, corr = conformal_correction(mesh, system, z, backend=system.backend)
+    z, corr = conformal_correction(mesh, system, z, iterations=CORRECTION_ITER,
+                                   backend=system.backend)
     corr["boundary_solves"] = solves
     corr["boundary_lbfgs"] = lbfgs
     corr["start"] = "bem"
@@ -228,13 +267,54 @@ def conformal_refinement(mesh: TriMesh, system: DiskSystem, z: np.ndarray
         # a candidate 3x worse than the map at hand is not corrected (the face scans)
         kept = raw < 3.0 * corr["angle_mean_after"]
         if kept:
-            z_f, corr_f = conformal_correction(mesh, system, z_f, backend=system.backend)
+            z_f, corr_f = conformal_correction(mesh, system, z_f, iterations=CORRECTION_ITER,
+                                               backend=system.backend)
             folds_f = count_folds(to_uv(z_f), F)
             first.update(folds=folds_f, angle_mean=corr_f["angle_mean_after"])
             kept = folds_f <= folds and corr_f["angle_mean_after"] < corr["angle_mean_after"]
         if kept:
             corr_f.update(start="boundary_first", boundary_solves=solves, boundary_lbfgs=lbfgs,
                           bem={"folds": folds, "angle_mean": corr["angle_mean_after"]})
-            z, corr = z_f, corr_f
+            z, corr, folds = z_f, corr_f, folds_f
         corr["boundary_first"] = first
+    if not folds and corr["iterations"] < CORRECTION_ITER:
+        z, corr["crowded_mips"] = crowded_mips(mesh, system, z)
     return z, corr
+
+
+#: reweighted solves of the conformal correction (`_refine.conformal_correction`)
+CORRECTION_ITER = 4
+#: a face is crowded when the map gives it less than this share of its surface share
+CROWDED = 1e-6
+
+
+def crowded_mips(mesh: TriMesh, system: DiskSystem, z: np.ndarray
+                 ) -> tuple[np.ndarray, dict[str, Any]]:
+    """A few MIPS Newton steps on the crowded part of a fold-free conformal map.
+
+    Where a map shrinks a limb by orders of magnitude, the conformal correction's
+    face weights 1 / (|f(tau)| |mu|) span more than double precision can balance in
+    one system, and its reweighted solves stop lowering the angle mean early (the
+    fingers of L/r >= 10 keep none of its 4; the starfish, the tree and david_head_open
+    one). There the scale-free MIPS descent
+    (`minimise_mips`, 5 steps, never folding) moves the vertices of the crowded faces
+    (`CROWDED`) and two rings around them; its best iterate is kept, so the angle
+    mean never rises. ``info`` is the descent's, with ``kept``.
+    """
+    F = mesh.faces
+    uv = to_uv(z)
+    a2 = np.abs(signed_areas(uv, F))
+    a3 = mesh.double_areas
+    crowded = (a2 / a2.sum()) < CROWDED * (a3 / a3.sum())
+    region = np.zeros(mesh.n_vertices, dtype=bool)
+    region[F[crowded].ravel()] = True
+    E = mesh.edges
+    for _ in range(2):
+        hit = region[E[:, 0]] | region[E[:, 1]]
+        region[E[hit].ravel()] = True
+    fixed = ~region | system.is_b
+    if fixed.all():
+        return z, {"kept": False, "moved_vertices": 0}
+    out, info = minimise_mips(mesh, z, fixed, max_iter=5, backend=system.backend)
+    info["kept"] = info["best_iteration"] > 0
+    return out, info

@@ -20,7 +20,13 @@ import numpy as np
 from bemap._typing import IndexArray
 from bemap.errors import SolverError
 from bemap.mesh.core import TriMesh
-from bemap.operators.geometry import corner_angles, count_folds, flipped_faces
+from bemap.operators.geometry import (
+    corner_angles,
+    count_folds,
+    flipped_faces,
+    signed_areas,
+    vertex_area_ratios,
+)
 from bemap.parameterization._engine import solve_interior_safe
 from bemap.parameterization._system import DiskSystem, to_uv
 from bemap.solvers.sparse import SPDPattern
@@ -136,9 +142,10 @@ def fold_free(system: DiskSystem, z: np.ndarray, w: np.ndarray, *, theta: float 
 
 
 
-def _reference_inverse(mesh: TriMesh) -> np.ndarray:
-    """(m, 2, 2) inverse of each face's 3D triangle in its own plane, columns (p1-p0, p2-p0)."""
-    V, F = mesh.vertices, mesh.faces
+def _reference_inverse(mesh: TriMesh, faces: IndexArray | None = None) -> np.ndarray:
+    """(m, 2, 2) inverse of each face's 3D triangle in its own plane, columns (p1-p0, p2-p0)
+    (of the faces `faces` only, when given)."""
+    V, F = mesh.vertices, mesh.faces if faces is None else mesh.faces[faces]
     e1 = V[F[:, 1]] - V[F[:, 0]]
     e2 = V[F[:, 2]] - V[F[:, 0]]
     l1 = np.linalg.norm(e1, axis=1)
@@ -349,17 +356,23 @@ def untangle(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, theta: float = 
 
 
 def minimise_mips(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, max_iter: int = 60,
-                  rtol: float = 1e-4, backend: str = "auto"
-                  ) -> tuple[np.ndarray, dict[str, Any]]:
-    r"""Lower the angle distortion of a fold-free map, keeping it fold-free.
+                  rtol: float = 1e-4, backend: str = "auto", measure: str = "angle",
+                  patience: int | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+    r"""Lower the angle (or area) distortion of a fold-free map, keeping it fold-free.
 
     Projected Newton on the MIPS energy :math:`\frac1m \sum_f \mathrm{tr}(J_f^T J_f) /
     \det J_f` (each face's conformal distortion, the same weight for every face as in
-    the angle-difference mean (4.1)), with the per-face PSD-projected Hessian on one
-    symbolic analysis and a backtracking line search that takes no step through a
-    zero-area face. The energy is scale-free, so a limb that a conformal map would
-    shrink below what double precision resolves keeps representable triangles: the
-    distortion goes into area, which this energy does not see.
+    the angle-difference mean (4.1)) over the faces that touch a free vertex, with the
+    per-face PSD-projected Hessian on one symbolic analysis and a backtracking line
+    search that takes no step through a zero-area face. The energy is scale-free, so
+    a limb that a conformal map shrinks below what double precision resolves keeps
+    representable triangles: the distortion goes into area, which it does not see.
+
+    With ``measure="area"`` the energy is instead the area distortion
+    :math:`\sum_f |\tau_f| (\det J_f + 1 / \det J_f) / |M|`, ``J_f`` scaled so that
+    ``det J_f = 1`` where the face keeps its share of the area (Garanzha et al.'s
+    barrier at theta = 1), and the iterate kept is the one with the lowest area-ratio
+    SD (4.2).
 
     Parameters
     ----------
@@ -367,26 +380,37 @@ def minimise_mips(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, max_iter: 
     z : (n,) complex array
         A fold-free map.
     fixed : (n,) bool array
-        Vertices that do not move (the boundary).
+        Vertices that do not move (the boundary, at least).
     max_iter : int
         Newton steps.
     rtol : float
         Stop once a step lowers the energy by less than this fraction of it.
     backend : str
         Sparse backend for the Newton systems.
+    measure : {"angle", "area"}
+        The distortion lowered.
+    patience : int, optional
+        Also stop when that many steps have not lowered the measure below its best
+        (``stop="no_progress"``): a face shrunk by e^-k grows by about half per step, so
+        a limb crushed far below that takes more steps than it is worth.
 
     Returns
     -------
     z : (n,) complex array
         The iterate with the lowest angle-difference mean (the start included).
     info : dict
-        ``iterations``, ``stop`` ("converged", "max_iter" or "stationary": no step
-        along the Newton direction lowers the energy), ``energy_before``,
-        ``energy_after``, ``angle_mean_before`` and ``angle_mean_after`` (degrees),
-        ``best_iteration``.
+        ``iterations``, ``stop`` ("converged", "max_iter", "no_progress" or
+        "stationary": no step along the Newton direction lowers the energy), ``energy_before`` and
+        ``energy_after`` (the moving faces' share of the mean), ``angle_mean_before``
+        and ``angle_mean_after`` (degrees, whole mesh; ``area_sd_before`` and
+        ``area_sd_after`` with ``measure="area"``), ``best_iteration``,
+        ``moved_vertices``.
     """
-    F = mesh.faces
-    R = _reference_inverse(mesh)
+    if measure not in ("angle", "area"):
+        raise ValueError(f"measure must be 'angle' or 'area', got {measure!r}")
+    faces = np.flatnonzero((~fixed[mesh.faces]).any(axis=1))
+    F = mesh.faces[faces]
+    R = _reference_inverse(mesh, faces)
     idx = np.flatnonzero(~fixed)
     where = np.full(mesh.n_vertices, -1)
     where[idx] = np.arange(idx.size)
@@ -413,9 +437,21 @@ def minimise_mips(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, max_iter: 
     on_diag = np.zeros(slots.size)
     on_diag[slot_of[key.size:]] = 1.0
     pattern = SPDPattern(k2, slots // k2, slots % k2, backend=backend)
-    weight = 1.0 / F.shape[0]
-    A3 = mesh.corner_angles
+    m = mesh.n_faces
     X = to_uv(z).copy()
+    theta = 0.0 if measure == "angle" else 1.0
+    if measure == "angle":
+        weight: float | np.ndarray = 1.0 / m
+    else:
+        a3 = mesh.double_areas
+        weight = (a3 / a3.sum())[faces]
+        # det J = 1 where a face keeps its share of the image area (the boundary is fixed)
+        R = R * np.sqrt(a3.sum() / np.abs(signed_areas(X, mesh.faces)).sum() / 2.0)
+        Mj *= np.sqrt(a3.sum() / np.abs(signed_areas(X, mesh.faces)).sum() / 2.0)
+    A3 = mesh.corner_angles
+    rest = float(np.abs(np.delete(A3, faces, axis=0)
+                        - corner_angles(X, np.delete(mesh.faces, faces, axis=0))).sum())
+    A3 = A3[faces]
 
     def evaluate(x: np.ndarray, hessian: bool) -> tuple[float, np.ndarray, np.ndarray | None]:
         X[idx] = x.reshape(-1, 2)
@@ -423,23 +459,26 @@ def minimise_mips(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, max_iter: 
         J = P @ R
         if not (J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0] > 0.0).all():
             return np.inf, np.zeros(0), None
-        e, g, H = _barrier_terms(J, 0.0, 0.0, hessian)   # eps = 0: MIPS itself
-        gx = np.einsum("fjc,fj->fc", Mj, g) * weight
+        e, g, H = _barrier_terms(J, theta, 0.0, hessian)   # eps = 0: no regularisation
+        gx = np.einsum("fjc,fj->fc", Mj, g * np.reshape(weight, (-1, 1)))
         grad = np.bincount(dof[ok], gx[ok], k2)
         vals = None
         if H is not None:
-            Hx = np.einsum("fja,fjk,fkb->fab", Mj, H, Mj) * weight
+            Hx = np.einsum("fja,fjk,fkb->fab", Mj, H * np.reshape(weight, (-1, 1, 1)), Mj,
+                           optimize=True)
             vals = np.bincount(slot_of_entry, Hx[both][upper], slots.size)
-        return float(e.sum() * weight), grad, vals
+        return float(np.sum(e * weight)), grad, vals
 
-    def angle_mean(x: np.ndarray) -> float:
+    def score(x: np.ndarray) -> float:
         X[idx] = x.reshape(-1, 2)
-        return float(np.degrees(np.abs(A3 - corner_angles(X, F)).mean()))
+        if measure == "area":
+            return float(vertex_area_ratios(mesh.vertices, mesh.faces, X).std(ddof=1))
+        return float(np.degrees((rest + np.abs(A3 - corner_angles(X, F)).sum()) / (3 * m)))
 
     x = X[idx].ravel().copy()
     E, g, vals = evaluate(x, True)
     E0 = E
-    best_x, best_a = x.copy(), angle_mean(x)
+    best_x, best_a = x.copy(), score(x)
     a0, best_it = best_a, 0
     stop, it = "max_iter", 0
     for it in range(1, max_iter + 1):
@@ -464,13 +503,18 @@ def minimise_mips(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, max_iter: 
         x = x + t * step
         small = E - E_new <= rtol * E_new
         E, g, vals = evaluate(x, True)
-        a = angle_mean(x)
+        a = score(x)
         if a < best_a:
             best_x, best_a, best_it = x.copy(), a, it
         if small:
             stop = "converged"
             break
+        if patience is not None and it - best_it >= patience:
+            stop = "no_progress"
+            break
     X[idx] = best_x.reshape(-1, 2)
+    name = "angle_mean" if measure == "angle" else "area_sd"
     return X[:, 0] + 1j * X[:, 1], {
         "iterations": it, "stop": stop, "energy_before": E0, "energy_after": E,
-        "angle_mean_before": a0, "angle_mean_after": best_a, "best_iteration": best_it}
+        f"{name}_before": a0, f"{name}_after": best_a, "best_iteration": best_it,
+        "moved_vertices": int(idx.size)}
