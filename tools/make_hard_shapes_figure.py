@@ -1,5 +1,6 @@
-"""Make docs/hard_shapes.png: the tree and the starfish of the hard family, bemap's conformal
-and equiareal maps beside Choi-Lui's and DiskmapSEM's (GNU Octave, see bench/peers.py).
+"""Make docs/hard_shapes.png: the tree, the starfish and the worst shape of the hard family (the
+starfish whose tips a conformal map puts at 1e-20), bemap's conformal and equiareal maps beside
+Choi-Lui's and DiskmapSEM's (GNU Octave, see bench/peers.py).
 
 Conformal maps are coloured by angle distortion, equiareal maps by |log area ratio|, each
 pair on one scale; folded faces are red.
@@ -45,7 +46,8 @@ def main() -> None:
     ap.add_argument("out", nargs="?", type=Path, default=ROOT / "docs" / "hard_shapes.png")
     ap.add_argument("--peers", type=Path, required=True)
     args = ap.parse_args()
-    shapes = [("tree, 3 branchings", tree(3)), ("starfish, 5 arms L=2 r=0.15", starfish())]
+    shapes = [("tree, 3 branchings", tree(3)), ("starfish, 5 arms L=2 r=0.15", starfish()),
+              ("starfish, 5 arms L=3 r=0.1 (tips ~1e-20)", starfish(5, 3.0, 0.1, spacing=0.025))]
     fig, axes = plt.subplots(len(shapes), 5, figsize=(22, 4.6 * len(shapes)), squeeze=False)
     for row, (label, m) in enumerate(shapes):
         with warnings.catch_warnings():
