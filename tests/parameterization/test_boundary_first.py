@@ -228,3 +228,16 @@ def test_a_stalled_equiareal_map_is_opened_by_newton_on_the_area_distortion():
     assert s["area_sd"] == pytest.approx(an["area_sd_after"], abs=1e-12)
     assert an["area_sd_after"] < 0.5 * an["area_sd_before"] and s["area_sd"] < 0.04
     assert r.info["convergence"]["stage"] == "area_newton"
+
+
+def test_the_mips_descent_with_nothing_free_returns_the_map():
+    from bemap.parameterization._folds import minimise_mips
+    from bemap.shapes import bumpy_cap
+
+    m = bumpy_cap(rings=6)
+    z = bemap.conformal_disk_map(m).uv @ np.array([1.0, 1j])
+    out, info = minimise_mips(m, z, np.ones(m.n_vertices, dtype=bool))
+    assert np.array_equal(out, z) and out is not z
+    assert info["iterations"] == 0 and info["moved_vertices"] == 0
+    with pytest.raises(ValueError, match="measure"):
+        minimise_mips(m, z, np.zeros(m.n_vertices, dtype=bool), measure="volume")

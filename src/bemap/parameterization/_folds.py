@@ -408,6 +408,10 @@ def minimise_mips(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, max_iter: 
     """
     if measure not in ("angle", "area"):
         raise ValueError(f"measure must be 'angle' or 'area', got {measure!r}")
+    name = "angle_mean" if measure == "angle" else "area_sd"
+    if fixed.all():   # nothing may move
+        return z.copy(), {"iterations": 0, "stop": "stationary", "best_iteration": 0,
+                          "moved_vertices": 0}
     faces = np.flatnonzero((~fixed[mesh.faces]).any(axis=1))
     F = mesh.faces[faces]
     R = _reference_inverse(mesh, faces)
@@ -513,7 +517,6 @@ def minimise_mips(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, max_iter: 
             stop = "no_progress"
             break
     X[idx] = best_x.reshape(-1, 2)
-    name = "angle_mean" if measure == "angle" else "area_sd"
     return X[:, 0] + 1j * X[:, 1], {
         "iterations": it, "stop": stop, "energy_before": E0, "energy_after": E,
         f"{name}_before": a0, f"{name}_after": best_a, "best_iteration": best_it,
