@@ -16,7 +16,8 @@ import numpy as np
 from bemap._typing import ArrayLike, FloatArray, IndexArray
 from bemap.errors import InvalidMeshArrayError
 
-__all__ = ["SAFE_EXPONENT", "TriMesh", "extreme_exponent", "unit_exponent", "unit_scaled"]
+__all__ = ["SAFE_EXPONENT", "TriMesh", "corner_angles", "extreme_exponent", "unit_exponent",
+           "unit_scaled"]
 
 
 def unit_exponent(x: float) -> int:
@@ -54,6 +55,37 @@ def extreme_exponent(mesh: TriMesh) -> int:
     """The power of two `unit_scaled` divides `mesh` by: 0 unless its extent is extreme."""
     e = unit_exponent(float(np.ptp(mesh.vertices, axis=0).max()))
     return e if abs(e) > SAFE_EXPONENT else 0
+
+
+def corner_angles(vertices: FloatArray, faces: IndexArray) -> FloatArray:
+    """(m, 3) unsigned interior angle (radians) at each corner, ``atan2(|a x b|, a . b)``.
+
+    Examples
+    --------
+    >>> np.degrees(corner_angles(np.array([[0., 0.], [1., 0.], [0., 1.]]),
+    ...                          np.array([[0, 1, 2]]))).round(6).tolist()
+    [[90.0, 45.0, 45.0]]
+    """
+    V = np.asarray(vertices, dtype=np.float64)
+    F = np.asarray(faces)
+    out = np.empty((len(F), 3))
+    # each corner's two edges from contiguous gathers (the same arithmetic as edge vectors
+    # of V[F] rolled, in half the time: the maps measure their angles in their loops)
+    idx = [np.ascontiguousarray(F[:, c]) for c in range(3)]
+    if V.shape[1] == 2:
+        u, v = np.ascontiguousarray(V[:, 0]), np.ascontiguousarray(V[:, 1])
+        P = [(np.take(u, i), np.take(v, i)) for i in idx]
+        for c in range(3):
+            (px, py), (qx, qy), (rx, ry) = P[c], P[(c + 1) % 3], P[(c + 2) % 3]
+            ax, ay, bx, by = qx - px, qy - py, rx - px, ry - py
+            out[:, c] = np.arctan2(np.abs(ax * by - ay * bx), ax * bx + ay * by)
+        return out
+    Q = [np.take(V, i, axis=0) for i in idx]
+    for c in range(3):
+        a, b = Q[(c + 1) % 3] - Q[c], Q[(c + 2) % 3] - Q[c]
+        out[:, c] = np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1),
+                               np.einsum("fd,fd->f", a, b))
+    return out
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -231,9 +263,7 @@ class TriMesh:
     @cached_property
     def corner_angles(self) -> np.ndarray:
         """(m, 3) interior angle (radians) of each face at each of its corners
-        (`bemap.operators.geometry.corner_angles` of the vertices, computed once)."""
-        from bemap.operators.geometry import corner_angles
-
+        (`corner_angles` of the vertices, computed once)."""
         return _frozen(corner_angles(self.vertices, self.faces))
 
     @cached_property

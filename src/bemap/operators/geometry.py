@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
+from bemap.mesh.core import corner_angles
 
 __all__ = [
     "beltrami_coefficients",
@@ -129,37 +130,6 @@ def corner_dots(vertices: FloatArray, faces: IndexArray) -> FloatArray:
     a = np.roll(P, -1, axis=1) - P
     b = np.roll(P, -2, axis=1) - P
     return np.einsum("fcd,fcd->fc", a, b)
-
-
-def corner_angles(vertices: FloatArray, faces: IndexArray) -> FloatArray:
-    """(m, 3) unsigned interior angle (radians) at each corner, ``atan2(|a x b|, a . b)``.
-
-    Examples
-    --------
-    >>> np.degrees(corner_angles(np.array([[0., 0.], [1., 0.], [0., 1.]]),
-    ...                          np.array([[0, 1, 2]]))).round(6).tolist()
-    [[90.0, 45.0, 45.0]]
-    """
-    V = np.asarray(vertices, dtype=np.float64)
-    F = np.asarray(faces)
-    out = np.empty((len(F), 3))
-    # each corner's two edges from contiguous gathers (the same arithmetic as edge vectors
-    # of V[F] rolled, in half the time: the maps measure their angles in their loops)
-    idx = [np.ascontiguousarray(F[:, c]) for c in range(3)]
-    if V.shape[1] == 2:
-        u, v = np.ascontiguousarray(V[:, 0]), np.ascontiguousarray(V[:, 1])
-        P = [(np.take(u, i), np.take(v, i)) for i in idx]
-        for c in range(3):
-            (px, py), (qx, qy), (rx, ry) = P[c], P[(c + 1) % 3], P[(c + 2) % 3]
-            ax, ay, bx, by = qx - px, qy - py, rx - px, ry - py
-            out[:, c] = np.arctan2(np.abs(ax * by - ay * bx), ax * bx + ay * by)
-        return out
-    Q = [np.take(V, i, axis=0) for i in idx]
-    for c in range(3):
-        a, b = Q[(c + 1) % 3] - Q[c], Q[(c + 2) % 3] - Q[c]
-        out[:, c] = np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1),
-                               np.einsum("fd,fd->f", a, b))
-    return out
 
 
 def flipped_faces(uv: FloatArray, faces: IndexArray) -> IndexArray:
