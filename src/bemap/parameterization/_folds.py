@@ -363,8 +363,9 @@ def minimise_mips(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, max_iter: 
     Projected Newton on the MIPS energy :math:`\frac1m \sum_f \mathrm{tr}(J_f^T J_f) /
     \det J_f` (each face's conformal distortion, the same weight for every face as in
     the angle-difference mean (4.1)) over the faces that touch a free vertex, with the
-    per-face PSD-projected Hessian on one symbolic analysis and a backtracking line
-    search that takes no step through a zero-area face. The energy is scale-free, so
+    per-face PSD-projected Hessian on one symbolic analysis and a line search that
+    takes no step through a zero-area face (backtracking, or doubling the full step
+    while the energy falls). The energy is scale-free, so
     a limb that a conformal map shrinks below what double precision resolves keeps
     representable triangles: the distortion goes into area, which it does not see.
 
@@ -452,10 +453,11 @@ def minimise_mips(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, max_iter: 
         # det J = 1 where a face keeps its share of the image area (the boundary is fixed)
         R = R * np.sqrt(a3.sum() / np.abs(signed_areas(X, mesh.faces)).sum() / 2.0)
         Mj *= np.sqrt(a3.sum() / np.abs(signed_areas(X, mesh.faces)).sum() / 2.0)
-    A3 = mesh.corner_angles
-    rest = float(np.abs(np.delete(A3, faces, axis=0)
-                        - corner_angles(X, np.delete(mesh.faces, faces, axis=0))).sum())
-    A3 = A3[faces]
+    A3 = mesh.corner_angles[faces]
+    rest = 0.0   # the fixed faces' share of the angle mean
+    if measure == "angle":
+        rest = float(np.abs(np.delete(mesh.corner_angles, faces, axis=0)
+                            - corner_angles(X, np.delete(mesh.faces, faces, axis=0))).sum())
 
     def evaluate(x: np.ndarray, hessian: bool) -> tuple[float, np.ndarray, np.ndarray | None]:
         X[idx] = x.reshape(-1, 2)
@@ -504,6 +506,14 @@ def minimise_mips(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, max_iter: 
         if not slope < 0.0 or t <= 1e-8:
             stop, it = "stationary", it - 1
             break
+        if t == 1.0:
+            # a crushed face's term 1/det falls all along the step and Newton's full step
+            # only grows it by half: steps twice as long are taken while they lower E
+            while t < 1024.0:
+                E_try = evaluate(x + 2.0 * t * step, False)[0]
+                if not E_try < E_new:
+                    break
+                t, E_new = 2.0 * t, E_try
         x = x + t * step
         small = E - E_new <= rtol * E_new
         E, g, vals = evaluate(x, True)
