@@ -217,7 +217,7 @@ def test_a_mesh_the_correction_handles_is_not_polished():
 
 def test_a_stalled_equiareal_map_is_opened_by_newton_on_the_area_distortion():
     # the branching tree's twigs stay crushed under the stretch energy (area SD 0.090);
-    # Newton on det J + 1/det J, never folding, opens them (0.027)
+    # Newton on det J + 1/det J, never folding, opens them (0.025)
     m = tree(3)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

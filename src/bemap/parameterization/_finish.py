@@ -176,7 +176,7 @@ def equiareal_from_start(engine: Engine, z: np.ndarray, folds: int, info: dict[s
     distortion ``det J + 1 / det J`` (`minimise_mips` with ``measure="area"``,
     `AREA_NEWTON_ITER` steps, never folding, ended after 20 without a lower area SD;
     its iterate with the lowest area SD),
-    which does pull them open: the L = 3 starfish's area SD 0.474 -> 0.084
+    which does pull them open: the L = 3 starfish's area SD 0.474 -> 0.066
     (``info["stretch_refinement"]["area_newton"]``).
     """
     s = engine.sys
@@ -222,7 +222,7 @@ def representable_conformal(mesh: TriMesh, system: DiskSystem, z: np.ndarray, fo
     never folds a face (`bemap.parameterization._folds.minimise_mips`): the
     floor's harmonic interior squeezes the limbs' triangles, which this descent
     opens again, putting the distortion into area instead of angles (the L = 3
-    starfish: angle mean 28.07 -> 18.23). ``info["conformal_refinement"]
+    starfish: angle mean 28.07 -> 18.22). ``info["conformal_refinement"]
     ["scale_floor"]`` reports the floor and ``["mips"]`` the descent.
     """
     F = mesh.faces
