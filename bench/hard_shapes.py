@@ -94,8 +94,29 @@ def measure(peers: Path | None) -> list[dict]:
             print(f"| {label} | {m.n_faces:,} | {exact} | {method} | {beta} | "
                   f"{s['angle_mean']:.3f} | {s['area_sd']:.4f} | {s['folds']} | {secs:.2f} | "
                   f"{conv['stage']}: {conv['stop']} | " + " | ".join(cells) + " |", flush=True)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            t0 = time.perf_counter()
+            r = bemap.balanced_disk_map(m, paper=True)
+            secs = time.perf_counter() - t0
+        s = bemap.distortion_summary(m, r.uv)
+        row["balanced_paper"] = {"beta": r.beta, "angle_mean": s["angle_mean"],
+                                 "area_sd": s["area_sd"], "folds": int(s["folds"]),
+                                 "seconds": secs}
+        print(f"| {label} | {m.n_faces:,} | {exact} | balanced --paper | {r.beta:.3f} | "
+              f"{s['angle_mean']:.3f} | {s['area_sd']:.4f} | {s['folds']} | {secs:.2f} | "
+              "published |  |  |  |  |", flush=True)
         rows.append(row)
     return rows
+
+
+def balanced_gap(row: dict) -> float | None:
+    """The largest relative difference of beta*, angle mean and area SD between the default
+    balanced map and ``--paper``'s; None where ``--paper`` folds (no target there)."""
+    b, p = row["balanced"], row["balanced_paper"]
+    if p["folds"]:
+        return None
+    return max(abs(b[k] - p[k]) / abs(p[k]) for k in ("beta", "angle_mean", "area_sd"))
 
 
 def _fmt(p: dict, key: str, digits: int) -> str:
@@ -112,15 +133,23 @@ def _holds(b: dict, p: dict, key: str) -> str:
 
 def target_table(rows: list[dict]) -> str:
     """Issue 23's targets per shape: bemap's conformal angle mean and equiareal area SD at or
-    below the peer's, fold-free (rows measured with the peers)."""
+    below the peer's, fold-free, and the balanced map within 1 % of ``--paper`` wherever
+    ``--paper`` is fold-free (rows measured with the peers)."""
     out = ["| shape | conformal angle mean: bemap / Choi-Lui (folds) | holds | "
-           "equiareal area SD: bemap / SEM (folds) | holds |", "|---|---|---|---|---|"]
+           "equiareal area SD: bemap / SEM (folds) | holds | balanced: largest gap to "
+           "--paper (beta*, angle mean, area SD) | holds |", "|---|---|---|---|---|---|---|"]
     for row in rows:
         c, e, cl, sem = row["conformal"], row["equiareal"], row["choi_lui"], row["sem"]
+        gap = balanced_gap(row)
+        folds = row["balanced"]["folds"]
+        gap_cell = (f"--paper folds {row['balanced_paper']['folds']}" if gap is None
+                    else f"{100 * gap:.2f} %")
+        held = ("**no** (folds)" if folds else "yes" if gap is None or gap <= 0.01
+                else "**no**")
         out.append(f"| {row['shape']} | {c['angle_mean']:.3f} ({c['folds']}) / "
                    f"{_fmt(cl, 'angle_mean', 3)} | {_holds(c, cl, 'angle_mean')} | "
                    f"{e['area_sd']:.4f} ({e['folds']}) / {_fmt(sem, 'area_sd', 4)} | "
-                   f"{_holds(e, sem, 'area_sd')} |")
+                   f"{_holds(e, sem, 'area_sd')} | {gap_cell} | {held} |")
     return "\n".join(out)
 
 
