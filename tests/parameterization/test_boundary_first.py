@@ -67,13 +67,19 @@ def test_a_map_the_energy_steps_make_fold_free_never_tries_it():
     assert "boundary_first" not in r.info["conformal_refinement"]
 
 
-def test_the_equiareal_map_of_a_tree_beats_sem_fold_free():
-    # the fixed-point steps fold the twigs (45 faces); L-BFGS then takes no step that adds a
-    # fold, and its map (lower stretch energy than the fixed-point fallback's) is kept
+@pytest.fixture(scope="module")
+def tree_equiareal():
+    """The branching tree and its default equiareal map (made once for the tests below)."""
     m = tree(3)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        r = bemap.equiareal_disk_map(m)
+        return m, bemap.equiareal_disk_map(m)
+
+
+def test_the_equiareal_map_of_a_tree_beats_sem_fold_free(tree_equiareal):
+    # the fixed-point steps fold the twigs (45 faces); L-BFGS then takes no step that adds a
+    # fold, and its map (lower stretch energy than the fixed-point fallback's) is kept
+    m, r = tree_equiareal
     s = bemap.distortion_summary(m, r.uv)
     sr = r.info["stretch_refinement"]
     assert sr["folds_before"] > 0 and not sr["fallback"]
@@ -215,13 +221,10 @@ def test_a_mesh_the_correction_handles_is_not_polished():
     assert "crowded_mips" not in r.info["conformal_refinement"]
 
 
-def test_a_stalled_equiareal_map_is_opened_by_newton_on_the_area_distortion():
+def test_a_stalled_equiareal_map_is_opened_by_newton_on_the_area_distortion(tree_equiareal):
     # the branching tree's twigs stay crushed under the stretch energy (area SD 0.090);
     # Newton on det J + 1/det J, never folding, opens them (0.025)
-    m = tree(3)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        r = bemap.equiareal_disk_map(m)
+    m, r = tree_equiareal
     an = r.info["stretch_refinement"]["area_newton"]
     s = bemap.distortion_summary(m, r.uv)
     assert s["folds"] == 0

@@ -17,7 +17,7 @@ import numpy as np
 from bemap.mesh.core import TriMesh
 from bemap.operators.geometry import count_folds, signed_areas
 from bemap.parameterization._engine import STOPS, Engine, initial_map
-from bemap.parameterization._folds import fold_free, minimise_mips
+from bemap.parameterization._folds import fold_free, grow_rings, minimise_mips
 from bemap.parameterization._refine import (
     boundary_first_disk,
     conformal_correction,
@@ -64,19 +64,15 @@ def convergence(info: dict[str, Any], stop: str, iterations: int) -> dict[str, A
                         f"dipole start folded {af['folded_map']['folds']} faces beyond repair), "
                         f"steps accepted: {af['iterations']}: {STOPS[af['stop']]}")
     if cr is not None and cr["start"] == "boundary_first_floored":
-        sf, mi = cr["scale_floor"], cr["mips"]
-        return _stopped("mips", mi["stop"],
-                        f"Newton on the MIPS energy from the boundary-first map with the "
-                        f"boundary's scale held above exp(-{sf['floor']:g}) (the conformal "
-                        f"map folded {sf['folded_map']['folds']} faces below double "
-                        f"precision), iterations: {mi['iterations']}: "
-                        f"{_LBFGS_STOPS[mi['stop']]}")
+        sf = cr["scale_floor"]
+        return _newton("mips", cr["mips"],
+                       f"the MIPS energy from the boundary-first map with the boundary's "
+                       f"scale held above exp(-{sf['floor']:g}) (the conformal map folded "
+                       f"{sf['folded_map']['folds']} faces below double precision)")
     if cr is not None and cr.get("crowded_mips", {}).get("kept"):
         mi = cr["crowded_mips"]
-        return _stopped("mips", mi["stop"],
-                        f"Newton on the MIPS energy of the crowded faces ({mi['moved_vertices']} "
-                        f"vertices moved), iterations: {mi['iterations']}: "
-                        f"{_LBFGS_STOPS[mi['stop']]}")
+        return _newton("mips", mi, f"the MIPS energy of the crowded faces "
+                                   f"({mi['moved_vertices']} vertices moved)")
     if cr is not None and cr["start"] == "boundary_first":
         bf = cr["boundary_first"]
         why = (f"{bf['iterations']} scale-factor iterations, by design (the last changed u "
@@ -92,10 +88,8 @@ def convergence(info: dict[str, Any], stop: str, iterations: int) -> dict[str, A
         return _stopped("conformal_boundary", lb["stop"], why)
     if sr is not None and sr.get("area_newton", {}).get("best_iteration"):
         an = sr["area_newton"]
-        return _stopped("area_newton", an["stop"],
-                        f"Newton on the area distortion after the stretch energy stalled "
-                        f"({an['moved_vertices']} vertices moved), iterations: "
-                        f"{an['iterations']}: {_LBFGS_STOPS[an['stop']]}")
+        return _newton("area_newton", an, f"the area distortion after the stretch energy "
+                                          f"stalled ({an['moved_vertices']} vertices moved)")
     if sr is not None and (sr.get("from_start", {}).get("kept") or not sr["fallback"]):
         fs = sr["from_start"] if sr.get("from_start", {}).get("kept") else sr
         where = (" from the start map (its map was more equiareal than the finished one)"
@@ -114,6 +108,12 @@ def _stopped(stage: str, stop: str, why: str) -> dict[str, Any]:
     by more than its tolerance."""
     return {"stage": stage, "converged": stop in ("converged", "stationary"), "stop": stop,
             "why": why}
+
+
+def _newton(stage: str, info: dict[str, Any], what: str) -> dict[str, Any]:
+    """The convergence report of a `minimise_mips` descent of `what`."""
+    return _stopped(stage, info["stop"], f"Newton on {what}, iterations: {info['iterations']}: "
+                                         f"{_LBFGS_STOPS[info['stop']]}")
 
 
 _LBFGS_STOPS = {"max_iter": "the iteration limit",
@@ -308,11 +308,7 @@ def crowded_mips(mesh: TriMesh, system: DiskSystem, z: np.ndarray
     crowded = (a2 / a2.sum()) < CROWDED * (a3 / a3.sum())
     region = np.zeros(mesh.n_vertices, dtype=bool)
     region[F[crowded].ravel()] = True
-    E = mesh.edges
-    for _ in range(2):
-        hit = region[E[:, 0]] | region[E[:, 1]]
-        region[E[hit].ravel()] = True
-    fixed = ~region | system.is_b
+    fixed = ~grow_rings(mesh, region, 2) | system.is_b
     if fixed.all():
         return z, {"kept": False, "moved_vertices": 0}
     out, info = minimise_mips(mesh, z, fixed, max_iter=5, backend=system.backend)

@@ -23,6 +23,7 @@ from bemap.mesh.core import TriMesh
 from bemap.operators.geometry import (
     corner_angles,
     count_folds,
+    face_frames,
     flipped_faces,
     signed_areas,
     vertex_area_ratios,
@@ -31,8 +32,8 @@ from bemap.parameterization._engine import solve_interior_safe
 from bemap.parameterization._system import DiskSystem, to_uv
 from bemap.solvers.sparse import SPDPattern
 
-__all__ = ["fold_free", "minimise_mips", "monotone_boundary", "near_folds", "tutte_clamp",
-           "untangle"]
+__all__ = ["fold_free", "grow_rings", "minimise_mips", "monotone_boundary", "near_folds",
+           "tutte_clamp", "untangle"]
 
 
 def monotone_boundary(mesh: TriMesh, B: IndexArray, fb: np.ndarray) -> tuple[np.ndarray, int]:
@@ -144,19 +145,39 @@ def fold_free(system: DiskSystem, z: np.ndarray, w: np.ndarray, *, theta: float 
 
 def _reference_inverse(mesh: TriMesh, faces: IndexArray | None = None) -> np.ndarray:
     """(m, 2, 2) inverse of each face's 3D triangle in its own plane, columns (p1-p0, p2-p0)
-    (of the faces `faces` only, when given)."""
-    V, F = mesh.vertices, mesh.faces if faces is None else mesh.faces[faces]
-    e1 = V[F[:, 1]] - V[F[:, 0]]
-    e2 = V[F[:, 2]] - V[F[:, 0]]
-    l1 = np.linalg.norm(e1, axis=1)
-    x = e1 / l1[:, None]
-    x2 = np.einsum("ij,ij->i", e2, x)
-    y2 = np.linalg.norm(e2 - x2[:, None] * x, axis=1)
-    R = np.zeros((F.shape[0], 2, 2))
+    (of the faces `faces` only, when given), from its `face_frames` layout."""
+    p1, p2, _ = face_frames(mesh.vertices, mesh.faces if faces is None else mesh.faces[faces])
+    l1, x2, y2 = p1.real, p2.real, p2.imag
+    R = np.zeros((l1.size, 2, 2))
     R[:, 0, 0] = 1.0 / l1
     R[:, 0, 1] = -x2 / (l1 * y2)
     R[:, 1, 1] = 1.0 / y2
     return R
+
+
+def _jacobian_dofs(F: IndexArray, R: np.ndarray, free: np.ndarray, where: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """d vec(J) / d (x0, y0, x1, y1, x2, y2) per face, (f, 4, 6), for J = P R with P the
+    image edge matrix; and each face's 6 coordinates as unknowns, (f, 6): ``2 * where[v] +
+    coordinate`` for a free vertex v, -1 for a fixed one."""
+    Mj = np.zeros((F.shape[0], 4, 6))
+    for row, (rc, coord) in enumerate([(0, 0), (1, 0), (0, 1), (1, 1)]):
+        r0, r1 = R[:, 0, rc], R[:, 1, rc]
+        Mj[:, row, coord] = -(r0 + r1)
+        Mj[:, row, 2 + coord] = r0
+        Mj[:, row, 4 + coord] = r1
+    dof = np.where(free[F][:, :, None], 2 * where[F][:, :, None] + np.arange(2), -1)
+    return Mj, dof.reshape(-1, 6)
+
+
+def grow_rings(mesh: TriMesh, region: np.ndarray, rings: int) -> np.ndarray:
+    """(n,) bool: `region` and the vertices within `rings` rings of it (one ring per pass,
+    vectorised over the edges; `region` is grown in place)."""
+    E = mesh.edges
+    for _ in range(rings):
+        hit = region[E[:, 0]] | region[E[:, 1]]
+        region[E[hit].ravel()] = True
+    return region
 
 
 def _barrier_terms(J: np.ndarray, theta: float, eps: float, hessian: bool
@@ -234,16 +255,7 @@ def _untangle_region(mesh: TriMesh, uv: np.ndarray, free: np.ndarray, theta: flo
     where = np.full(nv, -1)
     where[idx] = np.arange(idx.size)
     k = idx.size
-    # d vec(J) / d (x0, y0, x1, y1, x2, y2): (f, 4, 6)
-    Mj = np.zeros((faces.size, 4, 6))
-    for row, (rc, coord) in enumerate([(0, 0), (1, 0), (0, 1), (1, 1)]):
-        r0, r1 = R[:, 0, rc], R[:, 1, rc]
-        Mj[:, row, coord] = -(r0 + r1)
-        Mj[:, row, 2 + coord] = r0
-        Mj[:, row, 4 + coord] = r1
-    # each face's 6 coordinates as free unknowns (2 * vertex + coordinate), -1 if fixed
-    dof = np.where(free[Ff][:, :, None], 2 * where[Ff][:, :, None] + np.arange(2), -1)
-    dof = dof.reshape(-1, 6)
+    Mj, dof = _jacobian_dofs(Ff, R, free, where)
     X = uv.copy()
 
     def evaluate(x: np.ndarray, eps: float, hessian: bool
@@ -307,13 +319,10 @@ def _untangle_region(mesh: TriMesh, uv: np.ndarray, free: np.ndarray, theta: flo
 def near_folds(mesh: TriMesh, uv: np.ndarray, rings: int) -> np.ndarray:
     """(n,) bool: the vertices of the folded faces of `uv` and those within `rings` rings
     of them (grown one ring per pass, vectorised over the edges)."""
-    F, E = mesh.faces, mesh.edges
+    F = mesh.faces
     region = np.zeros(mesh.n_vertices, dtype=bool)
     region[F[flipped_faces(uv, F)].ravel()] = True
-    for _ in range(rings):
-        hit = region[E[:, 0]] | region[E[:, 1]]
-        region[E[hit].ravel()] = True
-    return region
+    return grow_rings(mesh, region, rings)
 
 
 def untangle(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, theta: float = 0.0,
@@ -420,15 +429,7 @@ def minimise_mips(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, max_iter: 
     where = np.full(mesh.n_vertices, -1)
     where[idx] = np.arange(idx.size)
     k2 = 2 * idx.size
-    # d vec(J) / d (x0, y0, x1, y1, x2, y2): (f, 4, 6)
-    Mj = np.zeros((F.shape[0], 4, 6))
-    for row, (rc, coord) in enumerate([(0, 0), (1, 0), (0, 1), (1, 1)]):
-        r0, r1 = R[:, 0, rc], R[:, 1, rc]
-        Mj[:, row, coord] = -(r0 + r1)
-        Mj[:, row, 2 + coord] = r0
-        Mj[:, row, 4 + coord] = r1
-    dof = np.where(~fixed[F][:, :, None], 2 * where[F][:, :, None] + np.arange(2), -1)
-    dof = dof.reshape(-1, 6)
+    Mj, dof = _jacobian_dofs(F, R, ~fixed, where)
     ok = dof >= 0
     both = ok[:, :, None] & ok[:, None, :]
     rows = np.broadcast_to(dof[:, :, None], both.shape)[both]
@@ -451,8 +452,9 @@ def minimise_mips(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, max_iter: 
         a3 = mesh.double_areas
         weight = (a3 / a3.sum())[faces]
         # det J = 1 where a face keeps its share of the image area (the boundary is fixed)
-        R = R * np.sqrt(a3.sum() / np.abs(signed_areas(X, mesh.faces)).sum() / 2.0)
-        Mj *= np.sqrt(a3.sum() / np.abs(signed_areas(X, mesh.faces)).sum() / 2.0)
+        scale = np.sqrt(a3.sum() / np.abs(signed_areas(X, mesh.faces)).sum() / 2.0)
+        R = R * scale
+        Mj *= scale
     A3 = mesh.corner_angles[faces]
     rest = 0.0   # the fixed faces' share of the angle mean
     if measure == "angle":
