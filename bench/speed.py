@@ -128,18 +128,23 @@ def make_large(out: Path) -> list[tuple[str, Path]]:
 
 
 def make_huge(out: Path) -> list[tuple[str, Path]]:
-    """matterhorn subdivided three times: 11.9 M faces (issue 20's 10 M-face target)."""
+    """The 10 M-face target's meshes: ogre_cut subdivided four times (10.2 M faces) and
+    matterhorn subdivided three times (11.9 M faces)."""
     from bemap import read_mesh, write_mesh
     from bemap.mesh import TriMesh
 
-    path = out / "matterhorn_x64.ply"
-    if not path.exists():
-        mt = read_mesh(SHARED / "matterhorn.ply")
-        V, F = np.array(mt.vertices), np.array(mt.faces)
-        for level in range(3):
-            V, F = subdivide(V, F, jitter=0.05, seed=11 + level)
-        write_mesh(path, TriMesh(V, F))
-    return [("matterhorn subdivided x64", path)]
+    made = []
+    for name, levels, seed in (("ogre_cut", 4, 31), ("matterhorn", 3, 11)):
+        label = f"{name} subdivided x{4 ** levels}"
+        path = out / f"{name}_x{4 ** levels}.ply"
+        if not path.exists():
+            mesh = read_mesh(SHARED / f"{name}.ply")
+            V, F = np.array(mesh.vertices), np.array(mesh.faces)
+            for level in range(levels):
+                V, F = subdivide(V, F, jitter=0.05, seed=seed + level)
+            write_mesh(path, TriMesh(V, F))
+        made.append((label, path))
+    return made
 
 
 def child(code: str, *args: str) -> dict:
@@ -159,7 +164,8 @@ def main() -> int:
                     help="other methods timed beside the balanced map (default: conformal "
                          "equiareal; none: --also)")
     ap.add_argument("--huge", action="store_true",
-                    help="only the balanced map of matterhorn subdivided x64 (11.9 M faces), "
+                    help="only the balanced maps of ogre_cut subdivided x256 (10.2 M faces) and "
+                         "matterhorn subdivided x64 (11.9 M faces), "
                          "once: the 10 M-face target")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "out")
     args = ap.parse_args()
@@ -222,6 +228,9 @@ def main() -> int:
             f"{r['area_sd']:.3f} | {r['folds']} | {r.get('igl_arap_area_sd', nan):.3f} | "
             f"{r.get('igl_arap_folds', '-')} |")
     rows += ["", targets(records, args.also)]
+    scale = scale_targets(records)
+    if scale:
+        rows += ["", scale]
     text = "\n".join(rows) + "\n"
     (args.out / "speed.md").write_text(text)
     (args.out / "speed.json").write_text(json.dumps(records, indent=1))
@@ -249,6 +258,27 @@ def targets(records: list[dict], also: list[str]) -> str:
             row += f" {s:.2f} | {s / hs:.1f} | {q:.4f} |"
         out.append(row)
     return "\n".join(out)
+
+
+#: issue 20's scale targets: (faces at least, wall seconds at most, peak GiB at most)
+SCALE_TARGETS = ((1_690_000, 30.0, 3.0), (10_000_000, 300.0, 16.0))
+
+
+def scale_targets(records: list[dict]) -> str:
+    """The scale targets (issue 20) for the meshes of 1.69 M faces or more: the whole
+    ``bemap param`` command's wall time and the peak memory of its process."""
+    out = ["| mesh | faces | wall s | target s | peak GiB | target GiB | met |",
+           "|---|---:|---:|---:|---:|---:|---|"]
+    for r in records:
+        fit = [t for t in SCALE_TARGETS if r["faces"] >= t[0] * 0.99]
+        if not fit:
+            continue
+        _, secs, gib = fit[-1]
+        peak = r["peak_mib"] / 1024
+        met = "yes" if r["wall_seconds"] <= secs and peak <= gib else "no"
+        out.append(f"| {r['mesh']} | {r['faces']:,} | {r['wall_seconds']:.1f} | {secs:.0f} | "
+                   f"{peak:.2f} | {gib:.0f} | {met} |")
+    return "\n".join(out) if len(out) > 2 else ""
 
 
 def plot(records: list[dict], path: Path) -> None:

@@ -70,3 +70,38 @@ def test_mkl_is_found_without_pypardiso_s_recursive_search(monkeypatch):
     import ctypes
 
     assert hasattr(ctypes.CDLL(found[0]), "pardiso")
+
+
+_GOMP_FIRST = """
+import ctypes, ctypes.util
+ctypes.CDLL(ctypes.util.find_library("gomp"))  # GNU OpenMP in the process before MKL
+import numpy as np, scipy.sparse as sp
+from bemap.solvers import SPDPattern
+T = sp.diags([np.full(149, -1.0), np.full(150, 4.0), np.full(149, -1.0)], [-1, 0, 1])
+A = sp.kronsum(T, T).tocoo()  # large enough for MKL's parallel two-column solve
+up = A.row <= A.col
+pat = SPDPattern(A.shape[0], A.row[up], A.col[up], backend="pardiso")
+pat.factor(A.data[up])
+B = np.random.default_rng(0).normal(size=(A.shape[0], 2))
+print(float(np.abs(A @ pat.solve(B) - B).max()))
+"""
+
+
+@pytest.mark.skipif("pardiso" not in available_backends(), reason="PARDISO (mkl) not installed")
+def test_pardiso_survives_gnu_openmp_loaded_first():
+    """MKL picks its GNU threading layer when libgomp is already loaded (SciPy loads it
+    with scikit-sparse), and that layer's parallel solve segfaults: bemap loads MKL
+    sequential then, and says so."""
+    import ctypes.util
+    import os
+    import subprocess
+    import sys
+
+    if ctypes.util.find_library("gomp") is None:
+        pytest.skip("GNU OpenMP (libgomp) is not installed here")
+    env = {k: v for k, v in os.environ.items() if k != "MKL_THREADING_LAYER"}
+    out = subprocess.run([sys.executable, "-c", _GOMP_FIRST], capture_output=True, text=True,
+                         env=env, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert float(out.stdout.split()[-1]) < 1e-10
+    assert "GNU OpenMP (libgomp) was loaded before MKL" in out.stderr

@@ -21,6 +21,7 @@ import importlib.util
 import os
 import site
 import sys
+import warnings
 from typing import Any
 
 import numpy as np
@@ -84,6 +85,15 @@ def _mkl_runtime_candidates() -> list[str]:
     return list(dict.fromkeys(out))
 
 
+def _gnu_openmp_loaded() -> bool:
+    """True if GNU OpenMP (libgomp, or a wheel's vendored copy) is mapped in this process."""
+    try:
+        with open("/proc/self/maps", encoding="utf-8", errors="replace") as fh:
+            return "libgomp" in fh.read()
+    except OSError:  # not Linux
+        return False
+
+
 def _pardiso_function() -> Any:
     """MKL's ``pardiso`` entry point, located once.
 
@@ -93,6 +103,10 @@ def _pardiso_function() -> Any:
     whole of ``/usr/lib`` for minutes: the hang of bemap inside Blender. Its
     ``find_library`` also spawns processes, 0.6 s per start. Inside Blender MKL is
     loaded sequential (``MKL_THREADING_LAYER``): its OpenMP runtimes crash Blender.
+    Where GNU OpenMP is already loaded (`_gnu_openmp_loaded`) MKL picks its GNU
+    threading layer, whose parallel PARDISO solve crashes the process (MKL 2026.2 and
+    Debian's libgomp; SciPy loads libgomp when scikit-sparse is installed): MKL is then
+    loaded sequential too, with a warning, unless ``MKL_THREADING_LAYER`` is set.
 
     Raises
     ------
@@ -104,6 +118,14 @@ def _pardiso_function() -> Any:
             # inside Blender, MKL's default OpenMP runtime (Intel's, or GNU's) crashes the
             # process, which has its own threading; sequential MKL runs (tested)
             os.environ.setdefault("MKL_THREADING_LAYER", "SEQUENTIAL")
+        elif "MKL_THREADING_LAYER" not in os.environ and _gnu_openmp_loaded():
+            os.environ["MKL_THREADING_LAYER"] = "SEQUENTIAL"
+            warnings.warn(
+                "GNU OpenMP (libgomp) was loaded before MKL, and MKL's GNU threading layer "
+                "crashes its PARDISO solver: PARDISO runs on one thread (factorizations 1.5-2x "
+                "slower); import bemap and map once before the library that loads libgomp "
+                "(scikit-sparse, via SciPy), or set MKL_THREADING_LAYER, to keep its threads",
+                RuntimeWarning, stacklevel=2)
         lib = None
         for path in _mkl_runtime_candidates():
             try:
