@@ -106,7 +106,8 @@ def _pardiso_function() -> Any:
     Where GNU OpenMP is already loaded (`_gnu_openmp_loaded`) MKL picks its GNU
     threading layer, whose parallel PARDISO solve crashes the process (MKL 2026.2 and
     Debian's libgomp; SciPy loads libgomp when scikit-sparse is installed): MKL is then
-    loaded sequential too, with a warning, unless ``MKL_THREADING_LAYER`` is set.
+    loaded sequential too, with a warning, unless ``MKL_THREADING_LAYER`` is set (the
+    INTEL layer does not help then; SEQUENTIAL and TBB run, TBB at half the speed).
 
     Raises
     ------
@@ -123,8 +124,8 @@ def _pardiso_function() -> Any:
             warnings.warn(
                 "GNU OpenMP (libgomp) was loaded before MKL, and MKL's GNU threading layer "
                 "crashes its PARDISO solver: PARDISO runs on one thread (factorizations 1.5-2x "
-                "slower); import bemap and map once before the library that loads libgomp "
-                "(scikit-sparse, via SciPy), or set MKL_THREADING_LAYER, to keep its threads",
+                "slower); SciPy loads libgomp when scikit-sparse is installed. Set "
+                "MKL_THREADING_LAYER=SEQUENTIAL to silence this warning",
                 RuntimeWarning, stacklevel=2)
         lib = None
         for path in _mkl_runtime_candidates():
