@@ -80,8 +80,9 @@ def corner_angles(vertices: FloatArray, faces: IndexArray) -> FloatArray:
             ax, ay, bx, by = qx - px, qy - py, rx - px, ry - py
             out[:, c] = np.arctan2(np.abs(ax * by - ay * bx), ax * bx + ay * by)
         return out
-    # in 3D too, from one contiguous gather per coordinate (4x faster at 10 M faces than
-    # (m, 3) rows, np.cross and np.linalg.norm; the dot is summed as einsum did, x + z, then y)
+    # in 3D too, one contiguous gather per coordinate: the arithmetic of (m, 3) rows with
+    # np.cross, np.linalg.norm and einsum's dot (x + z, then y), bit for bit, 3.7x faster at
+    # 1.69 M faces
     X = [np.ascontiguousarray(V[:, d]) for d in range(3)]
     R = [[np.take(x, i) for x in X] for i in idx]
     for c in range(3):

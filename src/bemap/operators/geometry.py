@@ -35,7 +35,7 @@ def face_areas(vertices: FloatArray, faces: IndexArray) -> FloatArray:
     V = np.asarray(vertices, dtype=np.float64)
     F = np.asarray(faces)
     # one contiguous gather per corner and coordinate: the arithmetic of (m, 3) rows with
-    # np.cross and np.linalg.norm, 2-3x faster at millions of faces
+    # np.cross and np.linalg.norm, bit for bit, 1.4-1.7x faster
     idx = [np.ascontiguousarray(F[:, c]) for c in range(3)]
     P = [[np.take(np.ascontiguousarray(V[:, d]), i) for d in range(V.shape[1])] for i in idx]
     a = [q - p for q, p in zip(P[1], P[0], strict=True)]
