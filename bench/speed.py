@@ -8,7 +8,9 @@ mode, libigl's harmonic disk map (boundary_loop +
 map_vertices_to_circle + harmonic) and libigl ARAP (precomputation + 10 iterations
 from the harmonic map), all medians of ``--repeats`` runs measured in this one run.
 Large meshes are made here by 1-to-4 midpoint subdivision with a small normal
-jitter (not trivially smooth) of ``disk/left_hand`` and ``disk/matterhorn``.
+jitter (not trivially smooth) of ``disk/left_hand`` and ``disk/matterhorn`` (``--large``),
+and of ``disk/ogre_cut`` and ``disk/matterhorn`` to 10.2 M and 11.9 M faces (``--huge``);
+the meshes of 1.69 M faces or more get a table of issue 20's scale targets.
 
     pip install -e '.[bench]'
     python bench/speed.py [--repeats 3] [--large | --huge] [--out bench/out]
