@@ -16,8 +16,8 @@ import numpy as np
 from bemap._typing import ArrayLike, FloatArray, IndexArray
 from bemap.errors import InvalidMeshArrayError
 
-__all__ = ["SAFE_EXPONENT", "TriMesh", "corner_angles", "extreme_exponent", "unit_exponent",
-           "unit_scaled"]
+__all__ = ["SAFE_EXPONENT", "TriMesh", "corner_angles", "corner_coordinates", "extreme_exponent",
+           "unit_exponent", "unit_scaled"]
 
 
 def unit_exponent(x: float) -> int:
@@ -57,6 +57,20 @@ def extreme_exponent(mesh: TriMesh) -> int:
     return e if abs(e) > SAFE_EXPONENT else 0
 
 
+def corner_coordinates(vertices: FloatArray, faces: IndexArray) -> list[list[np.ndarray]]:
+    """``P[c][d]``: coordinate d of corner c of every face, one contiguous (m,) array each.
+
+    One `np.take` per corner and coordinate from contiguous columns: the values of
+    ``vertices[faces[:, c], d]``, several times faster to gather and to compute with
+    than ``(m, 3)`` rows (the maps measure their faces inside their loops).
+    """
+    V = np.asarray(vertices, dtype=np.float64)
+    F = np.asarray(faces)
+    X = [np.ascontiguousarray(V[:, d]) for d in range(V.shape[1])]
+    return [[np.take(x, i) for x in X]
+            for i in (np.ascontiguousarray(F[:, c]) for c in range(3))]
+
+
 def corner_angles(vertices: FloatArray, faces: IndexArray) -> FloatArray:
     """(m, 3) unsigned interior angle (radians) at each corner, ``atan2(|a x b|, a . b)``.
 
@@ -66,31 +80,23 @@ def corner_angles(vertices: FloatArray, faces: IndexArray) -> FloatArray:
     ...                          np.array([[0, 1, 2]]))).round(6).tolist()
     [[90.0, 45.0, 45.0]]
     """
-    V = np.asarray(vertices, dtype=np.float64)
-    F = np.asarray(faces)
-    out = np.empty((len(F), 3))
-    # each corner's two edges from contiguous gathers (the same arithmetic as edge vectors
-    # of V[F] rolled, in half the time: the maps measure their angles in their loops)
-    idx = [np.ascontiguousarray(F[:, c]) for c in range(3)]
-    if V.shape[1] == 2:
-        u, v = np.ascontiguousarray(V[:, 0]), np.ascontiguousarray(V[:, 1])
-        P = [(np.take(u, i), np.take(v, i)) for i in idx]
-        for c in range(3):
-            (px, py), (qx, qy), (rx, ry) = P[c], P[(c + 1) % 3], P[(c + 2) % 3]
-            ax, ay, bx, by = qx - px, qy - py, rx - px, ry - py
-            out[:, c] = np.arctan2(np.abs(ax * by - ay * bx), ax * bx + ay * by)
-        return out
-    # in 3D too, one contiguous gather per coordinate: the arithmetic of (m, 3) rows with
-    # np.cross, np.linalg.norm and einsum's dot (x + z, then y), bit for bit, 3.7x faster at
-    # 1.69 M faces
-    X = [np.ascontiguousarray(V[:, d]) for d in range(3)]
-    R = [[np.take(x, i) for x in X] for i in idx]
+    P = corner_coordinates(vertices, faces)
+    out = np.empty((P[0][0].size, 3))
     for c in range(3):
-        (px, py, pz), (qx, qy, qz), (rx, ry, rz) = R[c], R[(c + 1) % 3], R[(c + 2) % 3]
-        ax, ay, az, bx, by, bz = qx - px, qy - py, qz - pz, rx - px, ry - py, rz - pz
-        cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
-        out[:, c] = np.arctan2(np.sqrt(cx * cx + cy * cy + cz * cz),
-                               ax * bx + az * bz + ay * by)
+        p, q, r = P[c], P[(c + 1) % 3], P[(c + 2) % 3]
+        a = [qd - pd for qd, pd in zip(q, p, strict=True)]   # the corner's two edges
+        b = [rd - pd for rd, pd in zip(r, p, strict=True)]
+        if len(a) == 2:
+            cross = np.abs(a[0] * b[1] - a[1] * b[0])
+            dot = a[0] * b[0] + a[1] * b[1]
+        else:
+            # np.cross, np.linalg.norm and einsum's dot (x + z, then y), bit for bit
+            cx = a[1] * b[2] - a[2] * b[1]
+            cy = a[2] * b[0] - a[0] * b[2]
+            cz = a[0] * b[1] - a[1] * b[0]
+            cross = np.sqrt(cx * cx + cy * cy + cz * cz)
+            dot = a[0] * b[0] + a[2] * b[2] + a[1] * b[1]
+        out[:, c] = np.arctan2(cross, dot)
     return out
 
 

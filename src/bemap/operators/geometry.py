@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
-from bemap.mesh.core import corner_angles
+from bemap.mesh.core import corner_angles, corner_coordinates
 
 __all__ = [
     "beltrami_coefficients",
@@ -32,16 +32,12 @@ def face_areas(vertices: FloatArray, faces: IndexArray) -> FloatArray:
     >>> face_areas(np.array([[0., 0.], [1., 0.], [0., 1.]]), np.array([[0, 1, 2]])).tolist()
     [0.5]
     """
-    V = np.asarray(vertices, dtype=np.float64)
-    F = np.asarray(faces)
-    # one contiguous gather per corner and coordinate: the arithmetic of (m, 3) rows with
-    # np.cross and np.linalg.norm, bit for bit, 1.4-1.7x faster
-    idx = [np.ascontiguousarray(F[:, c]) for c in range(3)]
-    P = [[np.take(np.ascontiguousarray(V[:, d]), i) for d in range(V.shape[1])] for i in idx]
+    if np.asarray(vertices).shape[1] == 2:
+        return np.abs(signed_areas(vertices, faces))
+    P = corner_coordinates(vertices, faces)
     a = [q - p for q, p in zip(P[1], P[0], strict=True)]
     b = [r - p for r, p in zip(P[2], P[0], strict=True)]
-    if V.shape[1] == 2:
-        return 0.5 * np.abs(a[0] * b[1] - a[1] * b[0])
+    # np.cross and np.linalg.norm of (m, 3) rows, bit for bit
     cx = a[1] * b[2] - a[2] * b[1]
     cy = a[2] * b[0] - a[0] * b[2]
     cz = a[0] * b[1] - a[1] * b[0]
@@ -120,7 +116,8 @@ def signed_areas(uv: FloatArray, faces: IndexArray) -> FloatArray:
     U = np.asarray(uv, dtype=np.float64)
     F = np.asarray(faces)
     # contiguous coordinate and corner columns gathered with np.take: the same arithmetic
-    # as row gathers of (n, 2) uv, in a third of the time (fold checks run per trial step)
+    # as row gathers of (n, 2) uv, in a third of the time (fold checks run per trial step;
+    # each difference is taken as its gather arrives, which `corner_coordinates` would not)
     u, v = np.ascontiguousarray(U[:, 0]), np.ascontiguousarray(U[:, 1])
     i, j, k = (np.ascontiguousarray(F[:, c]) for c in range(3))
     ui, vi = np.take(u, i), np.take(v, i)
