@@ -9,8 +9,8 @@ beta = 1 gets there fast at first and then slowly: on the Lion its excess R - 1 
 from 0.98 to 5e-4 in 10 steps, and only to 2.8e-4 in the next 50, each a factorization.
 `minimise_stretch` takes over after a few such steps and runs L-BFGS on the interior
 positions and the boundary angles together, with the exact gradient (E_S is a quadratic
-form in the squared image edge lengths: grad E_S = 2 L_G f, see
-`DiskSystem.stretch_gradient_weights`) and the inverse of L_S at the start map as its
+form in the squared image edge lengths: grad E_S = 2 L_S f, K being symmetric, see
+`DiskSystem._stretch_matrix`) and the inverse of L_S at the start map as its
 preconditioner (one factorization; each step costs one back-substitution and no new
 factorization). The boundary stays on the unit circle by construction.
 """
@@ -85,8 +85,8 @@ class _Stretch:
         step = np.roll(theta, -1) - theta
         a = 0.5 * float(np.sum(np.sin(step)))  # the image area, the boundary polygon's
         da = 0.5 * (np.cos(np.roll(step, 1)) - np.cos(step))
-        G = 2.0 * s.stretch_gradient_weights(sq, ws)
-        gz = DT @ (G * du) + 1j * (DT @ (G * dv))  # 2 L_G z
+        G = 2.0 * ws   # dE_S / dsq = K sq (K symmetric): the gradient is 2 L_S z
+        gz = DT @ (G * du) + 1j * (DT @ (G * dv))
         gb = np.real(np.conj(gz[s.B]) * 1j * z[s.B])
         scale = self.area / a ** 2
         g = np.concatenate([gz[s.I].real, gz[s.I].imag, gb]) * scale

@@ -197,6 +197,10 @@ class DiskSystem:
         being the edges of f's other two halfedges. Taking the halfedges in edge
         order gives the rows already sorted; the (at most two) diagonal entries of
         a row are left as duplicates, which the product sums.
+
+        K is symmetric: edges a and e of one face add that face's 1 / (8 |tau|) to both
+        K[a, e] and K[e, a], and two edges share at most one face. So the gradient of
+        E_S = sq^T K sq / 2 in `sq` is ``K sq``, L_S(f)'s weights themselves.
         """
         order = mesh.halfedge_order
         he = mesh.halfedge_edges.reshape(-1, 3)
@@ -260,14 +264,6 @@ class DiskSystem:
         im = DT @ (w * (D @ np.ascontiguousarray(z.imag)))
         return re + 1j * im
 
-    @staticmethod
-    def stretch_gradient_weights(sq: np.ndarray, ws: np.ndarray) -> np.ndarray:
-        """(e,) G with ``grad E_S = 2 L_G f``: E_S = sq^T K sq / 2, so G = (K + K^T) sq / 2,
-        which is ``ws = K sq`` itself, K being symmetric (edges a and e of one face
-        add that face's 1 / (8 |tau|) to both K[a, e] and K[e, a], and two edges share
-        at most one face)."""
-        return ws
-
     def energy_gradient_weights(self, beta: float, z: ComplexArray, *, ratio: bool = False
                                 ) -> np.ndarray:
         r"""(e,) weights G with :math:`\nabla_f E = 2 L_G f`: the gradient of E_beta (2.3).
@@ -282,7 +278,7 @@ class DiskSystem:
         """
         sq = self.edge_sq(z)
         ws = self.stretch_weights(z, sq)
-        grad_s = self.stretch_gradient_weights(sq, ws)  # dE_S / dsq
+        grad_s = ws  # dE_S / dsq = (K + K^T) sq / 2 = K sq (`_stretch_matrix`: K is symmetric)
         if ratio:
             return grad_s
         g = (1.0 - beta) / (2.0 * self.norm_d) * self.w_d
