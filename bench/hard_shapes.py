@@ -29,6 +29,7 @@ import time
 import warnings
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import bemap
 from bemap.shapes import finger, finger_conformal_uv, starfish, tree
@@ -58,6 +59,17 @@ def family() -> list[tuple[str, Callable[[], bemap.TriMesh], Callable | None]]:
     return out
 
 
+def _timed_map(mesh: bemap.TriMesh, method: str, **options: Any
+               ) -> tuple[Any, dict[str, Any], float]:
+    """One bemap map of `mesh`, its warnings silenced: (result, distortion summary, seconds)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        t0 = time.perf_counter()
+        r = getattr(bemap, f"{method}_disk_map")(mesh, **options)
+        secs = time.perf_counter() - t0
+    return r, bemap.distortion_summary(mesh, r.uv), secs
+
+
 def measure(peers: Path | None) -> list[dict]:
     """Every shape's three maps (and the peers' with `peers`), printed as a table row by row."""
     rows = []
@@ -71,12 +83,7 @@ def measure(peers: Path | None) -> list[dict]:
                  f"{bemap.distortion_summary(m, exact_map(m.vertices))['angle_mean']:.3f}")
         row: dict = {"shape": label, "faces": m.n_faces}
         for method in METHODS:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                t0 = time.perf_counter()
-                r = getattr(bemap, f"{method}_disk_map")(m)
-                secs = time.perf_counter() - t0
-            s = bemap.distortion_summary(m, r.uv)
+            r, s, secs = _timed_map(m, method)
             conv = r.info["convergence"]
             row[method] = {"beta": r.beta, "angle_mean": s["angle_mean"], "area_sd": s["area_sd"],
                            "folds": int(s["folds"]), "seconds": secs, "convergence": conv,
@@ -94,12 +101,7 @@ def measure(peers: Path | None) -> list[dict]:
             print(f"| {label} | {m.n_faces:,} | {exact} | {method} | {beta} | "
                   f"{s['angle_mean']:.3f} | {s['area_sd']:.4f} | {s['folds']} | {secs:.2f} | "
                   f"{conv['stage']}: {conv['stop']} | " + " | ".join(cells) + " |", flush=True)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            t0 = time.perf_counter()
-            r = bemap.balanced_disk_map(m, paper=True)
-            secs = time.perf_counter() - t0
-        s = bemap.distortion_summary(m, r.uv)
+        r, s, secs = _timed_map(m, "balanced", paper=True)
         row["balanced_paper"] = {"beta": r.beta, "angle_mean": s["angle_mean"],
                                  "area_sd": s["area_sd"], "folds": int(s["folds"]),
                                  "seconds": secs}
