@@ -13,6 +13,7 @@ __all__ = [
     "BatchError",
     "BemapError",
     "ConvergenceError",
+    "CutSurfaceWarning",
     "DegenerateMeshError",
     "FoldoverWarning",
     "InvalidMeshArrayError",
@@ -30,7 +31,6 @@ __all__ = [
     "ResourceLimitError",
     "SolverError",
     "TopologyError",
-    "TriangulatedWarning",
     "UnreferencedVerticesError",
     "require_extra",
 ]
@@ -190,5 +190,7 @@ class NotWellConditionedWarning(UserWarning):
     """The mesh has ears or other features outside the paper's Definition 3.1."""
 
 
-class TriangulatedWarning(UserWarning):
-    """A mesh file's polygons were split into triangles on reading (`bemap.read_mesh`)."""
+class CutSurfaceWarning(UserWarning):
+    """The mesh is a disk only because it is cut along coincident edges (an exporter's UV
+    seams): the map opens it there; `bemap.weld` stitches it first."""
+

@@ -25,11 +25,21 @@ from bemap.mesh.topology import (
     vertex_adjacency,
     vertex_fan_counts,
 )
+from bemap.mesh.weld import (
+    WELD_TOLERANCE,
+    Welded,
+    keep_component,
+    keep_largest,
+    split_nonmanifold,
+    weld,
+)
 
 __all__ = [
+    "WELD_TOLERANCE",
     "FilledMesh",
     "Repaired",
     "TriMesh",
+    "Welded",
     "WellConditioning",
     "boundary_loops",
     "connected_components",
@@ -38,6 +48,8 @@ __all__ = [
     "fill_holes",
     "find_degenerate_faces",
     "is_disk",
+    "keep_component",
+    "keep_largest",
     "loop_lengths",
     "puncture",
     "remove_ears",
@@ -45,7 +57,9 @@ __all__ = [
     "require_disk",
     "require_manifold",
     "require_well_conditioned",
+    "split_nonmanifold",
     "vertex_adjacency",
     "vertex_fan_counts",
+    "weld",
     "well_conditioning",
 ]

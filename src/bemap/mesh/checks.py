@@ -26,6 +26,7 @@ from bemap.errors import (
 )
 from bemap.mesh.core import TriMesh, unit_scaled
 from bemap.mesh.topology import boundary_loops, connected_components, vertex_fan_counts
+from bemap.mesh.weld import weld_candidates
 
 __all__ = [
     "WellConditioning",
@@ -33,6 +34,7 @@ __all__ = [
     "is_disk",
     "require_disk",
     "require_manifold",
+    "require_referenced",
     "require_well_conditioned",
     "well_conditioning",
 ]
@@ -93,13 +95,24 @@ def _check_distinct_faces(mesh: TriMesh) -> None:
             f"{_first(bad)}; remove the duplicates", faces=bad)
 
 
-def _require_manifold_but_duplicates(mesh: TriMesh, area_tol: float) -> None:
+def require_referenced(mesh: TriMesh) -> None:
+    """Check that every vertex lies in a face.
+
+    Raises
+    ------
+    UnreferencedVerticesError
+        The vertices in no face (use `remove_unreferenced`).
+    """
     unref = np.flatnonzero(mesh.vertex_face_counts == 0)
     if unref.size:
         raise UnreferencedVerticesError(
             f"expected every vertex in a face, found {unref.size} unreferenced vertices, "
             f"first: {_first(unref)}; remove them explicitly (--remove-unreferenced, "
             "bemap.mesh.remove_unreferenced)", vertices=unref)
+
+
+def _require_manifold_but_duplicates(mesh: TriMesh, area_tol: float) -> None:
+    require_referenced(mesh)
     degen = find_degenerate_faces(mesh, area_tol=area_tol)
     if degen.size:
         raise DegenerateMeshError(
@@ -111,7 +124,8 @@ def _require_manifold_but_duplicates(mesh: TriMesh, area_tol: float) -> None:
         E = mesh.edges[many]
         raise NonManifoldError(
             f"mesh is not edge-manifold: expected at most two faces per edge, found "
-            f"{many.size} edges with more, first: {E[:3].tolist()}; split the mesh there",
+            f"{many.size} edges with more, first: {E[:3].tolist()}; cut the mesh there into "
+            "sheets (--split-nonmanifold, bemap.split_nonmanifold), or remove the extra faces",
             edges=E)
     H = mesh.halfedges
     # on a manifold edge with two faces, exactly one halfedge runs from the smaller index
@@ -129,8 +143,24 @@ def _require_manifold_but_duplicates(mesh: TriMesh, area_tol: float) -> None:
     if pinched.size:
         raise NonManifoldError(
             f"mesh is not vertex-manifold: expected one face fan per vertex, found "
-            f"{pinched.size} pinched vertices, first: {_first(pinched)}; split the mesh there",
-            vertices=pinched)
+            f"{pinched.size} pinched vertices, first: {_first(pinched)}; "
+            f"{_weld_hint(mesh) or _SPLIT}", vertices=pinched)
+
+
+_KEEP_ONE = ("keep one (--keep-largest or --component K; bemap.keep_largest) or map each to its "
+             "own disk (--islands)")
+_SPLIT = "split the mesh there (--split-nonmanifold, bemap.split_nonmanifold)"
+_FILL = "fill the holes (--fill-holes, bemap.mesh.fill_holes) or cut the mesh to a disk"
+
+
+def _weld_hint(mesh: TriMesh) -> str:
+    """Advice to weld when the surface is cut along coincident edges (else "")."""
+    k = weld_candidates(mesh)
+    if not k:
+        return ""
+    return (f"{k} vertices lie on open edges that coincide with other open edges (a surface "
+            "split at UV seams or sharp edges, as Blender's PLY and glTF exports are): weld "
+            "them first (--weld, bemap.weld)")
 
 
 def require_disk(mesh: TriMesh, *, area_tol: float = 1e-12) -> IndexArray:
@@ -179,20 +209,21 @@ def _require_disk_but_duplicates(mesh: TriMesh, area_tol: float) -> IndexArray:
     if count > 1:
         sizes = np.bincount(labels)
         raise NotADiskError(
-            f"expected one connected component, found {count} with {sizes[:6].tolist()} faces; "
-            "keep the one you need (each component must be parameterized separately)",
+            f"expected one connected component, found {count} with {sizes[:6].tolist()} faces "
+            f"(components 0..{count - 1} in file order); "
+            f"{_weld_hint(mesh) or _KEEP_ONE}",
             components=labels)
     loops = boundary_loops(mesh)
     if not loops:
         raise NotADiskError(
             "expected an open surface, found a closed one (no boundary loop); open it first: "
-            "--puncture [VERTEX] on the command line, bemap.puncture(mesh) in Python (a "
-            "genus-0 surface)")
+            "--puncture [VERTEX] or --seam FILE on the command line, bemap.puncture(mesh) or "
+            "bemap.cut_seam in Python (a genus-0 surface)")
     if len(loops) > 1:
         loop_sizes = [len(loop) for loop in loops]
         raise MultipleBoundariesError(
             f"expected one boundary loop, found {len(loops)} with {loop_sizes[:8]} vertices; "
-            "fill the holes (--fill-holes, bemap.mesh.fill_holes) or cut the mesh to a disk",
+            f"{_weld_hint(mesh) or _FILL}",
             loops=loops)
     chi = mesh.euler_characteristic
     if chi != 1:

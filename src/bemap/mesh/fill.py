@@ -124,8 +124,9 @@ def _resample(P: FloatArray, t: FloatArray) -> FloatArray:
     return (1 - f) * P[i] + f * P[(i + 1) % k]
 
 
-def fill_holes(mesh: TriMesh, *, outer_vertex: int | None = None) -> FilledMesh:
-    """Close every boundary loop but the outer one with a faired patch.
+def fill_holes(mesh: TriMesh, *, outer_vertex: int | None = None, keep_outer: bool = True
+               ) -> FilledMesh:
+    """Close every boundary loop but the outer one (or every loop) with a faired patch.
 
     Parameters
     ----------
@@ -133,6 +134,10 @@ def fill_holes(mesh: TriMesh, *, outer_vertex: int | None = None) -> FilledMesh:
         A manifold, consistently oriented surface with at least one boundary loop.
     outer_vertex : int, optional
         A vertex on the loop to keep. Default: the longest loop (3D length).
+    keep_outer : bool, optional
+        False: close every loop, the outer one too; the result is a closed surface, to
+        be opened where the user chooses (`bemap.cut_seam`, `bemap.puncture`), and
+        ``outer_loop`` is empty.
 
     Returns
     -------
@@ -163,7 +168,11 @@ def fill_holes(mesh: TriMesh, *, outer_vertex: int | None = None) -> FilledMesh:
     if not loops:
         raise NotADiskError("expected at least one boundary loop, found a closed surface; "
                             "open it first (--puncture, bemap.puncture)")
-    if outer_vertex is None:
+    if not keep_outer:
+        if outer_vertex is not None:
+            raise ValueError("outer_vertex names the loop to keep: not with keep_outer=False")
+        keep = -1
+    elif outer_vertex is None:
         keep = int(np.argmax(loop_lengths(mesh.vertices, loops)))
     else:
         hits = [k for k, lp in enumerate(loops) if outer_vertex in lp]
@@ -206,7 +215,8 @@ def fill_holes(mesh: TriMesh, *, outer_vertex: int | None = None) -> FilledMesh:
         Vall = _fair(Vall, Fall, n0)
     filled = TriMesh(Vall, Fall)
     outer = boundary_loops(filled)
-    return FilledMesh(filled, outer[0] if outer else loops[keep], holes, n0, mesh.n_faces)
+    kept = outer[0] if outer else (loops[keep] if keep >= 0 else np.zeros(0, dtype=np.int64))
+    return FilledMesh(filled, kept, holes, n0, mesh.n_faces)
 
 
 def _fair(V: FloatArray, F: np.ndarray, n_fixed: int) -> FloatArray:

@@ -10,8 +10,17 @@ from numpy.typing import ArrayLike
 from bemap._typing import IndexArray
 from bemap.mesh.core import TriMesh
 
-__all__ = ["Repaired", "cut_seam", "default_puncture_vertex", "puncture", "remove_ears",
-           "remove_unreferenced", "split_along_path"]
+__all__ = [
+    "UP_AXES",
+    "Repaired",
+    "cut_seam",
+    "default_puncture_vertex",
+    "keep_faces",
+    "puncture",
+    "remove_ears",
+    "remove_unreferenced",
+    "split_along_path",
+]
 
 
 @dataclass(frozen=True)
@@ -32,15 +41,33 @@ class Repaired:
     kept_faces: IndexArray
 
 
-def _subset(mesh: TriMesh, keep_faces: np.ndarray) -> Repaired:
-    F = mesh.faces[keep_faces]
+def keep_faces(mesh: TriMesh, keep: np.ndarray) -> Repaired:
+    """The faces where `keep` is True, with the vertices they use, both in input order.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    keep : (m,) bool array
+
+    Returns
+    -------
+    Repaired
+
+    Examples
+    --------
+    >>> m = TriMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], [[0, 1, 2], [1, 3, 2]])
+    >>> keep_faces(m, np.array([False, True])).kept_vertices.tolist()
+    [1, 2, 3]
+    """
+    mask = np.asarray(keep, dtype=bool)
+    F = mesh.faces[mask]
     used = np.zeros(mesh.n_vertices, dtype=bool)
     used[F.ravel()] = True
     kept = np.flatnonzero(used)
     new_index = np.full(mesh.n_vertices, -1, dtype=np.int64)
     new_index[kept] = np.arange(kept.size)
     return Repaired(TriMesh(mesh.vertices[kept], new_index[F]), kept.astype(np.int64),
-                    np.flatnonzero(keep_faces).astype(np.int64))
+                    np.flatnonzero(mask).astype(np.int64))
 
 
 def remove_unreferenced(mesh: TriMesh) -> Repaired:
@@ -53,7 +80,7 @@ def remove_unreferenced(mesh: TriMesh) -> Repaired:
     >>> r.mesh.n_vertices, r.kept_vertices.tolist()
     (3, [0, 2, 3])
     """
-    return _subset(mesh, np.ones(mesh.n_faces, dtype=bool))
+    return keep_faces(mesh, np.ones(mesh.n_faces, dtype=bool))
 
 
 def remove_ears(mesh: TriMesh) -> Repaired:
@@ -81,17 +108,39 @@ def remove_ears(mesh: TriMesh) -> Repaired:
         if not leaf.any() or leaf.sum() == keep.sum():
             break
         keep &= ~leaf
-    return _subset(mesh, keep)
+    return keep_faces(mesh, keep)
 
 
-def default_puncture_vertex(mesh: TriMesh) -> int:
-    """The vertex `puncture` removes when none is named: the lowest one along y.
+#: the ``up`` choices of `default_puncture_vertex` (``auto``: the surface's longest axis)
+UP_AXES = ("y", "z", "x", "-y", "-z", "-x", "auto")
 
-    Scanned heads and avatars are y-up (glTF, Blender's and most scanners' exports),
-    so this is the bottom of the neck, the point whose neighbourhood a disk map
-    stretches most and a face application needs least.
+
+def default_puncture_vertex(mesh: TriMesh, *, up: str = "y") -> int:
+    """The vertex `puncture` removes when none is named: the lowest one along `up`.
+
+    Scanned heads and avatars are y-up (glTF, Blender's glTF exports and most scanners),
+    so the default is the bottom of the neck, the point whose neighbourhood a disk map
+    stretches most and a face application needs least. Z-up files (Blender's own axes,
+    STL and most CAD exports) want ``up="z"``. ``up="auto"`` takes the surface's longest
+    principal axis and the end of it farther from the centroid (the tip of a limb).
+
+    Examples
+    --------
+    >>> m = TriMesh([[0, 0, 0], [1, 0, 5], [0, 2, 1]], [[0, 1, 2]])
+    >>> default_puncture_vertex(m), default_puncture_vertex(m, up="z"), \\
+    ...     default_puncture_vertex(m, up="-z"), default_puncture_vertex(m, up="auto")
+    (0, 0, 1, 1)
     """
-    return int(np.argmin(mesh.vertices[:, 1]))
+    if up not in UP_AXES:
+        raise ValueError(f"up must be one of {', '.join(UP_AXES)}, got {up!r}")
+    V = mesh.vertices
+    if up == "auto":
+        c = V.mean(axis=0)
+        axis = np.linalg.svd(V - c, full_matrices=False)[2][0]
+        h = (V - c) @ axis
+        return int(np.argmin(h)) if -h.min() >= h.max() else int(np.argmax(h))
+    sign = -1.0 if up.startswith("-") else 1.0
+    return int(np.argmin(sign * V[:, "xyz".index(up[-1])]))
 
 
 def _require_sphere(mesh: TriMesh, what: str) -> None:
@@ -113,7 +162,8 @@ def _require_sphere(mesh: TriMesh, what: str) -> None:
                             "cut the handles first")
 
 
-def puncture(mesh: TriMesh, *, vertex: int | None = None, rings: int = 1) -> Repaired:
+def puncture(mesh: TriMesh, *, vertex: int | None = None, rings: int = 1, up: str = "y"
+             ) -> Repaired:
     """Open a closed genus-0 surface into a disk: remove the faces within `rings` rings of
     `vertex` (and the vertices left in no face), keeping the order of all the others.
 
@@ -129,6 +179,9 @@ def puncture(mesh: TriMesh, *, vertex: int | None = None, rings: int = 1) -> Rep
         The vertex to cut out (default: `default_puncture_vertex`).
     rings : int, optional
         How many rings of faces around it to remove (1: its own fan).
+    up : str, optional
+        Without a `vertex`: the axis whose lowest vertex is cut out
+        (`default_puncture_vertex`).
 
     Returns
     -------
@@ -159,7 +212,7 @@ def puncture(mesh: TriMesh, *, vertex: int | None = None, rings: int = 1) -> Rep
     if isinstance(rings, bool) or not isinstance(rings, int | np.integer) or rings < 1:
         raise ValueError(f"rings must be an integer >= 1, got {rings!r}")
     if vertex is None:
-        vertex = default_puncture_vertex(mesh)
+        vertex = default_puncture_vertex(mesh, up=up)
     if isinstance(vertex, bool) or not isinstance(vertex, int | np.integer) \
             or not 0 <= vertex < mesh.n_vertices:
         raise ValueError(f"vertex must be a vertex index in [0, {mesh.n_vertices}), got "
@@ -168,14 +221,18 @@ def puncture(mesh: TriMesh, *, vertex: int | None = None, rings: int = 1) -> Rep
     near = np.zeros(mesh.n_vertices, dtype=bool)
     near[int(vertex)] = True
     E = mesh.edges
-    for _ in range(rings - 1):
+    for _ in range(rings - 1):   # stops once the rings cover the surface
         hit = near[E[:, 0]] | near[E[:, 1]]
-        near[E[hit].ravel()] = True
+        grown = near.copy()
+        grown[E[hit].ravel()] = True
+        if grown.sum() == near.sum():
+            break
+        near = grown
     remove = np.asarray(near[mesh.faces].any(axis=1), dtype=bool)
     if remove.all():
         raise NotADiskError(f"a puncture of {rings} rings at vertex {vertex} removes every "
                             "face; use fewer rings")
-    out = _subset(mesh, ~remove)
+    out = keep_faces(mesh, ~remove)
     require_disk(out.mesh)
     return out
 
