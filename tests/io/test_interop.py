@@ -153,6 +153,23 @@ def _check_glb(path: Path, frames: int) -> dict:
     return g
 
 
+def test_a_map_as_glb_validates_and_reads_back_in_bemap_and_trimesh(lion, tmp_path):
+    """bemap param -o MAP.glb: the surface as it stands with TEXCOORD_0 (glTF's v axis);
+    the Khronos validator finds no error or warning, and bemap and trimesh read the map back
+    as the OBJ's (float32)."""
+    mesh, uv, _ = lion
+    write_map(tmp_path / "lion.glb", mesh, uv)
+    issues = _validate(tmp_path / "lion.glb")["issues"]
+    assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:5]
+    back = read_mesh(tmp_path / "lion.glb")
+    assert np.array_equal(back.faces, mesh.faces)
+    assert np.allclose(back.vertices, mesh.vertices, atol=1e-4)
+    assert np.allclose(read_uv(tmp_path / "lion.glb"), uv, atol=1e-6)
+    trimesh = pytest.importorskip("trimesh")
+    tm = trimesh.load(tmp_path / "lion.glb", force="mesh", process=False)
+    assert np.allclose(tm.visual.uv, (uv + 1) / 2, atol=1e-6)      # trimesh flips v back
+
+
 def test_the_morph_glb_validates_with_normals_and_materials(lion):
     g = _check_glb(lion[2] / "lion.glb", 3)
     assert [m["name"] for m in g["materials"]] == ["surface"]

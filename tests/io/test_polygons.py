@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from bemap.errors import MeshIOError, TriangulatedWarning
+from bemap.errors import MeshIOError
 from bemap.io import read_mesh, read_uv
 from bemap.mesh import require_disk
 
@@ -32,24 +32,41 @@ def write_obj(path, V, faces, *, vt: bool = False) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
-def test_a_quad_obj_is_triangulated_in_order(tmp_path):
+def test_a_quad_obj_is_triangulated_in_order_without_ears(tmp_path):
+    """Each quad becomes two triangles in its place, a fan from corner 0; the two corner
+    quads whose lonely corner (in no other face) is 1 or 3 are fanned from corner 1, so that
+    no triangle is an ear (the grid's four corners each lie in two triangles). Splitting a
+    clean quad file is routine: no warning."""
+    import warnings
+
+    from bemap.mesh.checks import well_conditioning
+
     V, Q = quad_grid(6)
     write_obj(tmp_path / "q.obj", V, Q)
-    with pytest.warns(TriangulatedWarning, match="36 faces of more than three corners"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
         m = read_mesh(tmp_path / "q.obj")
     assert np.array_equal(m.vertices, V)                       # vertices and order kept
     assert m.n_faces == 72
-    assert np.array_equal(m.faces[0::2], Q[:, [0, 1, 2]])      # quad j -> triangles 2j, 2j+1
-    assert np.array_equal(m.faces[1::2], Q[:, [0, 2, 3]])
-    assert require_disk(m).size == 24
+    uses = np.bincount(Q.ravel())
+    lonely13 = (uses[Q[:, 1]] == 1) | (uses[Q[:, 3]] == 1)
+    assert lonely13.sum() == 2
+    fan0 = np.flatnonzero(~lonely13)
+    assert np.array_equal(m.faces[2 * fan0], Q[fan0][:, [0, 1, 2]])   # quad j -> 2j, 2j+1
+    assert np.array_equal(m.faces[2 * fan0 + 1], Q[fan0][:, [0, 2, 3]])
+    fan1 = np.flatnonzero(lonely13)
+    assert np.array_equal(m.faces[2 * fan1], Q[fan1][:, [1, 2, 3]])
+    assert np.array_equal(m.faces[2 * fan1 + 1], Q[fan1][:, [1, 3, 0]])
+    boundary = require_disk(m)
+    assert boundary.size == 24
+    assert well_conditioning(m, boundary).ears.size == 0
 
 
 def test_mixed_triangles_and_an_ngon(tmp_path):
     V = np.array([[np.cos(t), np.sin(t), 0.0] for t in np.linspace(0, 2 * np.pi, 7)[:-1]]
                  + [[0.0, 0.0, 0.2]])
     write_obj(tmp_path / "n.obj", V, [[6, 0, 1], [6, 1, 2], [6, 2, 3, 4, 5, 0]])
-    with pytest.warns(TriangulatedWarning, match="1 faces"):
-        m = read_mesh(tmp_path / "n.obj")
+    m = read_mesh(tmp_path / "n.obj")
     assert m.n_faces == 2 + 4
     assert m.faces[2:].tolist() == [[6, 2, 3], [6, 3, 4], [6, 4, 5], [6, 5, 0]]
 
@@ -74,9 +91,25 @@ def test_a_quad_ply_is_triangulated(tmp_path):
 
     V, Q = quad_grid(4)
     meshio.write(str(tmp_path / "q.ply"), meshio.Mesh(V, [("quad", Q)]), binary=True)
-    with pytest.warns(TriangulatedWarning):
-        m = read_mesh(tmp_path / "q.ply")
+    m = read_mesh(tmp_path / "q.ply")
     assert m.n_faces == 32 and require_disk(m).size == 16
+
+
+def test_a_folding_fan_starts_from_the_next_corner(tmp_path):
+    """An arrow-shaped (non-convex) quad fanned from its first corner would fold (its two
+    triangles overlap, as in two of Blender's Suzanne quads): fanned from the next corner,
+    the reflex one, it does not. A polygon every fan of which folds is refused."""
+    V = np.array([[0, 0, 0], [2, 1, 0], [0, 2, 0], [1, 1, 0]], float)   # vertex 3 is reflex
+    write_obj(tmp_path / "a.obj", V, [[2, 3, 0, 1]])      # the fan from 2 folds over
+    m = read_mesh(tmp_path / "a.obj")
+    assert m.faces.tolist() == [[3, 0, 1], [3, 1, 2]]
+    d = np.cross(m.vertices[m.faces[:, 1]] - m.vertices[m.faces[:, 0]],
+                 m.vertices[m.faces[:, 2]] - m.vertices[m.faces[:, 0]])[:, 2]
+    assert (d > 0).all()
+    # a bow tie (self-intersecting) quad: every fan folds
+    write_obj(tmp_path / "b.obj", [[0, 0, 0], [2, 2, 0], [2, 0, 0], [0, 1, 0]], [[0, 1, 2, 3]])
+    with pytest.raises(MeshIOError, match=r"not convex.*Triangulate Faces"):
+        read_mesh(tmp_path / "b.obj")
 
 
 def test_a_blender_quad_obj_maps_with_one_command(tmp_path):
@@ -85,7 +118,7 @@ def test_a_blender_quad_obj_maps_with_one_command(tmp_path):
     out = subprocess.run([sys.executable, "-m", "bemap", "param", str(tmp_path / "q.obj"),
                           "-o", str(tmp_path / "m.obj")], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
-    assert "split into triangles" in out.stderr
+    assert "warning" not in out.stderr
     uv = read_uv(tmp_path / "m.obj")
     assert uv.shape == (len(V), 2) and np.allclose(np.abs(uv[[0, 8, 80]]).max(), 1.0, atol=0.3)
 

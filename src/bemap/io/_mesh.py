@@ -6,6 +6,7 @@ import contextlib
 import os
 import warnings
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -13,8 +14,11 @@ import numpy as np
 from bemap._typing import FloatArray
 from bemap.errors import BemapError, MeshIOError
 from bemap.io._atomic import atomic_path
-from bemap.io._obj import _fan, _read_obj, _read_obj_uv, _warn_triangulated, _write_obj
+from bemap.io._glb_map import write_glb_map
+from bemap.io._gltf_in import read_gltf
+from bemap.io._obj import _read_obj_uv, _write_obj, corner_uv_of, per_vertex_uv, read_obj
 from bemap.io._ply import PLY_UV_NAMES, _write_ply, check_header, require_float32
+from bemap.io._polygons import polygon_file_triangles
 from bemap.io._uvspace import (
     UV_SPACES,
     _csv_header_rows,
@@ -24,68 +28,57 @@ from bemap.io._uvspace import (
 )
 from bemap.mesh.core import TriMesh
 
-MESH_SUFFIXES = (".obj", ".ply", ".off", ".stl")
-UV_SUFFIXES = (".npy", ".csv")
-#: the mesh formats that carry a map (per-vertex texture coordinates)
-MAP_MESH_SUFFIXES = (".obj", ".ply")
 
-__all__ = ["MAP_MESH_SUFFIXES", "MESH_SUFFIXES", "UV_SUFFIXES", "read_mesh", "read_uv", "write_map",
-           "write_mesh"]
+@dataclass(frozen=True)
+class MeshFormat:
+    """One mesh file format: how bemap reads and writes it and what it carries.
 
-
-def read_mesh(path: str | os.PathLike[str], *, polygons: str = "triangulate") -> TriMesh:
-    """Read a triangle mesh (OBJ, PLY, OFF, STL) into a validated `TriMesh`.
-
-    Parameters
+    Attributes
     ----------
-    path : str or path-like
-    polygons : {"triangulate", "refuse"}, optional
-        What to do with faces of more than three corners (Blender's quads, n-gons)
-        in OBJ and PLY files: split each into a fan of triangles from its first
-        corner, in file order, with a `TriangulatedWarning` that counts them
-        (default), or refuse the file.
-
-    Returns
-    -------
-    TriMesh
-        Vertices in file order; faces in file order, a polygon's triangles in its
-        place.
-
-    Raises
-    ------
-    MeshIOError
-        Missing or unreadable file, unknown suffix, no triangles, faces of fewer
-        than three corners, or polygons with ``polygons="refuse"`` (OFF polygons
-        are always refused).
-    InvalidMeshArrayError
-        NaN coordinates, bad indices (from `TriMesh`).
+    suffix : str
+    name : str
+    read : callable or None
+        ``read(path, polygons) -> (vertices, faces, corner_uv)``; ``corner_uv`` is the
+        (m, 3, 2) texture coordinates at every triangle corner, or None.
+    write : callable or None
+        ``write(path, V, F, uv, uv_space=None, double=False)``.
+    read_uv : callable or None
+        ``read_uv(path) -> (n, 2)``: the file's map, one UV per vertex (`read_uv`).
+    uv : bool
+        Whether a written file carries a per-vertex map.
+    reader : str
+        What parses it (the library, or bemap itself).
     """
-    if polygons not in ("triangulate", "refuse"):
-        raise ValueError(f"polygons must be 'triangulate' or 'refuse', got {polygons!r}")
-    p = Path(path)
-    suffix = p.suffix.lower()
-    if p.is_dir():
-        raise MeshIOError(f"cannot read {p}: it is a folder, not a mesh file")
-    if suffix not in MESH_SUFFIXES:
-        raise MeshIOError(f"cannot read {p.name}: unknown mesh suffix {p.suffix!r}; use one of "
-                          f"{', '.join(MESH_SUFFIXES)}")
-    if not p.is_file():
-        if p.exists():
-            raise MeshIOError(f"cannot read {p}: not a regular file (a FIFO or device?); "
-                              "name a mesh file")
-        raise MeshIOError(f"cannot read {p}: no such file")
-    if not os.access(p, os.R_OK):
-        raise MeshIOError(f"cannot read {p}: permission denied")
-    try:
-        if suffix == ".obj":
-            return _read_obj(p, polygons=polygons)
-        check_header(p)
-    except BemapError:
-        raise
-    except OSError as exc:  # unreadable after all (a race, an I/O error)
-        raise MeshIOError(f"cannot read {p}: {exc.strerror or exc}") from None
+
+    suffix: str
+    name: str
+    read: Callable[[Path, str], tuple[FloatArray, np.ndarray, FloatArray | None]] | None
+    write: Callable[..., None] | None
+    read_uv: Callable[[Path], FloatArray] | None
+    uv: bool
+    reader: str
+
+
+def _read_obj_file(p: Path, polygons: str) -> tuple[FloatArray, np.ndarray, FloatArray | None]:
+    d = read_obj(p, polygons=polygons)
+    corner = None
+    if d.texcoords is not None and not d.vt_missing and (
+            d.corner_texcoords is not None or len(d.texcoords) == len(d.vertices)):
+        corner = corner_uv_of(d, p)
+    return d.vertices, d.faces, corner
+
+
+def _read_gltf_file(p: Path, polygons: str) -> tuple[FloatArray, np.ndarray, FloatArray | None]:
+    d = read_gltf(p)
+    return d.vertices, d.faces, None if d.uv is None else d.uv[d.faces]
+
+
+def _read_meshio_file(p: Path, polygons: str
+                      ) -> tuple[FloatArray, np.ndarray, FloatArray | None]:
     import importlib
 
+    suffix = p.suffix.lower()
+    check_header(p)
     reader = importlib.import_module(f"meshio.{suffix[1:]}").read  # raises, never exits
     try:
         with contextlib.redirect_stdout(None), warnings.catch_warnings():
@@ -100,28 +93,79 @@ def read_mesh(path: str | os.PathLike[str], *, polygons: str = "triangulate") ->
     blocks = [c for c in m.cells if len(c.data)]
     polygonal = {"quad", "polygon"} | {f"polygon{k}" for k in range(5, 64)}
     other = sorted({c.type for c in blocks if c.type != "triangle"})
-    if other and (polygons == "refuse" or not set(other) <= polygonal):
+    if other and (polygons == "refuse" or suffix == ".off" or not set(other) <= polygonal):
         raise MeshIOError(f"cannot read {p.name}: expected triangles only, found {other} cells; "
                           "triangulate the mesh first")
     if not blocks:
         raise MeshIOError(f"cannot read {p.name}: the file holds no triangles")
-    parts = []
-    for c in blocks:
-        data = np.asarray(c.data, dtype=np.int64)
-        if data.ndim != 2 or data.shape[1] < 3:
-            raise MeshIOError(f"cannot read {p.name}: malformed {suffix[1:].upper()} file (faces "
-                              f"of fewer than three corners in its {c.type} cells)")
-        parts.append(data if c.type == "triangle" else _fan(data))
-    faces = np.concatenate(parts)
-    if other:
-        _warn_triangulated(p, sum(len(c.data) for c in blocks if c.type != "triangle"),
-                           len(faces), stacklevel=3)
     points = np.asarray(m.points, dtype=np.float64)
     if points.ndim != 2 or points.shape[1] not in (2, 3):
         raise MeshIOError(f"cannot read {p.name}: expected 3D points, got shape {points.shape}")
-    return TriMesh(points, faces)
+    parts = []
+    for c in blocks:
+        raw = np.asarray(c.data)
+        if raw.dtype.kind == "f" and not np.array_equal(raw, np.round(raw)):
+            bad = np.flatnonzero((raw != np.round(raw)).any(axis=1))
+            raise MeshIOError(f"cannot read {p.name}: face indices must be whole numbers, "
+                              f"found {bad.size} faces with fractions, first face "
+                              f"{int(bad[0])}: {raw[bad[0]].tolist()}")
+        data = raw.astype(np.int64)
+        if data.ndim != 2 or data.shape[1] < 3:
+            raise MeshIOError(f"cannot read {p.name}: malformed {suffix[1:].upper()} file (faces "
+                              f"of fewer than three corners in its {c.type} cells)")
+        bad = np.flatnonzero(((data < 0) | (data >= len(points))).any(axis=1))
+        if bad.size:
+            raise MeshIOError(f"cannot read {p.name}: face indices must name one of its "
+                              f"{len(points)} vertices; {bad.size} faces do not, first: "
+                              f"{data[bad[0]].tolist()}")
+        parts.append(data)
+    if other:
+        V3 = points if points.shape[1] == 3 else np.column_stack([points, np.zeros(len(points))])
+        faces = polygon_file_triangles(p, parts, V3)
+    else:
+        faces = np.concatenate(parts)
+    if suffix == ".stl":
+        # a triangle soup: meshio merges identical corner points, which also joins parts
+        # that touch at a point (Suzanne's eyes and head) into pinched vertices; the soup
+        # is stitched along its coincident edges instead (`bemap.weld`, exact positions)
+        from bemap.mesh.weld import weld
+
+        soup = TriMesh(points[faces].reshape(-1, points.shape[1]),
+                       np.arange(3 * len(faces)).reshape(-1, 3))
+        w = weld(soup, tolerance=0.0)
+        return w.mesh.vertices, w.mesh.faces, None
+    corner = None
+    if suffix == ".ply":
+        names = [pair for pair in PLY_UV_NAMES if all(n in m.point_data for n in pair)]
+        if names:
+            U = np.column_stack([np.asarray(m.point_data[n], dtype=np.float64)
+                                 for n in names[0]])
+            if len(U) == len(points) and (faces.size == 0 or faces.max() < len(U)):
+                corner = U[faces]
+    return points, faces, corner
 
 
+def _read_ply_uv(p: Path) -> FloatArray:
+    """A PLY's per-vertex UVs: its s, t (or u, v / texture_u, texture_v) properties."""
+    import meshio
+
+    check_header(p)  # a header that lies is refused before meshio allocates
+    with contextlib.redirect_stdout(None), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        m = meshio.read(str(p))
+    names = [pair for pair in PLY_UV_NAMES if all(n in m.point_data for n in pair)]
+    if not names:
+        raise MeshIOError(f"cannot read a map from {p.name}: it has no UVs (PLY s,t / u,v / "
+                          "texture_u,texture_v)")
+    return np.column_stack([m.point_data[n] for n in names[0]])
+
+
+def _read_gltf_uv(p: Path) -> FloatArray:
+    """A glTF's per-vertex TEXCOORD_0 (one UV per vertex: a seam has split vertices)."""
+    d = read_gltf(p)
+    if d.uv is None:
+        raise MeshIOError(f"cannot read a map from {p.name}: it has no UVs (glTF TEXCOORD_0)")
+    return per_vertex_uv(d.uv[d.faces], d.faces, len(d.vertices), p)
 
 
 def _write_meshio(path: Path, V: FloatArray, F: np.ndarray, fmt: str) -> None:
@@ -132,16 +176,141 @@ def _write_meshio(path: Path, V: FloatArray, F: np.ndarray, fmt: str) -> None:
         meshio.write(str(path), mesh, file_format=fmt)
 
 
+#: every mesh format bemap knows, by suffix: the one table that read_mesh, write_mesh,
+#: read_uv and read_corner_uv dispatch through
+FORMATS: dict[str, MeshFormat] = {f.suffix: f for f in (
+    MeshFormat(".obj", "Wavefront OBJ", _read_obj_file, _write_obj, _read_obj_uv, True,
+               "bemap"),
+    MeshFormat(".ply", "PLY (ASCII or binary)", _read_meshio_file, _write_ply, _read_ply_uv,
+               True, "meshio (bemap writes)"),
+    MeshFormat(".off", "OFF", _read_meshio_file,
+               lambda p, V, F, uv, uv_space=None, double=True: _write_meshio(p, V, F, "off"),
+               None, False, "meshio"),
+    MeshFormat(".stl", "STL (ASCII or binary)", _read_meshio_file,
+               lambda p, V, F, uv, uv_space=None, double=True: _write_meshio(p, V, F, "stl"),
+               None, False, "meshio"),
+    MeshFormat(".glb", "glTF 2.0 binary", _read_gltf_file, write_glb_map, _read_gltf_uv, True,
+               "pygltflib (bemap writes)"),
+    MeshFormat(".gltf", "glTF 2.0 (JSON)", _read_gltf_file, None, _read_gltf_uv, False,
+               "pygltflib"),
+)}
+MESH_SUFFIXES = tuple(FORMATS)
+UV_SUFFIXES = (".npy", ".csv")
+#: the mesh formats that carry a map (per-vertex texture coordinates)
+MAP_MESH_SUFFIXES = tuple(s for s, f in FORMATS.items() if f.write is not None and f.uv)
+#: the mesh formats bemap writes
+WRITE_SUFFIXES = tuple(s for s, f in FORMATS.items() if f.write is not None)
+
+__all__ = ["FORMATS", "MAP_MESH_SUFFIXES", "MESH_SUFFIXES", "UV_SUFFIXES", "WRITE_SUFFIXES",
+           "MeshFormat", "read_corner_uv", "read_mesh", "read_mesh_uv", "read_uv", "write_map",
+           "write_mesh"]
 
 
-_WRITERS: dict[str, Callable[..., None]] = {
-    ".obj": _write_obj,
-    ".ply": _write_ply,
-    ".off": lambda p, V, F, uv, uv_space=None, double=True: _write_meshio(p, V, F, "off"),
-    ".stl": lambda p, V, F, uv, uv_space=None, double=True: _write_meshio(p, V, F, "stl"),
-}
+def _open_mesh_file(path: str | os.PathLike[str], polygons: str
+                    ) -> tuple[FloatArray, np.ndarray, FloatArray | None]:
+    if polygons not in ("triangulate", "refuse"):
+        raise ValueError(f"polygons must be 'triangulate' or 'refuse', got {polygons!r}")
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if p.is_dir():
+        raise MeshIOError(f"cannot read {p}: it is a folder, not a mesh file")
+    if suffix not in FORMATS:
+        raise MeshIOError(f"cannot read {p.name}: unknown mesh suffix {p.suffix!r}; use one of "
+                          f"{', '.join(MESH_SUFFIXES)}")
+    if not p.is_file():
+        if p.exists():
+            raise MeshIOError(f"cannot read {p}: not a regular file (a FIFO or device?); "
+                              "name a mesh file")
+        raise MeshIOError(f"cannot read {p}: no such file")
+    if not os.access(p, os.R_OK):
+        raise MeshIOError(f"cannot read {p}: permission denied")
+    read = FORMATS[suffix].read
+    assert read is not None  # every format in the table is read
+    try:
+        return read(p, polygons)
+    except BemapError:
+        raise
+    except OSError as exc:  # unreadable after all (a race, an I/O error)
+        raise MeshIOError(f"cannot read {p}: {exc.strerror or exc}") from None
 
 
+def read_mesh(path: str | os.PathLike[str], *, polygons: str = "triangulate") -> TriMesh:
+    """Read a triangle mesh (OBJ, PLY, OFF, STL, glTF) into a validated `TriMesh`.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The suffix picks the format (`FORMATS`). A glTF file (``.glb``, ``.gltf``)
+        gives the triangles of every mesh primitive of its default scene, placed by
+        their nodes, one primitive after another.
+    polygons : {"triangulate", "refuse"}, optional
+        What to do with faces of more than three corners (Blender's quads, n-gons)
+        in OBJ and PLY files: split each into a fan of triangles, in file order
+        (default; `bemap.io._polygons` says which corner each fan starts from), or
+        refuse the file.
+
+    Returns
+    -------
+    TriMesh
+        Vertices in file order; faces in file order, a polygon's triangles in its
+        place.
+
+    Raises
+    ------
+    MeshIOError
+        Missing or unreadable file, unknown suffix, no triangles, faces of fewer
+        than three corners, a non-convex polygon whose fan folds over, or polygons
+        with ``polygons="refuse"`` (OFF polygons are always refused).
+    InvalidMeshArrayError
+        NaN coordinates, bad indices (from `TriMesh`).
+    """
+    V, F, _ = _open_mesh_file(path, polygons)
+    return TriMesh(V, F)
+
+
+def read_mesh_uv(path: str | os.PathLike[str]) -> tuple[TriMesh, FloatArray]:
+    """A mesh file's surface and the texture coordinates at its faces' corners, in one read.
+
+    Returns
+    -------
+    mesh : TriMesh
+        As `read_mesh` reads it.
+    corner_uv : (m, 3, 2) float array
+        As `read_corner_uv` reads it.
+
+    Raises
+    ------
+    MeshIOError
+        No UVs in the file (or a format without them), and `read_mesh`'s errors.
+    """
+    V, F, C = _open_mesh_file(path, "triangulate")
+    if C is None:
+        raise MeshIOError(f"cannot read a map from {Path(path).name}: it has no UVs at its "
+                          "corners (OBJ vt, glTF TEXCOORD_0, PLY s,t / u,v)")
+    return TriMesh(V, F), C
+
+
+def read_corner_uv(path: str | os.PathLike[str]) -> FloatArray:
+    """(m, 3, 2) the texture coordinates of a mesh file at every corner of `read_mesh`'s faces.
+
+    What a seamed map needs: an OBJ's ``vt`` through its faces' ``v/vt`` pairs, a glTF's
+    ``TEXCOORD_0``, a PLY's per-vertex UVs, as the file stores them (texture space).
+
+    Raises
+    ------
+    MeshIOError
+        No UVs in the file (or a format without them), and `read_mesh`'s errors.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "q.obj"
+    >>> _ = f.write_text("v 0 0 0\\nv 1 0 0\\nv 0 1 0\\nvt 0 0\\nvt 1 0\\nvt 0 1\\n"
+    ...                  "f 1/1 2/2 3/3\\n")
+    >>> read_corner_uv(f).tolist()
+    [[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]]
+    """
+    return read_mesh_uv(path)[1]
 
 
 def write_mesh(path: str | os.PathLike[str], mesh: TriMesh, *,
@@ -173,9 +342,10 @@ def write_mesh(path: str | os.PathLike[str], mesh: TriMesh, *,
     """
     p = Path(path)
     suffix = p.suffix.lower()
-    if suffix not in _WRITERS:
+    fmt = FORMATS.get(suffix)
+    if fmt is None or fmt.write is None:
         raise MeshIOError(f"cannot write {p.name}: unknown mesh suffix {p.suffix!r}; use one "
-                          f"of {', '.join(_WRITERS)}")
+                          f"of {', '.join(WRITE_SUFFIXES)}")
     if uv_space is not None and uv_space not in UV_SPACES:
         raise ValueError(f"uv_space must be one of {UV_SPACES}, got {uv_space!r}")
     U = None if uv is None else np.asarray(uv, dtype=np.float64)
@@ -190,7 +360,7 @@ def write_mesh(path: str | os.PathLike[str], mesh: TriMesh, *,
     if suffix == ".ply" and not double:
         require_float32(mesh.vertices, p)
     with atomic_path(p) as tmp:
-        _WRITERS[suffix](tmp, mesh.vertices, mesh.faces, U, uv_space=uv_space, double=double)
+        fmt.write(tmp, mesh.vertices, mesh.faces, U, uv_space=uv_space, double=double)
 
 
 def write_map(path: str | os.PathLike[str], mesh: TriMesh, uv: FloatArray, *,
@@ -284,22 +454,12 @@ def read_uv(path: str | os.PathLike[str], *, n_vertices: int | None = None,
             U = np.load(p, allow_pickle=False)
         elif suffix == ".csv":
             U = np.loadtxt(p, delimiter=",", comments="#", skiprows=_csv_header_rows(p), ndmin=2)
-        elif suffix == ".obj":
-            U = _read_obj_uv(p)
-        elif suffix == ".ply":
-            import meshio
-
-            check_header(p)  # a header that lies is refused before meshio allocates
-            with contextlib.redirect_stdout(None), warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                m = meshio.read(str(p))
-            names = [pair for pair in PLY_UV_NAMES if all(n in m.point_data for n in pair)]
-            if not names:
-                raise MeshIOError(f"cannot read a map from {p.name}: it has no UVs (PLY s,t "
-                                  "/ u,v / texture_u,texture_v)")
-            U = np.column_stack([m.point_data[n] for n in names[0]])
+        elif suffix in FORMATS and FORMATS[suffix].read_uv is not None:
+            U = FORMATS[suffix].read_uv(p)           # type: ignore[misc]
         else:
-            raise MeshIOError(f"cannot read a map from {p.name}: use .npy, .csv, .obj or .ply")
+            takes = [s for s, f in FORMATS.items() if f.read_uv is not None]
+            raise MeshIOError(f"cannot read a map from {p.name}: use .npy, .csv or a mesh "
+                              f"file with UVs ({', '.join(takes)})")
     except MeshIOError:
         raise
     except Exception as exc:
@@ -310,7 +470,7 @@ def read_uv(path: str | os.PathLike[str], *, n_vertices: int | None = None,
         raise MeshIOError(f"expected a map of numbers in {p.name}, got an array of "
                           f"{U.dtype} values")
     U = U.astype(np.float64)
-    columns_ok = U.ndim == 2 and (U.shape[1] >= 2 if suffix in (".obj", ".ply")
+    columns_ok = U.ndim == 2 and (U.shape[1] >= 2 if suffix in FORMATS
                                   else U.shape[1] == 2)
     if not columns_ok:
         raise MeshIOError(f"expected an (n, 2) map in {p.name} (u, v per vertex), got shape "

@@ -5,22 +5,25 @@ from __future__ import annotations
 
 import re
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from bemap._typing import FloatArray
-from bemap.errors import MeshIOError, TriangulatedWarning
+from bemap._typing import FloatArray, IndexArray
+from bemap.errors import MeshIOError
+from bemap.io._polygons import fan_corners
 from bemap.io._uvspace import _uv_comment
 from bemap.mesh.core import TriMesh
 
-__all__: list[str] = []
+__all__: list[str] = []  # ObjData, read_obj and corner_uv_of serve bemap.io
 
-_OBJ_V = re.compile(rb"^v[ \t]+(\S+[ \t]+\S+[ \t]+\S+)", re.M)
-_OBJ_F = re.compile(rb"^f[ \t]+(.*?)[ \t]*$", re.M)
+# records may be indented (leading blanks), lines may end in CR LF
+_OBJ_V = re.compile(rb"^[ \t]*v[ \t]+(\S+[ \t]+\S+[ \t]+\S+)", re.M)
+_OBJ_F = re.compile(rb"^[ \t]*f[ \t]+(.*?)[ \t\r]*$", re.M)
 _OBJ_SLASH = re.compile(rb"/[^ \t]*")
-_OBJ_VT = re.compile(rb"^vt[ \t]+(\S+)[ \t]+(\S+)", re.M)
+_OBJ_VT = re.compile(rb"^[ \t]*vt[ \t]+(\S+)[ \t]+(\S+)", re.M)
 #: a face corner ``v/vt``, ``v/vt/vn`` or ``v//vn`` reduced to its vt index (empty for ``v//vn``)
 _OBJ_CORNER_VT = re.compile(rb"(?<!\S)[^/\s]*/([^/\s]*)\S*")
 
@@ -49,38 +52,73 @@ def _numbers(buf: bytes, dtype: Any, count: int, p: Path, what: str) -> np.ndarr
     return out
 
 
-def _fan(polys: np.ndarray) -> np.ndarray:
-    """(n * (k - 2), 3) triangles of n k-gons, each a fan from its first corner."""
-    k = polys.shape[1]
-    i = np.arange(1, k - 1)
-    tris = np.stack([np.broadcast_to(polys[:, :1], (len(polys), k - 2)), polys[:, i],
-                     polys[:, i + 1]], axis=-1)
-    return tris.reshape(-1, 3)
+@dataclass(frozen=True)
+class ObjData:
+    """What an OBJ holds for bemap: positions, triangles, and the triangles' vt corners.
+
+    Attributes
+    ----------
+    vertices : (n, 3) float array
+    faces : (m, 3) int array
+        0-based, polygons split (`bemap.io._polygons.fan_corners`).
+    texcoords : (t, 2) float array or None
+        The ``vt`` records, None when there are none.
+    corner_texcoords : (m, 3) int array or None
+        The ``vt`` index of every triangle corner; None when the faces name no vt.
+    vt_missing : bool
+        Some face corners name a vt index and others do not (``v`` or ``v//vn``).
+    """
+
+    vertices: FloatArray
+    faces: IndexArray
+    texcoords: FloatArray | None
+    corner_texcoords: IndexArray | None
+    vt_missing: bool = False
 
 
-def _warn_triangulated(p: Path, n_polygons: int, n_triangles: int, *, stacklevel: int) -> None:
-    warnings.warn(f"{p.name}: {n_polygons} faces of more than three corners were split into "
-                  f"triangles (a fan from each one's first corner; vertices and their order "
-                  f"kept): {n_triangles} triangles in all. Pass polygons='refuse' to "
-                  "bemap.read_mesh to refuse such files instead", TriangulatedWarning,
-                  stacklevel=stacklevel)
+def _resolve(raw: np.ndarray, sizes: np.ndarray, data: bytes, record: re.Pattern[bytes],
+             count: int, p: Path, what: str) -> np.ndarray:
+    """0-based indices from an OBJ's 1-based ones; a negative index counts back from the
+    last `what` record read before its face line, as the format defines."""
+    neg = raw < 0
+    if neg.any():
+        rec_at = np.fromiter((m.start() for m in record.finditer(data)), dtype=np.int64)
+        face_at = np.fromiter((m.start() for m in _OBJ_F.finditer(data)), dtype=np.int64)
+        before = np.repeat(np.searchsorted(rec_at, face_at), sizes)
+        out = np.where(neg, before + raw, raw - 1)
+        bad = np.flatnonzero((raw == 0) | (raw > count) | (neg & (out < 0)))
+    else:
+        out = raw - 1
+        bad = np.flatnonzero((raw == 0) | (raw > count))
+    if bad.size:
+        corner = int(bad[0])
+        face = int(np.searchsorted(np.cumsum(sizes), corner, side="right"))
+        raise MeshIOError(f"cannot read {p.name}: OBJ {what} indices are 1-based (or "
+                          f"negative, counting back from the last {what} record before the "
+                          f"face) and must name one of the {count} {what} records; "
+                          f"{bad.size} corners do not, first in face {face}: {int(raw[corner])}")
+    return out
 
 
-def _read_obj(p: Path, *, polygons: str = "triangulate") -> TriMesh:
-    """Positions and position indices of an OBJ (any ``v/vt/vn`` face syntax).
+def read_obj(p: Path, *, polygons: str = "triangulate") -> ObjData:
+    """Positions, triangles and texture-coordinate corners of an OBJ (any ``v/vt/vn`` face
+    syntax), vectorised over records.
 
     meshio's reader refuses OBJ files whose ``vt`` count differs from the ``v``
-    count, which is the norm for UV-mapped files, so bemap parses the two
-    record types it needs itself (vectorised over records).
+    count, which is the norm for UV-mapped files, so bemap parses the record types it
+    needs itself: buffers of joined records (np.fromstring), not Python lists per number
+    (a 66 MB OBJ peaks at about 4x its size, not 10x).
     """
     data = p.read_bytes()
-    # parsed as whole buffers (np.fromstring over the joined records), not as lists of
-    # Python objects per number: a 66 MB OBJ peaks at about 4x its size, not 10x
     vlines = _OBJ_V.findall(data)
     V = _numbers(b" ".join(vlines), np.float64, 3 * len(vlines), p, "vertex").reshape(-1, 3)
     del vlines
+    vt_lines = _OBJ_VT.findall(data)
+    VT = _numbers(b" ".join(a + b" " + b for a, b in vt_lines), np.float64,
+                  2 * len(vt_lines), p, "texture coordinate").reshape(-1, 2) \
+        if vt_lines else None
+    del vt_lines
     flines = _OBJ_F.findall(data)
-    del data
     if not flines:
         raise MeshIOError(f"cannot read {p.name}: the file holds no faces")
     sizes = np.fromiter((len(f.split()) for f in flines), dtype=np.int64, count=len(flines))
@@ -93,90 +131,81 @@ def _read_obj(p: Path, *, polygons: str = "triangulate") -> TriMesh:
         raise MeshIOError(f"cannot read {p.name}: expected triangles only, found {bad.size} "
                           f"faces with {sorted(set(sizes[bad].tolist()))[:4]} corners, first "
                           f"face {int(bad[0])}; triangulate the mesh first")
-    joined = _OBJ_SLASH.sub(b"", b" ".join(flines))
+    joined = b" ".join(flines)
     del flines
-    flat = _numbers(joined, np.int64, int(sizes.sum()), p, "face")
-    if (sizes == 3).all():
-        F = flat.reshape(-1, 3)
-    else:  # fans, in file order: face j's triangles from its first corner
-        start = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-        ntri = sizes - 2
-        first = np.repeat(start, ntri)
-        step = np.arange(int(ntri.sum())) - np.repeat(np.cumsum(ntri) - ntri, ntri) + 1
-        F = np.column_stack([flat[first], flat[first + step], flat[first + step + 1]])
-        _warn_triangulated(p, int((sizes > 3).sum()), len(F), stacklevel=4)
-    n = len(V)
-    bad = np.flatnonzero(((F == 0) | (F > n) | (F < -n)).any(axis=1))
-    if bad.size:
-        raise MeshIOError(f"cannot read {p.name}: OBJ face indices are 1-based (or negative, "
-                          f"counting back from the last vertex) and must name one of the {n} "
-                          f"vertices; {bad.size} faces do not, first face {int(bad[0])}: "
-                          f"{F[bad[0]].tolist()}")
-    F = np.where(F < 0, F + n, F - 1)  # 1-based; negative = relative to the end
-    return TriMesh(V, F)
+    corners = int(sizes.sum())
+    flat = _resolve(_numbers(_OBJ_SLASH.sub(b"", joined), np.int64, corners, p, "face"),
+                    sizes, data, _OBJ_V, len(V), p, "vertex")
+    flat_vt = None
+    missing = False
+    if b"/" in joined:
+        vt_part, with_slash = _OBJ_CORNER_VT.subn(rb"\1", joined)
+        missing = with_slash != corners or len(vt_part.split()) != corners
+        if not missing and VT is not None:
+            raw = _numbers(vt_part, np.int64, corners, p, "face texture")
+            flat_vt = _resolve(raw, sizes, data, _OBJ_VT, len(VT), p, "texture coordinate")
+    del data, joined
+    T = fan_corners(sizes, flat, V, name=p.name)
+    return ObjData(V, flat[T], VT, None if flat_vt is None else flat_vt[T], missing)
 
 
+def _read_obj(p: Path, *, polygons: str = "triangulate") -> TriMesh:
+    """The OBJ's surface (positions and triangles)."""
+    d = read_obj(p, polygons=polygons)
+    return TriMesh(d.vertices, d.faces)
 
 
-def _indices(raw: np.ndarray, count: int, p: Path, what: str) -> np.ndarray:
-    """0-based indices from an OBJ's 1-based (or negative, from the end) ones."""
-    bad = np.flatnonzero((raw == 0) | (raw > count) | (raw < -count))
-    if bad.size:
-        raise MeshIOError(f"cannot read {p.name}: OBJ {what} indices must name one of the "
-                          f"{count} {what} records; {bad.size} corners do not, first: "
-                          f"{int(raw[bad[0]])}")
-    return np.where(raw < 0, raw + count, raw - 1)
+def corner_uv_of(d: ObjData, p: Path) -> FloatArray:
+    """(m, 3, 2) texture coordinates at every triangle corner of an OBJ.
+
+    A file whose faces carry no ``vt`` index pairs the k-th ``vt`` with the k-th vertex
+    (then the counts must agree).
+    """
+    if d.texcoords is None:
+        raise MeshIOError(f"cannot read a map from {p.name}: it has no UVs (OBJ vt records)")
+    if d.vt_missing:
+        raise MeshIOError(f"cannot read a map from {p.name}: some face corners have no vt "
+                          "index (v or v//vn): every corner needs its UV")
+    if d.corner_texcoords is None:
+        if len(d.texcoords) != len(d.vertices):
+            raise MeshIOError(f"cannot read a map from {p.name}: its faces name no vt indices "
+                              f"(or not at every corner) and it has {len(d.texcoords)} vt "
+                              f"records for {len(d.vertices)} vertices")
+        return d.texcoords[d.faces]
+    return d.texcoords[d.corner_texcoords]
 
 
 def _read_obj_uv(p: Path) -> FloatArray:
     """(n, 2) per-vertex UVs of an OBJ, through its faces' ``v/vt`` corner pairs.
 
     Blender, trimesh and most tools write ``vt`` records in their own order (often
-    more of them than vertices) and pair them with vertices in the faces; only a
-    file whose faces carry no ``vt`` index pairs the k-th ``vt`` with the k-th
-    vertex, and then the counts must agree. A vertex whose corners name different
-    UVs lies on a seam, which a disk map does not have: refused, as is a vertex
-    with no UV.
+    more of them than vertices) and pair them with vertices in the faces. A vertex whose
+    corners name different UVs lies on a seam, which a disk map does not have: refused
+    (`bemap.io.read_corner_uv` reads such a map), as is a vertex with no UV.
     """
-    data = p.read_bytes()
-    n = len(_OBJ_V.findall(data))
-    vt_lines = _OBJ_VT.findall(data)
-    if not vt_lines:
-        raise MeshIOError(f"cannot read a map from {p.name}: it has no UVs (OBJ vt records)")
-    VT = _numbers(b" ".join(a + b" " + b for a, b in vt_lines), np.float64,
-                  2 * len(vt_lines), p, "texture coordinate").reshape(-1, 2)
-    flines = _OBJ_F.findall(data)
-    del data
-    joined = b" ".join(flines)
-    if b"/" not in joined:
-        if len(VT) != n:
-            raise MeshIOError(f"cannot read a map from {p.name}: its faces name no vt "
-                              f"indices and it has {len(VT)} vt records for {n} vertices")
-        return VT
-    corners = len(joined.split())
-    v_raw = _numbers(_OBJ_SLASH.sub(b"", joined), np.int64, corners, p, "face")
-    vt_part, with_slash = _OBJ_CORNER_VT.subn(rb"\1", joined)
-    if with_slash != corners or len(vt_part.split()) != corners:
-        raise MeshIOError(f"cannot read a map from {p.name}: some face corners have no vt "
-                          "index (v or v//vn): every corner needs its UV")
-    t_raw = _numbers(vt_part, np.int64, corners, p, "face texture")
-    vi = _indices(v_raw, n, p, "vertex")
-    ti = _indices(t_raw, len(VT), p, "texture coordinate")
+    d = read_obj(p)
+    C = corner_uv_of(d, p)
+    return per_vertex_uv(C, d.faces, len(d.vertices), p)
+
+
+def per_vertex_uv(C: FloatArray, F: IndexArray, n: int, p: Path) -> FloatArray:
+    """(n, 2) one UV per vertex from (m, 3, 2) corner UVs, or a `MeshIOError` at a seam."""
+    vi = F.ravel()
+    Cf = C.reshape(-1, 2)
     U = np.full((n, 2), np.nan)
-    U[vi] = VT[ti]
-    seam = np.flatnonzero(np.abs(U[vi] - VT[ti]).max(axis=1) > 1e-12)
+    U[vi] = Cf
+    seam = np.flatnonzero(np.abs(U[vi] - Cf).max(axis=1) > 1e-12)
     if seam.size:
         verts = np.unique(vi[seam])
         raise MeshIOError(f"cannot read a map from {p.name}: {verts.size} vertices have "
                           f"different UVs on different faces (a UV seam), first vertex "
-                          f"{int(verts[0])}; a disk map gives each vertex one UV")
+                          f"{int(verts[0])}; a disk map gives each vertex one UV (bemap "
+                          "metrics scores a seamed map island by island)")
     missing = np.flatnonzero(np.isnan(U[:, 0]))
     if missing.size:
         raise MeshIOError(f"cannot read a map from {p.name}: {missing.size} vertices are in "
                           f"no face and so have no UV, first {int(missing[0])}")
     return U
-
-
 
 
 def _write_obj(path: Path, V: FloatArray, F: np.ndarray, uv: FloatArray | None,

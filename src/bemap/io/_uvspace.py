@@ -8,7 +8,7 @@ import numpy as np
 
 from bemap._typing import FloatArray
 
-__all__ = ["UV_SPACES", "from_texture_space", "to_texture_space"]
+__all__ = ["UV_SPACES", "from_texture_space", "to_texture_space", "uv_space_of"]
 
 UV_SPACES = ("texture", "disk")
 
@@ -51,6 +51,19 @@ def _file_uv_space(p: Path, suffix: str) -> str | None:
     return None
 
 
+
+
+def uv_space_of(path: str | Path, values: FloatArray, uv_space: str = "auto") -> str:
+    """Where a file's UVs live: `uv_space` itself, or for ``"auto"`` what a bemap-written
+    file records, else ``"texture"`` when every value lies in [0, 1] (a disk map in disk
+    coordinates always has negative ones), else ``"disk"``."""
+    if uv_space != "auto":
+        return uv_space
+    p = Path(path)
+    recorded = _file_uv_space(p, p.suffix.lower())
+    U = np.asarray(values, dtype=np.float64)
+    return recorded or ("texture" if U.size and np.isfinite(U).all() and U.min() >= 0.0
+                        and U.max() <= 1.0 else "disk")
 
 
 def _csv_header_rows(p: Path) -> int:
