@@ -126,6 +126,14 @@ def test_nearly_developable_mesh_is_reported():
         result = balanced_disk_map(planar_disk(rings=8))
     assert result.info["beta_at_bound"]
     assert "--beta" in result.info["note"]
+    # at the conformal end the map is the conformal map itself, refinements and all (the
+    # BEM iterate at beta* = 1e-4 lacked them), with the search's evaluations kept
+    from bemap.parameterization import conformal_disk_map
+
+    conformal = conformal_disk_map(planar_disk(rings=8))
+    assert result.method == "balanced" and result.info["end_map"] == "conformal"
+    assert np.array_equal(result.uv, conformal.uv) and result.beta == 0.0
+    assert len(result.evaluations) > 0 and result.seconds["search"] > 0
 
 
 def test_fixed_beta_and_bad_beta():

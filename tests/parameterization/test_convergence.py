@@ -19,7 +19,8 @@ def _maps(mesh, **kw):
 def test_every_map_says_which_stage_stopped_and_why():
     for name, r in _maps(bumpy_cap(8)).items():
         c = r.info["convergence"]
-        assert set(c) == {"stage", "converged", "stop", "why"}, name
+        assert set(c) == {"stage", "converged", "stop", "normal", "why"}, name
+        assert c["normal"] == (c["stop"] != "solver"), name
         assert isinstance(c["converged"], bool) and c["why"]
     stages = {n: r.info["convergence"]["stage"] for n, r in _maps(bumpy_cap(8)).items()}
     assert stages == {"conformal_disk_map": "conformal_boundary",

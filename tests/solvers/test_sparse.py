@@ -105,3 +105,20 @@ def test_pardiso_survives_gnu_openmp_loaded_first():
     assert out.returncode == 0, out.stderr[-2000:]
     assert float(out.stdout.split()[-1]) < 1e-10
     assert "GNU OpenMP (libgomp) was loaded before MKL" in out.stderr
+
+
+def test_pypardiso_without_mkls_runtime_falls_back_to_scipy(monkeypatch):
+    """pip install --target (the Blender add-on's Install button) leaves out MKL's lib/
+    files: PARDISO is then not offered, and every map runs on SciPy instead of failing."""
+    import ctypes.util
+
+    from bemap.solvers import sparse
+
+    monkeypatch.setattr(sparse, "_mkl_runtime_candidates", lambda: ["/nonexistent/libmkl_rt.so"])
+    monkeypatch.setattr(ctypes.util, "find_library", lambda name: None)
+    sparse._found_backends.cache_clear()
+    try:
+        assert "pardiso" not in sparse.available_backends()
+        assert sparse.default_backend() in ("cholmod", "scipy")
+    finally:
+        sparse._found_backends.cache_clear()

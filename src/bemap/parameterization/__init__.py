@@ -20,7 +20,9 @@ from bemap.parameterization.maps import (
     conformal_disk_map,
     equiareal_disk_map,
 )
+from bemap.parameterization.packing import DiskPacking, pack_disks
 from bemap.parameterization.search import maximise_scalar
+from bemap.parameterization.tutte import tutte_disk_map
 
 __all__ = [
     "COMMON_OPTIONS",
@@ -28,6 +30,7 @@ __all__ = [
     "BEMReport",
     "BetaAtBoundWarning",
     "DiskMap",
+    "DiskPacking",
     "DiskSystem",
     "GEvaluation",
     "balanced_disk_map",
@@ -38,8 +41,10 @@ __all__ = [
     "initial_disk_map",
     "maximise_scalar",
     "method_options",
+    "pack_disks",
     "parameterize_disk",
     "register_method",
     "to_complex",
     "to_uv",
+    "tutte_disk_map",
 ]

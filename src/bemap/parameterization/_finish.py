@@ -48,7 +48,9 @@ def convergence(info: dict[str, Any], stop: str, iterations: int) -> dict[str, A
     ``converged`` is True when the stage stopped because no step it can take lowers
     its energy by more than its tolerance ("converged", or "stationary" where a line
     search finds no lower energy), False at an iteration limit or at a step that
-    raised the energy (the published stop of (2.7)-(2.10)).
+    raised the energy (the published stop of (2.7)-(2.10)). ``normal`` is True for every
+    stop the method is designed to make (the paper's rule and the iteration limits
+    included), False where a solver failed and the last good map was kept.
 
     The stage is the last one that set the map: the conformal refinement's boundary
     L-BFGS, the boundary-first iteration or a MIPS Newton descent, the equiareal map's
@@ -107,7 +109,7 @@ def _stopped(stage: str, stop: str, why: str) -> dict[str, Any]:
     """The convergence report: converged when the stage found no step that lowers its energy
     by more than its tolerance."""
     return {"stage": stage, "converged": stop in ("converged", "stationary"), "stop": stop,
-            "why": why}
+            "normal": stop != "solver", "why": why}
 
 
 def _newton(stage: str, info: dict[str, Any], what: str) -> dict[str, Any]:

@@ -14,7 +14,7 @@ Two modes:
     The same search, then documented additions: fold repair that keeps the map
     (`bemap.parameterization._folds`), the conformal and equiareal refinements
     (`bemap.parameterization._refine`), and an explicit report when g(beta) is
-    monotone so that beta* lands on a bound (nearly developable surfaces).
+    monotone so that beta* lands on a bound (its largest value at one end).
 """
 
 from __future__ import annotations
@@ -213,11 +213,13 @@ def _bem(mesh: TriMesh, opt: _Options, *, beta: float | str, xatol: float = 1e-4
         if beta == "auto" and (beta_v < near or beta_v > 1.0 - near):
             stops = [ev.iterations for ev in engine.evaluations()]
             info["beta_at_bound"] = True
-            msg = (f"beta* = {beta_v:.4f} is at a bound: g(beta) is monotone on [0, 1] "
-                   f"(iterations accepted per evaluation: {stops}); the surface is nearly "
-                   "developable, so one energy already controls both distortions. The map is "
-                   f"the {'conformal' if beta_v < 0.5 else 'equiareal'} end; pass --beta VALUE "
-                   "to choose a balance yourself")
+            end, other = ("conformal", "area") if beta_v < 0.5 else ("equiareal", "angle")
+            msg = (f"beta* = {beta_v:.4f} is at a bound: g(beta) = min E_beta is largest at "
+                   f"the {end} end ({'de' if beta_v < 0.5 else 'in'}creasing across [0, 1], "
+                   f"{len(stops)} evaluations), so no balance is found and the map is the "
+                   f"{end} map. Its {other} distortion may still be large (a closed surface "
+                   "opened at a seam or a small puncture, a long limb); to trade some of it, "
+                   "choose a balance yourself: --beta VALUE (beta=VALUE in Python)")
             info["note"] = msg
             warnings.warn(msg, BetaAtBoundWarning, stacklevel=3)
         else:
@@ -339,7 +341,29 @@ def balanced_disk_map(mesh: TriMesh, /, *, beta: float | str = "auto", paper: bo
     opt = _options("balanced", paper=paper, max_iter=max_iter, mass_centre=mass_centre,
                    boundary_init=boundary_init, backend=backend, allow_ears=allow_ears,
                    energy_rtol=0.0 if energy_rtol is None else energy_rtol)
-    return _bem(mesh, opt, beta=beta, xatol=xatol, callback=callback)
+    result = _bem(mesh, opt, beta=beta, xatol=xatol, callback=callback)
+    if paper or not result.info.get("beta_at_bound"):
+        return result
+    # beta* on a bound: the map is that end's, so it is that end's own map, refinements
+    # and all (the BEM iterate at beta* = 1e-4 lacks them: on a sphere opened along a
+    # meridian it is worse than the conformal map in both measures, and one of its
+    # boundary edges spans 124 degrees of the circle)
+    common = {"max_iter": max_iter, "mass_centre": mass_centre,
+              "boundary_init": boundary_init, "backend": backend, "allow_ears": allow_ears}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        low = result.bem is not None and result.bem.beta < 0.5
+        end = (conformal_disk_map if low else equiareal_disk_map)(mesh, **common)
+    for w in caught:   # the mesh's own warnings (ears) were said by the search already
+        if not issubclass(w.category, NotWellConditionedWarning):
+            warnings.warn(w.message, w.category, stacklevel=2)
+    assert end.bem is not None and result.bem is not None
+    info = {**end.info, "beta_at_bound": True, "note": result.info["note"],
+            "end_map": end.method, "search_factorizations": result.info.get("factorizations")}
+    seconds = {**end.seconds, "search": result.seconds["total"],
+               "total": result.seconds["total"] + end.seconds["total"]}
+    return replace(end, method="balanced", info=info, seconds=seconds,
+                   bem=replace(end.bem, evaluations=result.bem.evaluations))
 
 
 @register_method("conformal")

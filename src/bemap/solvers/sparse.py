@@ -44,7 +44,7 @@ def available_backends() -> list[str]:
 @functools.lru_cache(maxsize=1)
 def _found_backends() -> tuple[str, ...]:
     found = []
-    if importlib.util.find_spec("pypardiso") is not None:
+    if importlib.util.find_spec("pypardiso") is not None and _mkl_runtime_present():
         found.append("pardiso")
     if importlib.util.find_spec("sksparse") is not None:
         found.append("cholmod")
@@ -83,6 +83,17 @@ def _mkl_runtime_candidates() -> list[str]:
     for prefix in dict.fromkeys([sys.prefix, sys.base_prefix, site.USER_BASE or sys.prefix]):
         out += sorted(glob.glob(os.path.join(prefix, "lib", "libmkl_rt.so*")), key=len)
     return list(dict.fromkeys(out))
+
+
+def _mkl_runtime_present() -> bool:
+    """Whether MKL's runtime is on disk for PARDISO: a wheel installed with ``pip install
+    --target`` (Blender's modules folder) has pypardiso but not MKL's ``lib/`` files, and
+    then the SciPy backend is the default, not an ImportError at the first map."""
+    if any(os.path.isfile(p) for p in _mkl_runtime_candidates()):
+        return True
+    from ctypes.util import find_library
+
+    return (find_library("mkl_rt") or find_library("mkl_rt.1")) is not None
 
 
 def _gnu_openmp_loaded() -> bool:
