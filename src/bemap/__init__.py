@@ -17,6 +17,7 @@ from bemap import examples, shapes
 from bemap.errors import (
     BemapError,
     ConvergenceError,
+    CutSurfaceWarning,
     DegenerateMeshError,
     FoldoverWarning,
     InvalidMeshArrayError,
@@ -30,7 +31,6 @@ from bemap.errors import (
     OrientationError,
     SolverError,
     TopologyError,
-    TriangulatedWarning,
     UnreferencedVerticesError,
 )
 from bemap.io import read_mesh, read_uv, write_map, write_mesh
@@ -41,11 +41,15 @@ from bemap.mesh import (
     cut_seam,
     fill_holes,
     is_disk,
+    keep_component,
+    keep_largest,
     puncture,
     remove_ears,
     remove_unreferenced,
     require_disk,
     require_manifold,
+    split_nonmanifold,
+    weld,
 )
 from bemap.metrics import (
     angle_distortion,
@@ -72,6 +76,7 @@ __all__ = [
     "BemapError",
     "BetaAtBoundWarning",
     "ConvergenceError",
+    "CutSurfaceWarning",
     "DegenerateMeshError",
     "DiskMap",
     "FilledMesh",
@@ -88,7 +93,6 @@ __all__ = [
     "SolverError",
     "TopologyError",
     "TriMesh",
-    "TriangulatedWarning",
     "UnreferencedVerticesError",
     "__version__",
     "angle_distortion",
@@ -104,6 +108,8 @@ __all__ = [
     "fill_holes",
     "folded_faces",
     "is_disk",
+    "keep_component",
+    "keep_largest",
     "parameterize_disk",
     "puncture",
     "read_mesh",
@@ -113,7 +119,9 @@ __all__ = [
     "require_disk",
     "require_manifold",
     "shapes",
+    "split_nonmanifold",
     "triangle_quality",
+    "weld",
     "write_map",
     "write_mesh",
 ]

@@ -44,7 +44,9 @@ def lion() -> TriMesh:
 
 
 def write_example(name: str, path: str | os.PathLike[str]) -> list[Path]:
-    """Write example `name` to `path` (a mesh file for ``"lion"``, a folder for ``"faces"``).
+    """Write example `name` to `path` (a mesh file for ``"lion"``, a folder for ``"faces"``:
+    one mesh per mouth shape, ``landmarks.json`` and the manifest ``faces.json`` that
+    ``bemap broadcast --faces`` takes).
 
     Returns
     -------
@@ -80,4 +82,10 @@ def write_example(name: str, path: str | os.PathLike[str]) -> list[Path]:
     with atomic_path(lm) as tmp:
         tmp.write_text(json.dumps({"_about": "bemap's own face set: 20 features per mouth "
                                              "shape, keyed by file stem", **sets}, indent=1))
-    return [*written, lm]
+    # the manifest `bemap broadcast --faces DIR` reads (docs/formats.md, "Face manifest")
+    manifest = out / "faces.json"
+    with atomic_path(manifest) as tmp:
+        tmp.write_text(json.dumps({"neutral": "neutral.ply", "landmarks": lm.name,
+                                   "shapes": {s: f"{s}.ply" for s in sets if s != "neutral"}},
+                                  indent=1))
+    return [*written, lm, manifest]

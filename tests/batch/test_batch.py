@@ -409,3 +409,31 @@ def test_a_second_batch_into_the_same_folder_is_refused_while_the_first_runs(tmp
     assert main(["batch", str(folder), "--task", "param", "-o", str(out), "-q",
                  "--workers", "1"]) == 0
     assert load_results(out / "results.jsonl")[str((folder / "a.ply").resolve())]["status"] == "ok"
+
+
+def test_batch_welds_and_keeps_a_part_as_bemap_param_does(tmp_path, client, capsys):
+    """The repairs are one code for the CLI and the batch: a surface exported split at its
+    seams, beside a loose triangle, welded and reduced to its largest part either way, with
+    the same report and the same bytes."""
+    from tests.mesh.test_weld import split_by_groups
+
+    one = _holed_cap()
+    cut = split_by_groups(one, (one.vertices[one.faces].mean(axis=1)[:, 0] > 0).astype(int))
+    loose = TriMesh(np.vstack([cut.vertices, [[9, 9, 9], [10, 9, 9], [9, 10, 9]]]),
+                    np.vstack([cut.faces, [[cut.n_vertices, cut.n_vertices + 1,
+                                            cut.n_vertices + 2]]]))
+    folder = tmp_path / "in"
+    folder.mkdir()
+    write_mesh(folder / "split.ply", loose, double=True)
+    s = run_batch([folder], "param", tmp_path / "o", client=client,
+                  options={"weld": True, "keep_largest": True, "fill_holes": True})
+    assert s.done == 1, s.rows
+    row = s.rows[0]["metrics"]
+    assert main(["param", str(folder / "split.ply"), "--weld", "--keep-largest",
+                 "--fill-holes", "-o", str(tmp_path / "cli.obj"), "--json"]) == 0
+    cli = json.loads(capsys.readouterr().out)
+    assert row["welded"] == cli["welded"] and row["welded"]["merged_vertices"] > 0
+    assert row["kept_part"] == cli["kept_part"] == {"faces": one.n_faces, "removed_faces": 1}
+    assert set(cli) - set(row) <= {"input", "output", "plot_seconds", "texture_seconds",
+                                   "wall_seconds"}
+    assert (tmp_path / "o" / "split.obj").read_bytes() == (tmp_path / "cli.obj").read_bytes()

@@ -215,3 +215,40 @@ def test_the_docs_cli_reference_fits_its_boxes_whatever_the_terminal(monkeypatch
     assert hooks.MARKER not in page and "### bemap broadcast" in page
     assert max(len(line) for line in page.splitlines()) <= hooks.WIDTH
     assert os.environ["COLUMNS"] == "220"   # restored
+
+
+def test_input_defects_of_issue_31_get_one_line_answers(tmp_path, capsys):
+    """A 23-digit index in a --seam file was an 'unexpected OverflowError ... a bug in
+    bemap'; --puncture-rings 1000000000 ran until killed; --seam reads a file (its help
+    said IDX)."""
+    from tests.mesh.test_puncture import icosphere
+
+    write_mesh(tmp_path / "s.ply", icosphere(2), double=True)
+    (tmp_path / "seam.txt").write_text("1 2 12345678901234567890123\n")
+    assert main(["param", str(tmp_path / "s.ply"), "--seam", str(tmp_path / "seam.txt"),
+                 "-o", str(tmp_path / "o.obj")]) == 1
+    err = capsys.readouterr().err
+    assert "holds something other than integers" in err and "bug" not in err
+    assert main(["param", str(tmp_path / "s.ply"), "--puncture", "--puncture-rings",
+                 "1000000000", "-o", str(tmp_path / "o.obj")]) == 2
+    assert "documented limit" in capsys.readouterr().err
+    assert main(["param", str(tmp_path / "s.ply"), "--puncture", "--puncture-rings",
+                 "100000", "-o", str(tmp_path / "o.obj")]) == 1        # ends at once
+    assert "removes every face" in capsys.readouterr().err
+    assert not (tmp_path / "o.obj").exists()
+    from bemap.cli import build_parser
+
+    helps = build_parser()._subparsers._group_actions[0].choices["param"].format_help()
+    assert "--seam FILE" in helps
+
+
+def test_puncture_up_axis_cuts_a_z_up_sphere_at_its_bottom(tmp_path, capsys):
+    from tests.mesh.test_puncture import icosphere
+
+    s = icosphere(2)
+    write_mesh(tmp_path / "s.ply", s, double=True)
+    for up, want in (("z", np.argmin(s.vertices[:, 2])), ("-z", np.argmax(s.vertices[:, 2])),
+                     ("y", np.argmin(s.vertices[:, 1]))):
+        assert main(["param", str(tmp_path / "s.ply"), "--puncture", f"--up={up}", "-m",
+                     "conformal", "-o", str(tmp_path / "o.obj"), "--json"]) == 0
+        assert json.loads(capsys.readouterr().out)["punctured"]["vertex"] == int(want)

@@ -114,6 +114,20 @@ def _load(spec: TaskSpec):
     return mesh
 
 
+def _repaired(spec: TaskSpec, mesh) -> tuple[Any, dict[str, Any]]:
+    """The repairs the batch carries (``--weld``, ``--split-nonmanifold``,
+    ``--keep-largest``, ``--component``), in the command line's order and by its code."""
+    from bemap.jobs.repairs import Repairs, repair_mesh
+
+    o = spec.options
+    repairs = Repairs(weld=o.get("weld", False), split_nonmanifold=bool(o.get("split_nonmanifold")),
+                      keep_largest=bool(o.get("keep_largest")), component=o.get("component"))
+    if repairs == Repairs():
+        return mesh, {}
+    done = repair_mesh(mesh, repairs)
+    return done.mesh, done.report
+
+
 def _param(spec: TaskSpec, mesh, out: Path) -> tuple[list[Path], dict[str, Any]]:
     from bemap.io import write_map
     from bemap.jobs import param_job
@@ -187,9 +201,10 @@ def execute(spec: TaskSpec) -> dict[str, Any]:
             raise ValueError(f"unknown task {spec.task!r}; choose one of {TASKS}")
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            mesh = _load(spec)
+            mesh, fixes = _repaired(spec, _load(spec))
             row["n_vertices"], row["n_faces"] = mesh.n_vertices, mesh.n_faces
             paths, metrics = _RUN[spec.task](spec, mesh, Path(spec.out_dir))
+            metrics = {**metrics, **fixes}     # the repairs' keys, as bemap param reports
         row.update(status="ok", metrics=metrics,
                    outputs=[{"path": p.name, "sha256": file_sha256(p)} for p in paths])
     except (BemapError, ValueError, OSError) as exc:

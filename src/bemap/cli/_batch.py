@@ -6,13 +6,20 @@ import argparse
 import re
 import sys
 
-from bemap.cli._common import UsageError, check_beta_option, emit_json, float_arg, int_arg
+from bemap.cli._common import (
+    UsageError,
+    check_beta_option,
+    emit_json,
+    float_arg,
+    int_arg,
+    plain_fill,
+)
 from bemap.errors import require_extra
 
 HELP = "run param, remesh or register over many meshes on a Dask cluster, resumably"
 
 
-OPTIONS = ("method", "solver", "json", "fill")
+OPTIONS = ("method", "solver", "json", "fill", "parts")
 
 
 def add_args(p: argparse.ArgumentParser) -> None:
@@ -98,8 +105,17 @@ def run(args: argparse.Namespace) -> int:
         options["backend"] = args.backend
     if args.vertices is not None:
         options["vertices"] = args.vertices
-    if args.fill_holes:
+    if plain_fill(args):
         options["fill_holes"] = True
+    if args.weld is not None:
+        options["weld"] = args.weld
+    for flag in ("split_nonmanifold", "keep_largest"):
+        if getattr(args, flag):
+            options[flag] = True
+    if args.component is not None:
+        options["component"] = args.component
+    if args.keep_largest and args.component is not None:
+        raise UsageError("--keep-largest and --component both choose the part to keep: give one")
     if args.task == "register":
         options.update(template=args.template, landmarks=args.landmarks)
     s = run_batch(args.inputs, args.task, args.output, options=options, workers=args.workers,

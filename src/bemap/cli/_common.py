@@ -12,18 +12,13 @@ from typing import Any
 
 import numpy as np
 
-from bemap.errors import MeshIOError, MethodOptionError
+from bemap.errors import BemapError, MeshIOError, MethodOptionError
 from bemap.io import strict_json
 from bemap.jobs import fill_report, prepare_holes
+from bemap.jobs.repairs import RepairedInput, Repairs, repair_mesh
 from bemap.mesh.core import TriMesh
 from bemap.mesh.fill import FilledMesh
-from bemap.mesh.repair import (
-    cut_seam,
-    default_puncture_vertex,
-    puncture,
-    remove_ears,
-    remove_unreferenced,
-)
+from bemap.mesh.repair import UP_AXES
 from bemap.parameterization import (
     METHODS,
     DiskMap,
@@ -63,6 +58,8 @@ LIMITS: dict[str, tuple[float, float]] = {
     "max_mb": (0.001, 1_000_000.0),
     "margin": (0.0, 1e9),
     "lambda2": (1e-12, 1e12),
+    "rings": (1, 100_000),           # --puncture-rings
+    "island_margin": (0.0, 0.25),    # param --islands --margin, a fraction of the texture
 }
 #: frames in one glTF file: its morph targets, and their weights track, grow with the square
 GLB_MAX_FRAMES = 1000
@@ -150,6 +147,22 @@ def describe_map(result: DiskMap) -> str:
             f"E_beta = {result.bem.energy:.6g}")
 
 
+def _fill_arg(text: str) -> str:
+    """argparse type for ``--fill-holes [all]``."""
+    if text != "all":
+        raise argparse.ArgumentTypeError(f"expected nothing or 'all', got {text!r}")
+    return text
+
+
+def plain_fill(args: argparse.Namespace) -> bool:
+    """``--fill-holes`` for a command that keeps the outer loop (``all`` is a usage error)."""
+    if args.fill_holes == "all":
+        raise UsageError(f"bemap {args.command} keeps the longest loop as the rim: "
+                         "'--fill-holes all' is for param and remesh, with --puncture or "
+                         "--seam; use --fill-holes")
+    return bool(args.fill_holes)
+
+
 def _parent() -> argparse.ArgumentParser:
     return argparse.ArgumentParser(add_help=False)
 
@@ -186,9 +199,25 @@ def _option_families() -> dict[str, argparse.ArgumentParser]:
                    help="PLY outputs in float64 (default float32, what WebGL viewers such as "
                         "three.js take)")
     out["fill"] = p = _parent()
-    p.add_argument("--fill-holes", action="store_true",
+    p.add_argument("--fill-holes", nargs="?", const=True, default=False, type=_fill_arg,
+                   metavar="all",
                    help="close every boundary loop but the longest with faired patches first; "
-                        "outputs keep the input's own vertices and faces")
+                        "'--fill-holes all' closes every loop (then --puncture or --seam "
+                        "opens the surface where you choose); outputs keep the input's own "
+                        "vertices and faces")
+    out["parts"] = p = _parent()
+    p.add_argument("--weld", nargs="?", type=weld_arg, const=True, default=None, metavar="TOL",
+                   help="stitch the surface where it is cut along coincident open edges (the "
+                        "UV seams and sharp edges of Blender's PLY and glTF exports): vertices "
+                        "within TOL mesh units (default 1e-6 of the size) are merged")
+    p.add_argument("--split-nonmanifold", action="store_true",
+                   help="cut the surface into manifold sheets where an edge has more than two "
+                        "faces or two parts touch at a vertex (after --weld)")
+    p.add_argument("--keep-largest", action="store_true",
+                   help="keep only the connected part with the most faces")
+    p.add_argument("--component", type=int, metavar="K",
+                   help="keep only connected part K (numbered by first face, as errors list "
+                        "them)")
     out["repair"] = p = _parent()
     p.add_argument("--outer-vertex", type=int, metavar="V",
                    help="with --fill-holes: keep the loop through vertex V (default: longest)")
@@ -200,15 +229,20 @@ def _option_families() -> dict[str, argparse.ArgumentParser]:
                    help="drop leaf faces whose tip vertex has no interior neighbour")
     p.add_argument("--puncture", nargs="?", type=int, const=-1, default=None, metavar="V",
                    help="open a closed genus-0 surface into a disk first: cut out vertex V "
-                        "(default: the lowest along y) and its faces; outputs have the other "
+                        "(default: the lowest along --up) and its faces; outputs have the other "
                         "vertices, in order")
-    p.add_argument("--puncture-rings", type=int, default=1, metavar="K",
+    p.add_argument("--up", choices=UP_AXES, default="y",
+                   help="with --puncture and no V: cut out the lowest vertex along this axis "
+                        "(default y, as glTF and scanners; z for Blender's own and most STL "
+                        "files; auto: the tip of the surface's longest axis; a downward axis "
+                        "is written --up=-y)")
+    p.add_argument("--puncture-rings", type=int_arg("rings"), default=1, metavar="K",
                    help="with --puncture: remove K rings of faces around the vertex (default 1)")
-    p.add_argument("--seam", metavar="IDX",
+    p.add_argument("--seam", metavar="FILE",
                    help="open a closed genus-0 surface into a disk by cutting it along a path "
-                        "of its edges: the path's vertex indices in order (whitespace- or "
-                        "comma-separated, or a JSON list); outputs have the input's vertices, "
-                        "then a copy of each inner seam vertex")
+                        "of its edges: a file of the path's vertex indices in order (whitespace- "
+                        "or comma-separated, or a JSON list); outputs have the input's "
+                        "vertices, then a copy of each inner seam vertex")
     return out
 
 
@@ -230,7 +264,7 @@ def read_vertex_list(path: str, mesh: TriMesh, *, name: str, what: str) -> np.nd
         idx = np.array(text.replace(",", " ").split()).astype(np.int64)
     except (OSError, UnicodeDecodeError) as exc:
         raise MeshIOError(f"cannot read the {what} file {path}: {exc}") from None
-    except ValueError:
+    except (ValueError, OverflowError):
         raise MeshIOError(f"the {what} file {path} holds something other than integers; give "
                           "vertex indices separated by whitespace, or a JSON list") from None
     if idx.size and (idx.min() < 0 or idx.max() >= mesh.n_vertices):
@@ -239,63 +273,74 @@ def read_vertex_list(path: str, mesh: TriMesh, *, name: str, what: str) -> np.nd
     return idx
 
 
+def weld_arg(text: str) -> float:
+    """argparse type for ``--weld TOL``: a finite distance >= 0 in mesh units."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a distance in mesh units, got {text!r}"
+                                         ) from None
+    if not (np.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"expected a finite distance >= 0, got {text!r}")
+    return value
+
+
+def repairs_from_args(args: argparse.Namespace, mesh: TriMesh) -> Repairs:
+    """The `bemap.jobs.Repairs` that a command's options ask for (a usage error on a wrong
+    combination)."""
+    seam = None
+    if getattr(args, "seam", None) is not None:
+        seam = read_vertex_list(args.seam, mesh, name="seam", what="seam")
+    punct = getattr(args, "puncture", None)
+    try:
+        weld = getattr(args, "weld", None)
+        return Repairs(weld=False if weld is None else weld,
+                       split_nonmanifold=getattr(args, "split_nonmanifold", False),
+                       keep_largest=getattr(args, "keep_largest", False),
+                       component=getattr(args, "component", None),
+                       remove_unreferenced=getattr(args, "remove_unreferenced", False),
+                       remove_ears=getattr(args, "remove_ears", False),
+                       puncture=None if punct is None else (True if punct == -1 else punct),
+                       puncture_rings=getattr(args, "puncture_rings", 1),
+                       up=getattr(args, "up", "y"), seam=seam,
+                       fill_all=getattr(args, "fill_holes", False) == "all")
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
 def apply_repairs(mesh: TriMesh, args: argparse.Namespace, log: Progress, *, fill: bool = True
-                  ) -> tuple[TriMesh, dict[str, Any], FilledMesh | None]:
-    """Run the repairs the user asked for; return the mesh, a report and the hole filling.
+                  ) -> tuple[TriMesh, dict[str, Any], FilledMesh | None, RepairedInput]:
+    """Run the repairs the user asked for; return the mesh, a report, the hole filling and
+    the repairs' record (`bemap.jobs.RepairedInput`: what is the input's own).
 
     With ``fill=False`` the holes are left to the caller's job (`bemap.jobs.param_job`
-    fills them itself); the option checks are the same.
+    fills them itself); the option checks are the same. ``--fill-holes all`` is a repair
+    of its own (every loop closed before the puncture or seam): ``args.fill_holes`` is
+    then False for the caller.
     """
-    info: dict[str, Any] = {}
-    filled = None
-    if getattr(args, "remove_unreferenced", False):
-        r = remove_unreferenced(mesh)
-        info["removed_unreferenced"] = mesh.n_vertices - r.mesh.n_vertices
-        log(f"removed {info['removed_unreferenced']} unreferenced vertices")
-        mesh = r.mesh
-    if getattr(args, "remove_ears", False):
-        r = remove_ears(mesh)
-        info["removed_ear_faces"] = mesh.n_faces - r.mesh.n_faces
-        log(f"removed {info['removed_ear_faces']} ear faces")
-        mesh = r.mesh
-    if getattr(args, "puncture", None) is not None:
-        v = None if args.puncture == -1 else args.puncture
-        try:
-            r = puncture(mesh, vertex=v, rings=args.puncture_rings)
-        except ValueError as exc:
-            raise UsageError(f"--puncture: {exc}") from None
-        info["punctured"] = {"vertex": default_puncture_vertex(mesh) if v is None else v,
-                             "rings": args.puncture_rings,
-                             "removed_vertices": mesh.n_vertices - r.mesh.n_vertices,
-                             "removed_faces": mesh.n_faces - r.mesh.n_faces,
-                             "kept_vertices": r.kept_vertices.tolist()
-                             if r.kept_vertices.size <= 64 else None}
-        log(f"punctured at vertex {info['punctured']['vertex']}: removed "
-            f"{plural(info['punctured']['removed_faces'], 'face')}")
-        mesh = r.mesh
-    elif getattr(args, "puncture_rings", 1) != 1:
-        raise UsageError("--puncture-rings needs --puncture")
-    if getattr(args, "seam", None) is not None:
-        if args.puncture is not None:
-            raise UsageError("--puncture and --seam both open a closed surface: give one")
-        path = read_vertex_list(args.seam, mesh, name="seam", what="seam")
-        try:
-            r = cut_seam(mesh, path)
-        except ValueError as exc:
-            raise UsageError(f"--seam: {exc}") from None
-        info["seam"] = {"vertices": int(path.size),
-                        "added_vertices": r.mesh.n_vertices - mesh.n_vertices,
-                        "boundary_vertices": int(2 * (path.size - 1))}
-        log(f"cut along a seam of {plural(path.size - 1, 'edge')}")
-        mesh = r.mesh
     if not args.fill_holes and (getattr(args, "outer_vertex", None) is not None
                                 or getattr(args, "keep_filled", False)):
         raise UsageError("--outer-vertex and --keep-filled need --fill-holes")
+    if args.fill_holes == "all" and (getattr(args, "outer_vertex", None) is not None
+                                     or getattr(args, "keep_filled", False)):
+        raise UsageError("--outer-vertex and --keep-filled keep the outer loop: not with "
+                         "--fill-holes all")
+    repairs = repairs_from_args(args, mesh)
+    if args.fill_holes == "all":
+        args.fill_holes = False
+    try:
+        done = repair_mesh(mesh, repairs, log=log)
+    except ValueError as exc:
+        if isinstance(exc, BemapError):
+            raise
+        raise UsageError(str(exc)) from None
+    mesh, info = done.mesh, dict(done.report)
+    filled = None
     if fill:
         mesh, filled = prepare_holes(mesh, fill=args.fill_holes,
                                      outer_vertex=getattr(args, "outer_vertex", None), log=log)
         info.update(fill_report(filled))
-    return mesh, info, filled
+    return mesh, info, filled, done
 
 
 class UsageError(Exception):

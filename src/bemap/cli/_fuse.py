@@ -12,6 +12,7 @@ from bemap.cli._common import (
     emit_json,
     float_arg,
     int_arg,
+    plain_fill,
     read_vertex_list,
 )
 from bemap.errors import require_extra
@@ -79,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
         Q = read_landmark_list(args.face_landmarks, face, name=Path(args.face).stem)
         P, Q, note = pair_landmarks(P, Q)
     # the face's own vertices keep their indices (its landmarks stay true); patches after
-    face, face_filled = prepare_holes(face, fill=args.fill_holes, log=log)
+    face, face_filled = prepare_holes(face, fill=plain_fill(args), log=log)
     region = read_vertex_list(args.region, head, name=Path(args.head or "head").stem,
                               what="region") if args.region else None
     log(f"{P.size} landmark pairs ({note})")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
+from typing import Any
 
 from bemap.cli._common import (
     Progress,
@@ -14,20 +15,23 @@ from bemap.cli._common import (
     check_output_suffix,
     describe_map,
     emit_json,
+    float_arg,
     method_call_options,
     plural,
 )
 from bemap.errors import require_extra
 from bemap.io import read_mesh, write_map
 from bemap.jobs import param_job
+from bemap.mesh.core import TriMesh
+from bemap.metrics.distortion import distortion_summary
 from bemap.parameterization import METHODS
 
 HELP = "disk map (balanced, conformal or equiareal) of a simply connected open mesh"
-OUTPUTS = (".obj", ".ply", ".npy", ".csv")
+OUTPUTS = (".obj", ".ply", ".glb", ".npy", ".csv")
 
 
 #: the shared option families this command takes (``_common.OPTION_FAMILIES``)
-OPTIONS = ("method", "solver", "json", "plot", "ply", "fill", "repair")
+OPTIONS = ("method", "solver", "json", "plot", "ply", "fill", "parts", "repair")
 PLOT = "the conformal, balanced and equiareal maps with their angle and area distortion"
 
 
@@ -35,7 +39,7 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("input", help="mesh file (.obj, .ply, .off, .stl)")
     p.add_argument("-o", "--output", required=True,
                    help="output; the suffix picks the format: .obj (vt UVs), .ply (s, t UVs), "
-                        ".npy or .csv (the (n, 2) map)")
+                        ".glb (TEXCOORD_0), .npy or .csv (the (n, 2) map)")
     p.add_argument("--uv-space", choices=("texture", "disk"), default=None,
                    help="UVs in texture space [0, 1]^2, (x + 1) / 2 (default for .obj and "
                         ".ply), or the unit disk itself (default for .npy and .csv)")
@@ -44,6 +48,13 @@ def add_args(p: argparse.ArgumentParser) -> None:
                         "beside it (needs bemap[morph])")
     p.add_argument("--flat", action="store_true",
                    help="write the flattened disk itself as the mesh (z = 0)")
+    p.add_argument("--islands", action="store_true",
+                   help="map every connected piece to its own disk and pack the disks into "
+                        "[0, 1]^2, scaled by surface area (even texel density); the JSON "
+                        "report lists each island")
+    p.add_argument("--margin", type=float_arg("island_margin"), default=0.01,
+                   help="with --islands: the gap between islands, a fraction of the "
+                        "texture's side (default 0.01)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -59,17 +70,39 @@ def run(args: argparse.Namespace) -> int:
             check_output_suffix(picture, (".png",), inputs=(args.input, args.output))
     if args.texture:
         require_extra("pyvista", "morph", "--texture (the checkerboard render)")
+    island_puncture = (False, 1)
+    if args.islands:
+        _check_islands_options(args)
+        if args.puncture_rings != 1 and args.puncture is None:
+            raise UsageError("--puncture-rings needs --puncture")
+        # each closed island is punctured at its own pole, after the repairs
+        island_puncture = (args.puncture is not None, args.puncture_rings)
+        args.puncture, args.puncture_rings = None, 1
+        island_fill, args.fill_holes = args.fill_holes, False
+    elif args.margin != 0.01:
+        raise UsageError("--margin is the gap between packed islands: it needs --islands")
     mesh = read_mesh(args.input)
     log(f"read {args.input}: {mesh.n_vertices} vertices, {mesh.n_faces} faces")
-    mesh, repairs, _ = apply_repairs(mesh, args, log, fill=False)
+    mesh, repairs, _, done = apply_repairs(mesh, args, log, fill=False)
+    if args.islands:
+        return _run_islands(args, mesh, repairs, log, t0, puncture=island_puncture,
+                            fill=island_fill)
     job = param_job(mesh, args.method, fill_holes=args.fill_holes, outer_vertex=args.outer_vertex,
-                    keep_filled=args.keep_filled, log=log, **method_call_options(args, log))
+                    keep_filled=args.keep_filled, log=log, warn_cuts="seam" not in repairs,
+                    **method_call_options(args, log))
     result, out_mesh, out_uv = job.result, job.mesh, job.uv
+    report = dict(job.report)
+    if out_mesh is done.mesh and not (done.input_face >= 0).all():
+        # --fill-holes all: the patches are not the input's; the measures are on what is
+        out_mesh, out_uv = done.on_input(out_uv)
+        report.update({k: v for k, v in distortion_summary(out_mesh, out_uv).items()
+                       if k in report})
+        report["n_vertices"], report["n_faces"] = out_mesh.n_vertices, out_mesh.n_faces
     mesh = result.mesh   # what was mapped: the filled mesh with --fill-holes
     log(f"{describe_map(result)}, {result.seconds['total']:.2f} s")
     conv = result.info.get("convergence")
     if conv is not None:
-        log(f"{'converged' if conv['converged'] else 'stopped without converging'}: "
+        log(f"{'stopped normally' if conv['normal'] else 'stopped early'}: "
             f"{conv['why']}")
     extra: dict[str, float] = {}
     if args.plot:  # first: a plot that fails leaves no output behind
@@ -99,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
     write_map(args.output, out_mesh, out_uv, flat=args.flat, uv_space=args.uv_space,
               double=args.double)
     log(f"wrote {args.output}")
-    out = dict(job.report)
+    out = report
     out.update(repairs)
     out["input"] = args.input
     out["output"] = args.output
@@ -119,5 +152,55 @@ def run(args: argparse.Namespace) -> int:
               f"{out['angle_mean']:.3f} / SD {out['angle_sd']:.3f} deg, area ratio mean "
               f"{out['area_mean']:.4f} / SD {out['area_sd']:.4f}, "
               f"{plural(out['folds'], 'fold')}, {out['seconds']:.2f} s -> {args.output}{also}; "
+              f"{out['wall_seconds']:.2f} s in all")
+    return 0
+
+
+def _check_islands_options(args: argparse.Namespace) -> None:
+    for flag, on in (("--plot", args.plot), ("--flat", args.flat),
+                     ("--keep-filled", args.keep_filled),
+                     ("--outer-vertex", args.outer_vertex is not None),
+                     ("--uv-space disk", args.uv_space == "disk"),
+                     ("--puncture V", args.puncture not in (None, -1)),
+                     ("--seam", args.seam is not None)):
+        if on:
+            raise UsageError(f"--islands packs every island into [0, 1]^2 (texture space): "
+                             f"{flag} is for one disk map; drop {flag.split()[0]}")
+
+
+def _run_islands(args: argparse.Namespace, mesh: TriMesh, repairs: dict[str, Any],
+                 log: Progress, t0: float, *, puncture: tuple[bool, int],
+                 fill: bool | str) -> int:
+    from bemap.io import from_texture_space
+    from bemap.jobs import islands_job
+
+    job = islands_job(mesh, args.method, margin=args.margin, fill_holes=fill,
+                      puncture_closed=puncture[0], up=args.up, puncture_rings=puncture[1],
+                      log=log,
+                      **method_call_options(args, log))
+    if args.texture:
+        from bemap.viz import plot_checkerboard
+
+        plot_checkerboard(args.texture, job.mesh.vertices, job.mesh.faces,
+                          [(f"{args.method}, {job.report['n_islands']} islands",
+                            from_texture_space(job.uv))], flat="the atlas")
+        log(f"wrote {args.texture}")
+    write_map(args.output, job.mesh, from_texture_space(job.uv), uv_space="texture",
+              double=args.double)
+    log(f"wrote {args.output}")
+    out = dict(job.report)
+    out.update(repairs)
+    out.update(input=args.input, output=args.output,
+               wall_seconds=time.perf_counter() - t0)
+    if args.json:
+        emit_json(out)
+    elif not args.quiet:
+        article = "an" if args.method[0] in "aeiou" else "a"
+        print(f"{plural(out['n_islands'], 'island')} of {args.input}, each {article} "
+              f"{args.method} "
+              f"disk map, packed into [0, 1]^2 ({100 * out['packing']['coverage']:.0f} % "
+              f"covered): angle distortion mean {out['angle_mean']:.3f} deg, area ratio SD "
+              f"{out['area_sd']:.4f} (area-weighted over islands), "
+              f"{plural(out['folds'], 'fold')} -> {args.output}; "
               f"{out['wall_seconds']:.2f} s in all")
     return 0

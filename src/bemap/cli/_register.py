@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from bemap.cli._common import Progress, check_output_suffix, emit_json, plural
+from bemap.cli._common import Progress, check_output_suffix, emit_json, plain_fill, plural
 from bemap.io import MESH_SUFFIXES, read_mesh, write_mesh
 from bemap.jobs import register_job
 
@@ -33,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
         check_output_suffix(args.plot, (".png",), inputs=(args.source, args.target, args.output))
     job = register_job(read_mesh(args.source), read_mesh(args.target), args.landmarks,
                        source_name=Path(args.source).stem, target_name=Path(args.target).stem,
-                       fill_holes=args.fill_holes, backend=args.backend, log=log)
+                       fill_holes=plain_fill(args), backend=args.backend, log=log)
     reg = job.registration
     log(f"registered in {plural(reg.info['iterations'], 'step')}, "
         f"{plural(reg.info['folds'], 'fold')}")

@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
         check_output_suffix(args.plot, (".png",), inputs=(args.input, args.output))
     if args.vertices is not None and args.vertices < 7:
         raise UsageError(f"--vertices must be at least 7, got {args.vertices}")
-    mesh, repairs, _ = apply_repairs(read_mesh(args.input), args, log)
+    mesh, repairs, _, _ = apply_repairs(read_mesh(args.input), args, log)
     log(f"read {args.input}: {mesh.n_vertices} vertices, {mesh.n_faces} faces")
     main_map = METHODS[args.method](mesh, **method_call_options(args, log))
     log(describe_map(main_map))

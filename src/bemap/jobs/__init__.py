@@ -8,8 +8,11 @@ compute it.
 """
 
 from bemap.jobs.holes import fill_report, prepare_holes
+from bemap.jobs.islands import IslandsJob, islands_job
 from bemap.jobs.param import ParamJob, map_report, param_job
 from bemap.jobs.register import RegisterJob, register_job
+from bemap.jobs.repairs import RepairedInput, Repairs, repair_mesh
 
-__all__ = ["ParamJob", "RegisterJob", "fill_report", "map_report", "param_job",
-           "prepare_holes", "register_job"]
+__all__ = ["IslandsJob", "ParamJob", "RegisterJob", "RepairedInput", "Repairs", "fill_report",
+           "islands_job", "map_report", "param_job", "prepare_holes",
+           "register_job", "repair_mesh"]

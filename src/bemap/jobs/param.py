@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 from bemap._typing import FloatArray
+from bemap.errors import CutSurfaceWarning
 from bemap.jobs.holes import fill_report, prepare_holes
 from bemap.mesh.core import TriMesh
+from bemap.mesh.weld import weld_candidates
 from bemap.metrics.distortion import distortion_summary
-from bemap.parameterization import METHODS, DiskMap
+from bemap.parameterization import METHODS, DiskMap, parameterize_disk
 
 __all__ = ["ParamJob", "map_report", "param_job"]
 
@@ -41,7 +44,8 @@ class ParamJob:
 
 def param_job(mesh: TriMesh, method: str = "balanced", *, fill_holes: bool = False,
               outer_vertex: int | None = None, keep_filled: bool = False,
-              log: Callable[[str], None] | None = None, **options: Any) -> ParamJob:
+              log: Callable[[str], None] | None = None, warn_cuts: bool = True,
+              **options: Any) -> ParamJob:
     """Map a user's mesh to the disk the way ``bemap param`` does.
 
     Parameters
@@ -58,6 +62,9 @@ def param_job(mesh: TriMesh, method: str = "balanced", *, fill_holes: bool = Fal
         With `fill_holes`: return the filled mesh and its whole map, patches included.
     log : callable, optional
         Told of the filling.
+    warn_cuts : bool, optional
+        Warn (`CutSurfaceWarning`) when the mesh is cut along coincident edges; False
+        where the cut is the user's own (``--seam``).
     **options
         The method's options (``beta``, ``backend``, ``paper``, ``callback``, ...).
 
@@ -69,6 +76,8 @@ def param_job(mesh: TriMesh, method: str = "balanced", *, fill_holes: bool = Fal
     ------
     ValueError
         An unknown method, `keep_filled` or `outer_vertex` without `fill_holes`.
+    MethodOptionError
+        An option the method does not take (``beta`` for the conformal map).
     BemapError
         From the filling and the map.
     """
@@ -76,8 +85,15 @@ def param_job(mesh: TriMesh, method: str = "balanced", *, fill_holes: bool = Fal
         raise ValueError(f"unknown method {method!r}; choose one of {sorted(METHODS)}")
     if keep_filled and not fill_holes:
         raise ValueError("keep_filled keeps the patches of fill_holes: pass fill_holes=True too")
+    cuts = weld_candidates(mesh) if warn_cuts else 0
+    if cuts:
+        warnings.warn(f"{cuts} vertices lie on open edges that coincide with other open edges: "
+                      "the surface is cut there (an exporter's UV seams or sharp edges, as in "
+                      "Blender's PLY and glTF files) and the map opens it along those cuts; "
+                      "to map the whole surface, weld it first (--weld, bemap.weld)",
+                      CutSurfaceWarning, stacklevel=2)
     target, filled = prepare_holes(mesh, fill=fill_holes, outer_vertex=outer_vertex, log=log)
-    result = METHODS[method](target, **options)
+    result = parameterize_disk(target, method, **options)   # the registry checks the options
     out_mesh, uv = target, result.uv
     if filled is not None and not keep_filled:   # the input's own vertices and faces
         out_mesh, uv = filled.original_mesh, filled.trim(result.uv)

@@ -55,7 +55,7 @@ STRIPS = ("tinted squares: red, the texture's top row (v near 1); blue, its left
 
 def plot_checkerboard(path: str | os.PathLike[str], vertices: FloatArray, faces: IndexArray,
                       maps: list[tuple[str, FloatArray]], *, squares: int = 16,
-                      panel: int = 420) -> None:
+                      panel: int = 420, flat: str = "the disk") -> None:
     """The standard check of a parameterization: a checkerboard through each map.
 
     For each map, the surface textured through the map's texture coordinates
@@ -76,6 +76,8 @@ def plot_checkerboard(path: str | os.PathLike[str], vertices: FloatArray, faces:
         Squares along each side of the texture.
     panel : int, optional
         Pixels per panel side.
+    flat : str, optional
+        What the flat panel is called ("the disk"; "the atlas" for packed islands).
 
     Raises
     ------
@@ -99,7 +101,7 @@ def plot_checkerboard(path: str | os.PathLike[str], vertices: FloatArray, faces:
         st = (np.asarray(uv, dtype=np.float64) + 1.0) / 2.0
         for c, (X, label) in enumerate(((V, f"{title}: the surface"),
                                         (np.column_stack([uv, np.zeros(len(uv))]),
-                                         f"{title}: the disk"))):
+                                         f"{title}: {flat}"))):
             plotter.subplot(*((0, c) if k == 1 else (c, r)))
             plotter.set_background("white")
             surf = pv.PolyData(np.asarray(X, dtype=np.float64), cells)

@@ -49,16 +49,39 @@ class FaceRegion:
     margin: float | None = None
 
 
+def _trim_ears(head: TriMesh, faces: IndexArray, head_bnd: np.ndarray) -> IndexArray:
+    """The region less its ears: the faces at a rim vertex with no inner neighbour (the
+    paper's Definition 3.1 ii; not at the head's own border). A geodesic ball cut out of a
+    mesh leaves such triangles at its rim; they are the region's, bemap's own cut, so they
+    go back to the rest of the head instead of warning about the user's mesh."""
+    while faces.size:   # a loop over trimming passes (each removes the current ears)
+        S, verts = submesh(head, faces)
+        rim = S.boundary_mask
+        E = S.edges
+        inner_nb = np.zeros(S.n_vertices, dtype=bool)
+        inner_nb[E[:, 0][~rim[E[:, 1]]]] = True
+        inner_nb[E[:, 1][~rim[E[:, 0]]]] = True
+        ear = rim & ~inner_nb & ~head_bnd[verts]
+        if not ear.any():
+            break
+        drop = ear[S.faces].any(axis=1)
+        if drop.all():
+            break
+        faces = faces[~drop]
+    return faces
+
+
 def _region_from_faces(head: TriMesh, faces: IndexArray, margin: float | None) -> FaceRegion:
+    head_bnd = np.zeros(head.n_vertices, dtype=bool)
+    for lp in boundary_loops(head):  # over the head's boundary loops
+        head_bnd[lp] = True
+    faces = _trim_ears(head, np.asarray(faces, dtype=np.int64), head_bnd)
     if faces.size == 0:
         raise TopologyError("the face region is empty; give a larger margin or a larger vertex set")
     S, verts = submesh(head, faces)
     loops = boundary_loops(S)
     if not loops:
         raise TopologyError("the face region is the whole (closed) head; give a smaller margin")
-    head_bnd = np.zeros(head.n_vertices, dtype=bool)
-    for lp in boundary_loops(head):  # over the head's boundary loops
-        head_bnd[lp] = True
     cut = [lp for lp in loops if not head_bnd[verts[lp]].all()]
     if not cut and len(loops) == 1:   # the region is the whole of an open surface
         cut = loops
