@@ -42,11 +42,18 @@ def _run(addon, case: str, *extra: str, zip_name: str = "bemap_addon.zip",
            "BLENDER_USER_SCRIPTS": str(tmp / scripts)}   # the user's Blender untouched
     launch = [blender] if os.environ.get("BEMAP_BLENDER_PYTHON") else \
         [blender, "-b", "--factory-startup", "--python"]
+    # bemap reaches Blender only the add-on's ways: no PYTHONPATH, and no activated virtual
+    # environment (Debian's Blender runs the first python3 on PATH, which would be the
+    # venv's, with its editable bemap)
+    base = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    venv = os.environ.get("VIRTUAL_ENV")
+    if venv:
+        base["PATH"] = os.pathsep.join(p for p in base.get("PATH", "").split(os.pathsep)
+                                       if not Path(p).resolve().is_relative_to(Path(venv)))
     res = subprocess.run([*launch,
                           str(HERE / "run_addon.py"), "--", str(tmp / zip_name), case,
                           str(out), *extra], capture_output=True, text=True, timeout=600,
-                         env={**{k: v for k, v in os.environ.items() if k != "PYTHONPATH"},
-                              **env})   # bemap reaches Blender only the add-on's ways
+                         env={**base, **env})
     assert out.is_file(), res.stdout[-3000:] + res.stderr[-3000:]
     return json.loads(out.read_text())
 
@@ -80,9 +87,11 @@ def test_quads_go_through_a_triangulated_copy_and_keep_their_corners(addon):
     np.savez(addon[1] / "quads.npz", vertices=V, faces=quads)
     r = _run(addon, "quads", str(addon[1] / "quads.npz"))
     assert r["result"] == ["FINISHED"] and r["unchanged"] and r["n_polygons"] == len(quads)
-    # the add-on's fans, polygon by polygon (face order matters: it picks the mass centre)
-    tris = np.stack([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]], axis=1).reshape(-1, 3)
-    want = _texture_uv(bemap.TriMesh(V, tris))[np.array(r["corner_vertex"])]
+    # Blender's own triangulation of the quads (its loop triangles), in its order (face
+    # order matters: it picks the mass centre)
+    corner_vertex = np.array(r["corner_vertex"])
+    tris = corner_vertex[np.array(r["loop_triangles"])]
+    want = _texture_uv(bemap.TriMesh(V, tris))[corner_vertex]
     assert np.abs(np.array(r["corner_uv"]) - want).max() < 1e-6
 
 
@@ -139,5 +148,103 @@ def test_the_install_button_puts_bemap_into_blenders_python(addon):
     assert r["install"] == ["FINISHED"], r
     assert Path(r["bemap_file"]).is_relative_to(addon[1] / "pip" / "modules"), r["bemap_file"]
     assert r["result"] == ["FINISHED"], r
+    uv = np.array(r["uv"])
+    assert 0.0 <= uv.min() and uv.max() <= 1.0 and uv.std() > 0.1
+
+
+def _islands_of(corner_vertex: np.ndarray, corner_uv: np.ndarray, tris: np.ndarray) -> list:
+    """The UV islands of a Blender mesh: triangles joined where corners agree in vertex and UV."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    key = np.column_stack([corner_vertex, np.round(corner_uv, 7)])
+    _, node = np.unique(key, axis=0, return_inverse=True)
+    node = node.ravel()
+    T = node[tris]
+    n = int(node.max()) + 1
+    g = coo_matrix((np.ones(2 * len(T)), (np.r_[T[:, 0], T[:, 1]], np.r_[T[:, 1], T[:, 2]])),
+                   shape=(n, n))
+    _, lab = connected_components(g, directed=False)
+    return [tris[lab[T[:, 0]] == k] for k in np.unique(lab[T[:, 0]])]
+
+
+def test_suzanne_with_a_seam_unwraps_in_one_call_packed_without_overlap(addon):
+    """Blender's Suzanne (a head with two eye sockets, and two eyes) and a seamed sphere in
+    Edit Mode together: refused while the head has two borders, the artist told what to do;
+    with a seam joining the sockets every island of both objects is mapped in one call and
+    packed by Blender's packer without overlap; nothing selected cancels; a pinned island
+    is left alone and the report says so."""
+    r = _run(addon, "suzanne")
+    level, text = r["reports_before_seam"][-1]
+    assert level == "WARNING" and "2 borders" in text and "mark seams" in text, text
+    assert r["seams"] > 0
+    assert r["nothing_selected"] == ["CANCELLED"]
+    assert "nothing is selected" in r["reports_nothing"][0][1]
+    assert r["result"] == ["FINISHED"] and r["unchanged"], r
+    (info,) = r["reports"]
+    assert info[0] == "INFO" and "4 islands on 2 objects unwrapped and packed" in info[1], info
+    boxes = []
+    for key, n_islands in (("suzanne", 3), ("sphere", 1)):
+        o = r[key]
+        uv = np.array(o["corner_uv"])
+        isl = _islands_of(np.array(o["corner_vertex"]), uv, np.array(o["loop_triangles"]))
+        assert len(isl) == n_islands, (key, len(isl))
+        for tris in isl:
+            p = uv[tris.ravel()]
+            boxes.append((p.min(axis=0), p.max(axis=0)))
+            # each island a fold-free map: every triangle turns the same way
+            a, b, c = uv[tris[:, 0]], uv[tris[:, 1]], uv[tris[:, 2]]
+            d = (b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0]
+            assert (d > 0).all() or (d < 0).all(), key
+    lo = np.array([b[0] for b in boxes])
+    hi = np.array([b[1] for b in boxes])
+    assert lo.min() >= -1e-6 and hi.max() <= 1 + 1e-6
+    for i in range(len(boxes)):          # Blender packs the islands' boxes apart
+        for j in range(i):
+            apart = (lo[i] >= hi[j] - 1e-6) | (lo[j] >= hi[i] - 1e-6)
+            assert apart.any(), (i, j)
+    assert r["pinned_result"] == ["FINISHED"] and r["pinned_corner_kept"]
+    assert any(level == "WARNING" and "pinned UVs and was left alone" in text
+               for level, text in r["pinned_reports"])
+
+
+def test_islands_too_small_for_bemap_get_tuttes_embedding(addon):
+    """A four-triangle pyramid (one inner vertex), a cylinder's 256-gon cap (none) and a
+    one-ring strip (none): bemap's maps need three inner vertices, so the add-on lays them
+    out by Tutte's embedding, which never folds, and says so in the artist's words (it once
+    said 'Definition 3.1 iii ... select fewer faces', and the cap's own fan had zero-area
+    triangles)."""
+    r = _run(addon, "small")
+    for name, res in r["small"].items():
+        assert res["result"] == ["FINISHED"], (name, res["reports"])
+        assert any("Tutte's embedding" in text for _, text in res["reports"]), name
+        assert not any("Definition" in text for _, text in res["reports"]), name
+        uv = np.array(res["corner_uv"])
+        mapped = np.array(res["loop_triangles"])          # the selected faces' triangles
+        assert np.abs(uv[mapped] - 0.5).max() <= 0.5 + 1e-9
+        a, b, c = uv[mapped[:, 0]], uv[mapped[:, 1]], uv[mapped[:, 2]]
+        d = (b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0]
+        assert len(mapped) and ((d > 0).all() or (d < 0).all()), name
+
+
+@pytest.mark.skipif(os.environ.get("BEMAP_TEST_FULL_PIP") != "1",
+                    reason="downloads bemap's dependencies (about 300 MB, MKL's among them) "
+                           "into Blender's Python: set BEMAP_TEST_FULL_PIP=1 (.ci/run does)")
+def test_the_install_button_with_every_dependency_gives_a_working_solver(addon):
+    """The Install button as an artist presses it: bemap and every dependency from the
+    package index into Blender's modules folder with pip --target, which leaves out MKL's
+    runtime (the MKL wheel's lib/ files). bemap then runs PARDISO where an MKL runtime is
+    reachable from Blender's Python (its prefix's lib: here Debian's Blender may run the
+    Python first on PATH) and SciPy's solver where none is (a stock Blender; the fallback
+    itself is tests/solvers' test), and the first unwrap works either way instead of an
+    ImportError."""
+    repo = HERE.parents[1]
+    assert main(["blender-addon", "-o", str(addon[1] / "bare.zip"), "-q",
+                 "--site-packages", ""]) == 0
+    r = _run(addon, "pip", str(repo), zip_name="bare.zip", scripts="full")
+    assert r["install"] == ["FINISHED"], r
+    assert Path(r["bemap_file"]).is_relative_to(addon[1] / "full" / "modules"), r["bemap_file"]
+    assert r["backends"][-1] == "scipy" and r["result"] == ["FINISHED"], r
+    assert set(r["backends"]) <= {"pardiso", "scipy"}
     uv = np.array(r["uv"])
     assert 0.0 <= uv.min() and uv.max() <= 1.0 and uv.std() > 0.1

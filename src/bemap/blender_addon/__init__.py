@@ -5,9 +5,13 @@ This package is not imported by bemap: it is the add-on itself, zipped by
 Add-ons > Install). It imports bemap only when it runs, from Blender's own Python or from
 the environment folder set in its preferences.
 
-The operator maps the selected faces (all faces when none is selected) to the disk:
-seams the artist marked are cut first; quads and n-gons go through a triangulated copy
-and the UVs come back to the original face corners, so the mesh itself is untouched.
+The operator maps every selected island of every object in Edit Mode to its own disk (it
+cancels when nothing is selected, as Blender's Unwrap does): seams the artist marked and
+the selection's border cut first; quads and n-gons go through Blender's own triangulation
+and the UVs come back to the original face corners, so the mesh itself is untouched. The
+islands are then scaled by surface area and packed by Blender's packer. An island with
+pinned UVs is left alone (bemap maps a whole island, it cannot keep pins), and the report
+says so. From the UI the maps run in a worker thread, with progress; Esc cancels.
 """
 
 # no `from __future__ import annotations`: Blender reads the properties from the classes'
@@ -95,18 +99,56 @@ def _import_bemap():
                       "bemap is installed")
 
 
+#: artist-level advice per kind of bemap error (bemap's own messages name its command line)
+_ADVICE = {
+    "closed": "is a closed surface: mark a seam that opens it into a disk (Edge > Mark Seam)",
+    "loops": "has {n} borders (holes): mark seams that join each hole to the outer border, "
+             "or fill the holes (Face > Grid Fill)",
+    "handles": "has a handle (a tunnel through it): mark a seam across the handle",
+    "small": "is too small to map to a disk (it needs at least three inner vertices): "
+             "select more faces around it, or subdivide it (Edge > Subdivide)",
+    "edge": "has an edge shared by more than two faces: Select > Select All by Trait > Non "
+            "Manifold, and fix or separate those faces",
+    "pinched": "has a vertex where two parts touch at a point: mark a seam through it, or "
+               "separate the parts",
+    "area": "has faces of zero area: Mesh > Clean Up > Degenerate Dissolve",
+    "orient": "has faces facing the other way: Mesh > Normals > Recalculate Outside",
+}
+
+
 def _advice(exc) -> str:
-    """One line for the status bar: what is wrong with the selection and what to do in
-    Blender (bemap's own messages name its command-line options)."""
+    """What is wrong with an island, and what to do in Blender (bemap's messages name its
+    command-line options and the paper's definitions)."""
+    import re
+
     msg = str(exc).splitlines()[0]
     kind = type(exc).__name__
     if kind == "NotADiskError" and "closed" in msg:
-        return ("the selection is a closed surface: mark a seam that opens it into a disk "
-                "(Edge > Mark Seam), or select fewer faces")
-    if kind in ("NotADiskError", "MultipleBoundariesError"):
-        return (f"the selection is not one disk ({msg.split(';')[0]}): select faces that "
-                "form one patch with one border, or mark seams that cut it into one")
-    return f"{msg.split(';')[0]}: select fewer faces, or fix the mesh (Mesh > Clean Up)"
+        return _ADVICE["closed"]
+    if kind == "MultipleBoundariesError":
+        m = re.search(r"found (\d+) with", msg)
+        return _ADVICE["loops"].format(n=m.group(1) if m else "several")
+    if kind == "NotADiskError" and "handle" in msg:
+        return _ADVICE["handles"]
+    if kind == "NotWellConditionedError" or "Definition 3.1" in msg:
+        return _ADVICE["small"]
+    if kind == "NonManifoldError":
+        return _ADVICE["pinched" if "pinched" in msg else "edge"]
+    if kind == "DegenerateMeshError":
+        return _ADVICE["area"]
+    if kind == "OrientationError":
+        return _ADVICE["orient"]
+    return f"could not be mapped ({msg.split(';')[0]})"
+
+
+def _solver_line(bemap):
+    """Which sparse solver bemap will use here, for the preferences."""
+    from bemap.solvers.sparse import available_backends
+
+    if "pardiso" in available_backends():
+        return "solver: PARDISO (Intel MKL)", "CHECKMARK"
+    return ("solver: SciPy (MKL's runtime was not found: maps are correct, 2-5x slower)",
+            "INFO")
 
 
 class BemapPreferences(bpy.types.AddonPreferences):
@@ -132,6 +174,8 @@ class BemapPreferences(bpy.types.AddonPreferences):
         else:
             layout.label(text=f"bemap {bemap.__version__} imports from {bemap.__file__}",
                          icon="CHECKMARK")
+            line, icon = _solver_line(bemap)
+            layout.label(text=line, icon=icon)
         box = layout.box()
         box.label(text="Use an existing environment:")
         box.prop(self, "site_packages")
@@ -186,7 +230,8 @@ class BEMAP_OT_install_with_pip(bpy.types.Operator):  # noqa: N801 - Blender's n
             self.report({"ERROR"}, f"pip installed {prefs.requirement!r} into {target}, "
                         f"but {why}")
             return {"CANCELLED"}
-        self.report({"INFO"}, f"bemap {bemap.__version__} installed into {target}")
+        line, _ = _solver_line(bemap)
+        self.report({"INFO"}, f"bemap {bemap.__version__} installed into {target}; {line}")
         return {"FINISHED"}
 
 
@@ -225,8 +270,131 @@ def _corner_vertices(loop_vert, loop_edge, loop_face, loop_start, loop_total, se
     return out, len(used)
 
 
+class _CancelledError(Exception):
+    """Raised from bemap's progress callback when the artist presses Esc."""
+
+
+def _read_selection(obj, np):
+    """The selected faces of `obj` cut along its seams and the selection's border, as
+    islands: each a list of (vertices, triangles, corners, label) for bemap. Blender's own
+    triangulation (loop triangles) splits the polygons, as its unwrap does."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    me = obj.data
+    nv, nl, nf, ne = len(me.vertices), len(me.loops), len(me.polygons), len(me.edges)
+    co = np.empty(nv * 3)
+    me.vertices.foreach_get("co", co)
+    loop_vert, loop_edge = np.empty(nl, np.int64), np.empty(nl, np.int64)
+    me.loops.foreach_get("vertex_index", loop_vert)
+    me.loops.foreach_get("edge_index", loop_edge)
+    loop_start, loop_total = np.empty(nf, np.int64), np.empty(nf, np.int64)
+    me.polygons.foreach_get("loop_start", loop_start)
+    me.polygons.foreach_get("loop_total", loop_total)
+    selected = np.empty(nf, bool)
+    me.polygons.foreach_get("select", selected)
+    if not selected.any():
+        return []
+    seam = np.empty(ne, bool)
+    me.edges.foreach_get("use_seam", seam)
+    pins = np.zeros(nl, bool)
+    if me.uv_layers.active is not None:
+        me.uv_layers.active.data.foreach_get("pin_uv", pins)
+    loop_face = np.repeat(np.arange(nf), loop_total)
+    label, n_split = _corner_vertices(loop_vert, loop_edge, loop_face, loop_start,
+                                      loop_total, selected, seam)
+    me.calc_loop_triangles()
+    nt = len(me.loop_triangles)
+    lt = np.empty(nt * 3, np.int64)
+    me.loop_triangles.foreach_get("loops", lt)
+    lt_poly = np.empty(nt, np.int64)
+    me.loop_triangles.foreach_get("polygon_index", lt_poly)
+    tris = lt.reshape(-1, 3)[selected[lt_poly]]
+    F = label[tris]
+    V = np.empty((n_split, 3))
+    corners = np.flatnonzero(label >= 0)
+    V[label[corners]] = co.reshape(-1, 3)[loop_vert[corners]]
+    # islands: the split surface's connected pieces
+    rows = np.concatenate([F[:, 0], F[:, 1]])
+    cols = np.concatenate([F[:, 1], F[:, 2]])
+    g = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n_split, n_split))
+    _, piece = connected_components(g, directed=False)
+    out = []
+    for k in np.unique(piece[F[:, 0]]):   # a loop over islands (allowed)
+        faces = F[piece[F[:, 0]] == k]
+        verts = np.unique(faces)
+        mine = corners[np.isin(label[corners], verts)]
+        out.append({"object": obj.name, "vertices": V[verts],
+                    "faces": np.searchsorted(verts, faces), "corners": mine,
+                    "local": np.searchsorted(verts, label[mine]),
+                    "pinned": bool(pins[mine].any())})
+    return out
+
+
+def _map_islands(bemap, islands, method, beta, state):
+    """Map every island that is not pinned (in a worker thread: numpy only, no bpy).
+    Writes into each island ``uv``, ``error`` or ``warnings``; stops at a cancel."""
+    import warnings
+
+    for i, isl in enumerate(islands):
+        state["island"] = i
+        if state.get("cancel"):
+            return
+        if isl["pinned"]:
+            continue
+
+        def progress(ev):
+            state["evaluations"] = state.get("evaluations", 0) + 1
+            if state.get("cancel"):
+                raise _CancelledError
+
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                mesh = bemap.TriMesh(isl["vertices"], isl["faces"])
+                if method == "BALANCED":
+                    r = bemap.balanced_disk_map(mesh, callback=progress)
+                elif method == "BALANCED_FIXED":
+                    r = bemap.balanced_disk_map(mesh, beta=beta)
+                elif method == "CONFORMAL":
+                    r = bemap.conformal_disk_map(mesh)
+                else:
+                    r = bemap.equiareal_disk_map(mesh)
+            isl["uv"] = r.uv
+            isl["summary"] = bemap.distortion_summary(mesh, r.uv)
+            isl["beta"] = r.beta
+            isl["warnings"] = [w for w in caught if type(w.message).__name__ in
+                               ("BetaAtBoundWarning", "FoldoverWarning")]
+        except _CancelledError:
+            state["cancel"] = True
+            return
+        except bemap.BemapError as exc:
+            if "Definition 3.1 iii" not in str(exc):
+                isl["error"] = _advice(exc)
+                continue
+            from bemap.parameterization.tutte import tutte_disk_map
+
+            try:    # too few inner vertices for bemap: Tutte's embedding, which never folds
+                mesh = bemap.TriMesh(isl["vertices"], isl["faces"])
+                isl["uv"] = tutte_disk_map(mesh)
+            except bemap.BemapError as exc2:
+                isl["error"] = _advice(exc2)
+                continue
+            isl["summary"] = bemap.distortion_summary(mesh, isl["uv"])
+            isl["beta"] = None
+            isl["warnings"] = []
+            isl["note"] = ("too small for bemap's maps (fewer than three inner vertices): "
+                           "laid out by Tutte's embedding, border on the circle")
+    state["island"] = len(islands)
+
+
+#: the reports of the last unwrap, (level, text) pairs, for scripts (the UI shows them)
+LAST_REPORTS = []
+
+
 class BEMAP_OT_unwrap_disk(bpy.types.Operator):  # noqa: N801 - Blender's naming
-    """Map the selected faces to the unit disk with bemap (seams cut first)"""
+    """Map every selected island of every object in Edit Mode to a disk with bemap (seams
+    cut first), then pack the islands with Blender's packer (Esc cancels)"""
 
     bl_idname = "uv.bemap_unwrap_disk"
     bl_label = "Unwrap to Disk (bemap)"
@@ -240,10 +408,16 @@ class BEMAP_OT_unwrap_disk(bpy.types.Operator):  # noqa: N801 - Blender's naming
                ("EQUIAREAL", "Equiareal", "areas kept (beta = 1)")])
     beta: bpy.props.FloatProperty(name="Beta", default=0.5, min=0.0, max=1.0,
                                   description="with 'Balanced (fixed beta)'")
+    pack: bpy.props.BoolProperty(
+        name="Pack islands", default=True,
+        description="scale the islands by their surface area and pack them into the UV "
+                    "square with Blender's packer; off: each disk fills the square")
+    margin: bpy.props.FloatProperty(name="Margin", default=0.01, min=0.0, max=0.25,
+                                    description="space between packed islands")
     placement: bpy.props.EnumProperty(
         name="Placement", default="TEXTURE",
         items=[("TEXTURE", "Texture space", "the disk in [0, 1]^2: (x + 1) / 2"),
-               ("DISK", "Unit disk", "the disk itself, in [-1, 1]^2")])
+               ("DISK", "Unit disk", "the disk itself, in [-1, 1]^2 (not packed)")])
     uv_layer: bpy.props.StringProperty(
         name="UV map", default="",
         description="the UV map to write (empty: the active one; a new name makes it)")
@@ -259,91 +433,165 @@ class BEMAP_OT_unwrap_disk(bpy.types.Operator):  # noqa: N801 - Blender's naming
         if self.method == "BALANCED_FIXED":
             layout.prop(self, "beta")
         layout.prop(self, "placement")
+        if self.placement == "TEXTURE":
+            layout.prop(self, "pack")
+            if self.pack:
+                layout.prop(self, "margin")
         layout.prop(self, "uv_layer")
 
-    def execute(self, context):
+    # -- the steps shared by execute (scripts, redo) and the modal run (the UI) --
+
+    def _say(self, level, text):
+        LAST_REPORTS.append((level, text))
+        self.report({level}, text)
+
+    def _prepare(self, context):
+        LAST_REPORTS.clear()
         bemap, why = _import_bemap()
         if bemap is None:
-            self.report({"ERROR"}, why)
-            return {"CANCELLED"}
+            self._say("ERROR", why)
+            return None
         import numpy as np
 
-        obj = context.active_object
-        bpy.ops.object.mode_set(mode="OBJECT")      # flush the edit mesh to obj.data
+        objects = [o for o in (context.objects_in_mode_unique_data or [context.active_object])
+                   if o.type == "MESH"]
+        bpy.ops.object.mode_set(mode="OBJECT")      # flush the edit meshes to their data
         try:
-            return self._unwrap(context, obj, bemap, np)
+            islands = [isl for o in objects for isl in _read_selection(o, np)]
         finally:
             bpy.ops.object.mode_set(mode="EDIT")
+        if not islands:
+            self._say("WARNING", "nothing is selected: select the faces to unwrap")
+            return None
+        self._bemap, self._np, self._islands = bemap, np, islands
+        self._objects = objects
+        self._state = {"island": 0}
+        self._t0 = time.perf_counter()
+        return islands
 
-    def _unwrap(self, context, obj, bemap, np):
-        me = obj.data
-        nv, nl, nf, ne = len(me.vertices), len(me.loops), len(me.polygons), len(me.edges)
-        co = np.empty(nv * 3)
-        me.vertices.foreach_get("co", co)
-        loop_vert, loop_edge = np.empty(nl, np.int64), np.empty(nl, np.int64)
-        me.loops.foreach_get("vertex_index", loop_vert)
-        me.loops.foreach_get("edge_index", loop_edge)
-        loop_start, loop_total = np.empty(nf, np.int64), np.empty(nf, np.int64)
-        me.polygons.foreach_get("loop_start", loop_start)
-        me.polygons.foreach_get("loop_total", loop_total)
-        selected = np.empty(nf, bool)
-        me.polygons.foreach_get("select", selected)
-        if not selected.any():
-            selected[:] = True
-        seam = np.empty(ne, bool)
-        me.edges.foreach_get("use_seam", seam)
-        loop_face = np.repeat(np.arange(nf), loop_total)
-        label, n_split = _corner_vertices(loop_vert, loop_edge, loop_face, loop_start,
-                                          loop_total, selected, seam)
-        # a fan per selected polygon, over the split vertices
-        faces_sel = np.flatnonzero(selected)
-        k = loop_total[faces_sel]
-        tri_face = np.repeat(faces_sel, k - 2)
-        j = np.arange(len(tri_face)) - np.repeat(np.cumsum(k - 2) - (k - 2), k - 2)
-        first = loop_start[tri_face]
-        tris = np.column_stack([first, first + 1 + j, first + 2 + j])
-        V = np.empty((n_split, 3))
-        corners = np.flatnonzero(label >= 0)
-        V[label[corners]] = co.reshape(-1, 3)[loop_vert[corners]]
-        try:
-            mesh = bemap.TriMesh(V, label[tris])
-            t0 = time.perf_counter()
-            wm = context.window_manager
-            wm.progress_begin(0, 30)
-            calls = []
-
-            def progress(ev):
-                calls.append(ev)
-                wm.progress_update(min(len(calls), 30))
-
-            if self.method == "BALANCED":
-                result = bemap.balanced_disk_map(mesh, callback=progress)
-            elif self.method == "BALANCED_FIXED":
-                result = bemap.balanced_disk_map(mesh, beta=float(self.beta))
-            elif self.method == "CONFORMAL":
-                result = bemap.conformal_disk_map(mesh)
-            else:
-                result = bemap.equiareal_disk_map(mesh)
-            wm.progress_end()
-        except bemap.BemapError as exc:
-            context.window_manager.progress_end()
-            self.report({"ERROR"}, _advice(exc))
+    def _finish(self, context):
+        np = self._np
+        islands, state = self._islands, self._state
+        if state.get("cancel"):
+            self._say("WARNING", "unwrap cancelled: the UVs are as they were")
             return {"CANCELLED"}
-        seconds = time.perf_counter() - t0
-        uv = result.uv if self.placement == "DISK" else (result.uv + 1.0) / 2.0
-        layer = self._layer(me)
-        data = np.empty(nl * 2)
-        layer.data.foreach_get("uv", data)
-        data = data.reshape(-1, 2)
-        data[corners] = uv[label[corners]]
-        layer.data.foreach_set("uv", data.ravel())
-        me.update()
-        s = bemap.distortion_summary(mesh, result.uv)
-        beta = "" if result.beta is None else f"beta = {result.beta:.4f}, "
-        self.report({"INFO"}, f"bemap {result.method} map: {beta}angle distortion mean "
-                              f"{s['angle_mean']:.3f} deg, area ratio SD {s['area_sd']:.4f}, "
-                              f"{s['folds']} folds, {seconds:.2f} s")
+        done = [i for i in islands if "uv" in i]
+        if not done:
+            first = next((i for i in islands if "error" in i or i["pinned"]), islands[0])
+            self._say("ERROR", self._why_left(first))
+            return {"CANCELLED"}
+        bpy.ops.object.mode_set(mode="OBJECT")
+        try:
+            for obj in self._objects:
+                mine = [i for i in done if i["object"] == obj.name]
+                me = obj.data
+                layer = self._layer(me)
+                nl = len(me.loops)
+                data = np.empty(nl * 2)
+                layer.data.foreach_get("uv", data)
+                data = data.reshape(-1, 2)
+                sel = np.zeros(nl, bool)
+                for isl in mine:
+                    uv = isl["uv"] if self.placement == "DISK" else (isl["uv"] + 1.0) / 2.0
+                    data[isl["corners"]] = uv[isl["local"]]
+                    sel[isl["corners"]] = True
+                layer.data.foreach_set("uv", data.ravel())
+                layer.data.foreach_set("select", sel)   # what the packer packs
+                me.update()
+        finally:
+            bpy.ops.object.mode_set(mode="EDIT")
+        packed = ""
+        if self.pack and self.placement == "TEXTURE" and len(done) > 1:
+            bpy.ops.uv.average_islands_scale()
+            bpy.ops.uv.pack_islands(margin=self.margin)
+            packed = f" and packed (margin {self.margin:g})"
+        w = np.array([i["summary"]["angle_mean"] for i in done])
+        area = np.array([float(np.linalg.norm(np.cross(
+            i["vertices"][i["faces"][:, 1]] - i["vertices"][i["faces"][:, 0]],
+            i["vertices"][i["faces"][:, 2]] - i["vertices"][i["faces"][:, 0]]), axis=1).sum())
+            for i in done])
+        sd = np.array([i["summary"]["area_sd"] for i in done])
+        folds = sum(i["summary"]["folds"] for i in done)
+        betas = sorted({round(i["beta"], 3) for i in done if i["beta"] is not None}) \
+            if self.method == "BALANCED" else []
+        beta = f"beta* {', '.join(map(str, betas[:4]))}; " if betas else ""
+        n_obj = len({i["object"] for i in done})
+        self._say("INFO", f"bemap {self.method.lower().replace('_fixed', '')}: "
+                              f"{len(done)} island{'s' if len(done) != 1 else ''} on {n_obj} "
+                              f"object{'s' if n_obj != 1 else ''} unwrapped{packed}; {beta}"
+                              f"angle distortion mean {np.average(w, weights=area):.2f} deg, "
+                              f"area ratio SD {np.average(sd, weights=area):.3f}, {folds} "
+                              f"flipped faces, {time.perf_counter() - self._t0:.1f} s")
+        for isl in islands:
+            if "uv" not in isl:
+                self._say("WARNING", self._why_left(isl))
+            if "note" in isl:
+                self._say("INFO", f"{isl['object']}, island of {len(isl['faces'])} faces: "
+                                  f"{isl['note']}")
+            for w_ in isl.get("warnings", []):
+                kind = type(w_.message).__name__
+                text = ("no balance of angles and areas was found: the map is the "
+                        "conformal (or equiareal) one; pick 'Balanced (fixed beta)' to "
+                        "choose one") if kind == "BetaAtBoundWarning" else \
+                    str(w_.message).split(";")[0]
+                self._say("WARNING", f"{isl['object']}, island of {len(isl['faces'])} "
+                                         f"faces: {text}")
         return {"FINISHED"}
+
+    @staticmethod
+    def _why_left(isl):
+        where = f"{isl['object']}: an island of {len(isl['faces'])} faces"
+        if isl["pinned"]:
+            return (f"{where} has pinned UVs and was left alone (bemap maps a whole island "
+                    "to a disk and cannot keep pins): unpin it (UV > Unpin) to unwrap it")
+        return f"{where} {isl.get('error', 'was not mapped')}; it was left alone"
+
+    def execute(self, context):
+        if self._prepare(context) is None:
+            return {"CANCELLED"}
+        wm = context.window_manager
+        wm.progress_begin(0, len(self._islands))
+        try:
+            _map_islands(self._bemap, self._islands, self.method, float(self.beta),
+                         self._state)
+        finally:
+            wm.progress_end()
+        return self._finish(context)
+
+    def invoke(self, context, event):
+        import threading
+
+        if self._prepare(context) is None:
+            return {"CANCELLED"}
+        self._thread = threading.Thread(
+            target=_map_islands, daemon=True,
+            args=(self._bemap, self._islands, self.method, float(self.beta), self._state))
+        self._thread.start()
+        wm = context.window_manager
+        wm.progress_begin(0, len(self._islands))
+        self._timer = wm.event_timer_add(0.1, window=context.window)
+        wm.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        wm = context.window_manager
+        if event.type == "ESC":
+            self._state["cancel"] = True
+        if event.type == "TIMER":
+            wm.progress_update(self._state.get("island", 0))
+            if context.area is not None:
+                context.area.header_text_set(
+                    f"bemap: island {self._state.get('island', 0) + 1} of "
+                    f"{len(self._islands)} (Esc cancels)")
+        if self._thread.is_alive():
+            # the mesh must not change under the maps: other input waits (Esc is handled
+            # above; the map stops at its next evaluation)
+            return {"RUNNING_MODAL"}
+        wm.event_timer_remove(self._timer)
+        wm.progress_end()
+        if context.area is not None:
+            context.area.header_text_set(None)
+        return self._finish(context)
 
     def _layer(self, me):
         name = self.uv_layer.strip()
