@@ -14,6 +14,7 @@ nav:
   - Install: install.md
   - Getting started: guide.md
   - Command line: cli.md
+  - Meshes as tools export them: meshes.md
   - File formats: formats.md
   - The algorithm: algorithm.md
   - Applications:
