@@ -287,6 +287,37 @@ def test_execute_reports_an_unknown_task_as_a_failed_row(tmp_path):
     assert row["status"] == "failed" and "unknown task" in row["error"]
 
 
+@pytest.mark.parametrize("task", ["param", "remesh"])
+def test_an_option_the_method_lacks_is_a_clean_failed_row(tmp_path, task):
+    """The batch reaches the method through the registry's check: beta for the conformal
+    map names the option and what the method takes, not an internal error."""
+    write_mesh(tmp_path / "m.ply", planar_disk(4))
+    row = execute(TaskSpec(str(tmp_path / "m.ply"), "m", task, str(tmp_path),
+                           options={"method": "conformal", "beta": 0.3}))
+    assert row["status"] == "failed" and row["error_type"] == "MethodOptionError", row
+    assert "takes no option beta" in row["error"] and "internal" not in row["error"]
+    assert not list(tmp_path.glob("m*.obj")) and not list(tmp_path.glob("m_remesh*"))
+
+
+def test_batch_remesh_reports_what_bemap_remesh_reports(tmp_path, client, capsys):
+    """One remesh workflow: the batch's row is the CLI's --json report but its paths."""
+    folder = tmp_path / "in"
+    folder.mkdir()
+    write_mesh(folder / "holed.ply", _holed_cap())
+    s = run_batch([folder], "remesh", tmp_path / "o", client=client,
+                  options={"fill_holes": True, "vertices": 300})
+    assert s.done == 1, s.rows
+    row = s.rows[0]["metrics"]
+    assert main(["remesh", str(folder / "holed.ply"), "-o", str(tmp_path / "cli.ply"),
+                 "--fill-holes", "--vertices", "300", "--json"]) == 0
+    cli = json.loads(capsys.readouterr().out)
+    assert set(cli) - set(row) == {"input", "output"} and set(row) <= set(cli)
+    assert row == {k: cli[k] for k in row}
+    assert row["added_vertices"] > 0 and row["remesh"]["n_vertices"] >= 250
+    assert (tmp_path / "o" / "holed_remesh.ply").read_bytes() == \
+        (tmp_path / "cli.ply").read_bytes()
+
+
 def test_cli_batch_summary_and_exit_codes(tmp_path, capsys):
     folder = tmp_path / "in"
     folder.mkdir()

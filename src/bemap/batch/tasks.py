@@ -145,20 +145,15 @@ def _method_options(spec: TaskSpec) -> dict[str, Any]:
 
 
 def _remesh(spec: TaskSpec, mesh, out: Path) -> tuple[list[Path], dict[str, Any]]:
-    from bemap.applications.remesh import remesh, remesh_quality
     from bemap.io import write_mesh
-    from bemap.jobs import fill_report, prepare_holes
-    from bemap.parameterization import parameterize_disk
+    from bemap.jobs import remesh_job
 
-    target, filled = prepare_holes(mesh, fill=bool(spec.options.get("fill_holes")))
-    g = parameterize_disk(target, spec.options.get("method", "balanced"), **_method_options(spec))
-    r = remesh(g, n_vertices=spec.options.get("vertices"))
+    job = remesh_job(mesh, spec.options.get("method", "balanced"),
+                     vertices=spec.options.get("vertices"),
+                     fill_holes=bool(spec.options.get("fill_holes")), **_method_options(spec))
     path = _inside(out, f"{spec.name}_remesh.ply")
-    write_mesh(path, r.mesh)
-    q = remesh_quality(r.mesh)
-    return [path], {"vertices": r.mesh.n_vertices, "faces": r.mesh.n_faces,
-                    **{k: v for k, v in q.items() if isinstance(v, int | float)},
-                    **fill_report(filled)}
+    write_mesh(path, job.mesh)
+    return [path], job.report   # the keys of bemap remesh --json
 
 
 @functools.lru_cache(maxsize=4)

@@ -139,6 +139,17 @@ def method_call_options(args: argparse.Namespace, log: Progress | None = None
     return opts
 
 
+class RegisteredMethods:
+    """The ``-m`` choices: the methods registered when the command line is parsed (a
+    method registered after ``import bemap.cli`` is offered too)."""
+
+    def __contains__(self, name: object) -> bool:
+        return name in METHODS
+
+    def __iter__(self):
+        return iter(sorted(METHODS))
+
+
 def describe_map(result: DiskMap) -> str:
     """``balanced map, beta = 0.4215, E_beta = 3.21`` (BEM numbers where the method has them)."""
     if result.bem is None:
@@ -182,7 +193,7 @@ def _option_families() -> dict[str, argparse.ArgumentParser]:
                    choices=("auto", *BACKENDS),
                    help="sparse Cholesky backend (default: the fastest installed)")
     out["method"] = p = _parent()
-    p.add_argument("-m", "--method", default="balanced", choices=sorted(METHODS),
+    p.add_argument("-m", "--method", default="balanced", choices=RegisteredMethods(),
                    help="the disk map (default: balanced)")
     p.add_argument("--beta", type=beta_arg, default="auto",
                    help="balanced only: the balancing coefficient in [0, 1], or 'auto' "

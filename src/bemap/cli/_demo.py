@@ -9,7 +9,7 @@ from pathlib import Path
 from bemap.cli._common import Progress, UsageError
 from bemap.io import atomic_path, strict_json, write_map, write_mesh
 from bemap.metrics.distortion import distortion_summary
-from bemap.parameterization import METHODS
+from bemap.parameterization import parameterize_disk
 from bemap.shapes import relief
 
 HELP = "run bemap on its own face-like relief surface (no data needed)"
@@ -41,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     write_mesh(out / "relief.ply", mesh)
     maps = {}
     for name in ("conformal", "balanced", "equiareal"):
-        maps[name] = METHODS[name](mesh)
+        maps[name] = parameterize_disk(mesh, name)
         log(f"{name}: beta = {maps[name].beta:.4f} in {maps[name].seconds['total']:.2f} s")
     write_map(out / "relief_balanced.obj", mesh, maps["balanced"].uv)
     write_map(out / "relief_balanced_disk.obj", mesh, maps["balanced"].uv, flat=True)

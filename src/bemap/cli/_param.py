@@ -24,7 +24,7 @@ from bemap.io import read_mesh, write_map
 from bemap.jobs import param_job
 from bemap.mesh.core import TriMesh
 from bemap.metrics.distortion import distortion_summary
-from bemap.parameterization import METHODS
+from bemap.parameterization import parameterize_disk
 
 HELP = "disk map (balanced, conformal or equiareal) of a simply connected open mesh"
 OUTPUTS = (".obj", ".ply", ".glb", ".npy", ".csv")
@@ -112,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
 
         common = {"backend": args.backend, "paper": args.paper}
         trio = ("conformal", "balanced", "equiareal")
-        maps = [result if name == result.method else METHODS[name](mesh, **common)
+        maps = [result if name == result.method else parameterize_disk(mesh, name, **common)
                 for name in trio]
         if result.method not in trio:
             maps.insert(1, result)

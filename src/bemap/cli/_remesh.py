@@ -6,7 +6,6 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from bemap.applications.remesh import remesh, remesh_quality
 from bemap.cli._common import (
     Progress,
     UsageError,
@@ -18,7 +17,7 @@ from bemap.cli._common import (
     method_call_options,
 )
 from bemap.io import MESH_SUFFIXES, read_mesh, write_mesh
-from bemap.parameterization import METHODS, DiskMap
+from bemap.jobs.remesh import map_label, remesh_job
 
 HELP = "remesh a disk-like surface with near-equilateral triangles through its disk map"
 
@@ -38,10 +37,6 @@ def add_args(p: argparse.ArgumentParser) -> None:
                    help="also remesh with the other two maps and report all three")
 
 
-def _label(result: DiskMap) -> str:
-    return result.method if result.beta is None else f"{result.method} (beta {result.beta:.3f})"
-
-
 def run(args: argparse.Namespace) -> int:
     log = Progress(args)
     check_output_suffix(args.output, MESH_SUFFIXES, inputs=(args.input,))
@@ -49,39 +44,31 @@ def run(args: argparse.Namespace) -> int:
         check_output_suffix(args.plot, (".png",), inputs=(args.input, args.output))
     if args.vertices is not None and args.vertices < 7:
         raise UsageError(f"--vertices must be at least 7, got {args.vertices}")
-    mesh, repairs, _, _ = apply_repairs(read_mesh(args.input), args, log)
+    if args.keep_filled:
+        raise UsageError("--keep-filled writes the patches of a map; the remesh covers the "
+                         "filled holes anyway: drop --keep-filled")
+    mesh = read_mesh(args.input)
+    mesh, repairs, _, _ = apply_repairs(mesh, args, log, fill=False)
     log(f"read {args.input}: {mesh.n_vertices} vertices, {mesh.n_faces} faces")
-    main_map = METHODS[args.method](mesh, **method_call_options(args, log))
-    log(describe_map(main_map))
-    main_remesh = remesh(main_map, n_vertices=args.vertices)
-    # the same keys every run: "compare" is empty without --compare / --plot
-    report: dict[str, Any] = {"input": args.input, "output": args.output,
-                              "method": main_map.method, "beta": main_map.beta,
-                              "raw": remesh_quality(mesh),
-                              "remesh": remesh_quality(main_remesh.mesh), "compare": {}}
-    meshes = {"raw": mesh, _label(main_map): main_remesh.mesh}
-    if args.compare or args.plot:
-        for name in ("conformal", "balanced", "equiareal"):
-            if name == args.method:
-                continue
-            other_map = METHODS[name](mesh, backend=args.backend, paper=args.paper)
-            other = remesh(other_map, n_vertices=args.vertices)
-            report["compare"][name] = {"beta": other_map.beta, **remesh_quality(other.mesh)}
-            meshes[_label(other_map)] = other.mesh
-            log(f"remeshed with the {name} map")
+    job = remesh_job(mesh, args.method, vertices=args.vertices,
+                     compare=bool(args.compare or args.plot), fill_holes=args.fill_holes,
+                     outer_vertex=args.outer_vertex,
+                     log=log, **method_call_options(args, log))
+    log(describe_map(job.result))
     if args.plot:
         from bemap.viz import plot_remesh_histograms
 
-        plot_remesh_histograms(args.plot, meshes, title=f"remeshing {Path(args.input).name}")
+        plot_remesh_histograms(args.plot, job.meshes, title=f"remeshing {Path(args.input).name}")
         log(f"wrote {args.plot}")
     # last: a failed picture leaves no output
-    write_mesh(args.output, main_remesh.mesh, double=args.double)
-    log(f"wrote {args.output}: {main_remesh.mesh.n_vertices} vertices")
+    write_mesh(args.output, job.mesh, double=args.double)
+    log(f"wrote {args.output}: {job.mesh.n_vertices} vertices")
+    report: dict[str, Any] = {"input": args.input, "output": args.output, **job.report}
     report.update(repairs)
     if args.json:
         emit_json(report)
     elif not args.quiet:
-        rows = {"raw": report["raw"], _label(main_map): report["remesh"]}
+        rows = {"raw": report["raw"], map_label(job.result): report["remesh"]}
         rows.update({f"{k} (beta {v['beta']:.3f})": v for k, v in report["compare"].items()})
         for k, v in rows.items():
             print(f"{k:>24}: quality Q/l mean {v['quality_rel_mean']:.4f}, angle SD "

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from bemap._typing import FloatArray
+from bemap._typing import FloatArray, IndexArray
 from bemap.errors import BemapError, NotWellConditionedError
 from bemap.jobs.param import param_job
 from bemap.mesh.checks import require_referenced
@@ -115,59 +115,17 @@ def islands_job(mesh: TriMesh, method: str = "balanced", *, margin: float = 0.01
     """
     require_referenced(mesh)
     count, labels = connected_components(mesh)
-    uv_disk: list[FloatArray] = []
-    verts: list[np.ndarray] = []
-    reports: list[dict[str, Any]] = []
     keep_face = np.ones(mesh.n_faces, dtype=bool)
-    for k in range(count):
-        faces = np.flatnonzero(labels == k)
-        island, vertices = submesh(mesh, faces)
-        punctured = None
-        work = island
-        v_of = np.arange(island.n_vertices)       # island vertex of each work vertex, or -1
-        f_of = np.arange(island.n_faces)          # island face of each work face, or -1
-        try:
-            if fill_holes == "all" and len(boundary_loops(island)) > 1:
-                filled = fill_holes_of(island, keep_outer=False)
-                work = filled.mesh
-                v_of = np.concatenate([v_of, np.full(filled.added_vertices.size, -1)])
-                f_of = np.concatenate([f_of, np.full(filled.added_faces.size, -1)])
-            if puncture_closed and not work.boundary_mask.any():
-                pole = default_puncture_vertex(work, up=up)
-                punctured = int(vertices[v_of[pole]]) if v_of[pole] >= 0 else None
-                r = puncture(work, vertex=pole, rings=puncture_rings)
-                work, v_of, f_of = r.mesh, v_of[r.kept_vertices], f_of[r.kept_faces]
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always")
-                job = _small_or_mapped(work, method, fill_holes=fill_holes is True, log=log,
-                                       **options)
-            for w in caught:   # each island's warnings, said once and named
-                warnings.warn(f"island {k}: {w.message}", w.category, stacklevel=2)
-        except BemapError as exc:
-            exc.args = (f"island {k} ({island.n_faces} faces): {exc.args[0]}", *exc.args[1:])
-            raise
-        keep_face[faces] = False
-        keep_face[faces[f_of[f_of >= 0]]] = True
-        own = v_of >= 0
-        island = work
-        rep = {key: job.report[key] for key in
-               ("method", "beta", *ISLAND_MEASURES, "folds", "seconds", "filled_loops")}
-        if (f_of < 0).any():    # patches of --fill-holes all: measured on what is written
-            written = keep_faces(island, f_of >= 0)
-            s = distortion_summary(written.mesh, np.asarray(job.uv)[written.kept_vertices])
-            rep.update({key: s[key] for key in (*ISLAND_MEASURES, "folds")})
-            island = written.mesh
-        rep.update(island=k, n_vertices=island.n_vertices, n_faces=island.n_faces,
-                   surface_area=float(island.double_areas.sum() / 2), punctured=punctured)
-        reports.append(rep)
-        uv_disk.append(job.uv[own])
-        verts.append(vertices[v_of[own]])
-        if log is not None:
-            log(f"island {k}: {island.n_faces} faces, angle mean {rep['angle_mean']:.3f}")
+    done = []
+    for k in range(count):   # a loop, not a comprehension: the warnings' stacklevel
+        done.append(_island(mesh, k, np.flatnonzero(labels == k), keep_face, method,
+                            fill_holes=fill_holes, puncture_closed=puncture_closed, up=up,
+                            puncture_rings=puncture_rings, log=log, **options))
+    reports = [d.report for d in done]
     packing = pack_disks(np.array([r["surface_area"] for r in reports]), margin=margin)
     uv = np.zeros((mesh.n_vertices, 2))
-    for k in range(count):
-        uv[verts[k]] = packing.place(k, uv_disk[k])
+    for k, d in enumerate(done):
+        uv[d.vertices] = packing.place(k, d.uv)
         reports[k]["uv_centre"] = packing.centres[k].tolist()
         reports[k]["uv_radius"] = float(packing.radii[k])
     if not keep_face.all():
@@ -179,3 +137,60 @@ def islands_job(mesh: TriMesh, method: str = "balanced", *, margin: float = 0.01
                               "seconds": float(sum(r["seconds"] for r in reports))}
     report.update(island_totals(reports))
     return IslandsJob(mesh, uv, report)
+
+
+@dataclass(frozen=True)
+class _Island:
+    """One island's disk map: `uv` (k, 2) of the input's `vertices` (k,), and its report."""
+
+    uv: FloatArray
+    vertices: IndexArray
+    report: dict[str, Any]
+
+
+def _island(mesh: TriMesh, k: int, faces: IndexArray, keep_face: np.ndarray, method: str, *,
+            fill_holes: bool | str, puncture_closed: bool, up: str, puncture_rings: int,
+            log: Callable[[str], None] | None, **options: Any) -> _Island:
+    """Map island `k` (the input's `faces`) as `islands_job` says; clear `keep_face` of the
+    faces a puncture removed."""
+    island, vertices = submesh(mesh, faces)
+    punctured = None
+    work = island
+    v_of = np.arange(island.n_vertices)       # island vertex of each work vertex, or -1
+    f_of = np.arange(island.n_faces)          # island face of each work face, or -1
+    try:
+        if fill_holes == "all" and len(boundary_loops(island)) > 1:
+            filled = fill_holes_of(island, keep_outer=False)
+            work = filled.mesh
+            v_of = np.concatenate([v_of, np.full(filled.added_vertices.size, -1)])
+            f_of = np.concatenate([f_of, np.full(filled.added_faces.size, -1)])
+        if puncture_closed and not work.boundary_mask.any():
+            pole = default_puncture_vertex(work, up=up)
+            punctured = int(vertices[v_of[pole]]) if v_of[pole] >= 0 else None
+            r = puncture(work, vertex=pole, rings=puncture_rings)
+            work, v_of, f_of = r.mesh, v_of[r.kept_vertices], f_of[r.kept_faces]
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            job = _small_or_mapped(work, method, fill_holes=fill_holes is True, log=log,
+                                   **options)
+        for w in caught:   # each island's warnings, said once and named
+            warnings.warn(f"island {k}: {w.message}", w.category, stacklevel=3)
+    except BemapError as exc:
+        exc.args = (f"island {k} ({island.n_faces} faces): {exc.args[0]}", *exc.args[1:])
+        raise
+    keep_face[faces] = False
+    keep_face[faces[f_of[f_of >= 0]]] = True
+    own = v_of >= 0
+    island = work
+    rep = {key: job.report[key] for key in
+           ("method", "beta", *ISLAND_MEASURES, "folds", "seconds", "filled_loops")}
+    if (f_of < 0).any():    # patches of --fill-holes all: measured on what is written
+        written = keep_faces(island, f_of >= 0)
+        s = distortion_summary(written.mesh, np.asarray(job.uv)[written.kept_vertices])
+        rep.update({key: s[key] for key in (*ISLAND_MEASURES, "folds")})
+        island = written.mesh
+    rep.update(island=k, n_vertices=island.n_vertices, n_faces=island.n_faces,
+               surface_area=float(island.double_areas.sum() / 2), punctured=punctured)
+    if log is not None:
+        log(f"island {k}: {island.n_faces} faces, angle mean {rep['angle_mean']:.3f}")
+    return _Island(job.uv[own], vertices[v_of[own]], rep)

@@ -181,103 +181,171 @@ def repair_mesh(mesh: TriMesh, repairs: Repairs, *,
     (4, 2)
     """
     say = log or (lambda message: None)
-    n_input = mesh.n_vertices
-    where = np.arange(n_input, dtype=np.int64)    # current index of each input vertex
-    origin = np.arange(n_input, dtype=np.int64)   # input index of each current vertex
-    face_origin = np.arange(mesh.n_faces, dtype=np.int64)
+    track = _Origins(mesh.n_vertices, mesh.n_faces)
     info: dict[str, Any] = {}
+    for step in _STEPS:
+        mesh = step(mesh, repairs, track, info, say)
+    return RepairedInput(mesh, info, track.origin, track.face_origin)
 
-    def subset(kept: IndexArray, kept_faces: IndexArray) -> None:
-        nonlocal where, origin, face_origin
-        face_origin = face_origin[kept_faces]
-        now = np.full(len(origin), -1, dtype=np.int64)
+
+class _Origins:
+    """Where each input vertex is now, and where each current vertex and face came from,
+    kept through the repairs (-1: removed, or added by a repair)."""
+
+    def __init__(self, n_vertices: int, n_faces: int) -> None:
+        self.n_input = n_vertices
+        self.where = np.arange(n_vertices, dtype=np.int64)    # current index of input vertex
+        self.origin = np.arange(n_vertices, dtype=np.int64)   # input index of current vertex
+        self.face_origin = np.arange(n_faces, dtype=np.int64)
+
+    def subset(self, kept: IndexArray, kept_faces: IndexArray) -> None:
+        """The current mesh kept `kept` vertices and `kept_faces` faces, in order."""
+        self.face_origin = self.face_origin[kept_faces]
+        now = np.full(len(self.origin), -1, dtype=np.int64)
         now[kept] = np.arange(kept.size)
-        where = np.where(where >= 0, now[np.maximum(where, 0)], -1)
-        origin = origin[kept]
+        self.where = self._moved(now)
+        self.origin = self.origin[kept]
 
-    if repairs.weld is not False:
-        tol = None if repairs.weld is True else float(repairs.weld)
-        with _named("--weld"):
-            w = weld(mesh, tolerance=tol)
-        info["welded"] = {"merged_vertices": w.merged, "tolerance": w.tolerance,
-                          "point_contacts": w.point_contacts}
-        say(f"welded {w.merged} vertices (within {w.tolerance:.3g}); "
-            f"{w.mesh.n_vertices} left")
-        where = w.vertex_map[where]
-        origin = origin[w.kept_vertices]
-        mesh = w.mesh
-    if repairs.split_nonmanifold:
-        r = split_nonmanifold(mesh)
-        info["split_nonmanifold"] = {"added_vertices": r.mesh.n_vertices - mesh.n_vertices}
-        say(f"split the non-manifold places: {r.mesh.n_vertices - mesh.n_vertices} vertices "
-            "added")
-        first_copy = np.full(mesh.n_vertices, -1, dtype=np.int64)
-        first_copy[r.kept_vertices[::-1]] = np.arange(r.kept_vertices.size)[::-1]
-        where = np.where(where >= 0, first_copy[np.maximum(where, 0)], -1)
-        origin = origin[r.kept_vertices]
-        mesh = r.mesh
-    if repairs.keep_largest or repairs.component is not None:
-        with _named("--component"):
-            r = keep_largest(mesh) if repairs.keep_largest else \
-                keep_component(mesh, repairs.component)  # type: ignore[arg-type]
-        info["kept_part"] = {"faces": int(r.kept_faces.size),
-                             "removed_faces": mesh.n_faces - int(r.kept_faces.size)}
-        say(f"kept a part of {r.kept_faces.size} faces, removed "
-            f"{info['kept_part']['removed_faces']}")
-        subset(r.kept_vertices, r.kept_faces)
-        mesh = r.mesh
-    if repairs.remove_unreferenced:
-        r = remove_unreferenced(mesh)
-        info["removed_unreferenced"] = mesh.n_vertices - r.mesh.n_vertices
-        say(f"removed {info['removed_unreferenced']} unreferenced vertices")
-        subset(r.kept_vertices, r.kept_faces)
-        mesh = r.mesh
-    if repairs.remove_ears:
-        r = remove_ears(mesh)
-        info["removed_ear_faces"] = mesh.n_faces - r.mesh.n_faces
-        say(f"removed {info['removed_ear_faces']} ear faces")
-        subset(r.kept_vertices, r.kept_faces)
-        mesh = r.mesh
-    if repairs.fill_all:
-        filled = fill_holes(mesh, keep_outer=False)
-        info["filled_all"] = {"loops": [len(lp) for lp in filled.filled_loops],
-                              "added_vertices": int(filled.added_vertices.size),
-                              "added_faces": int(filled.added_faces.size)}
-        say(f"closed all {len(filled.filled_loops)} boundary loops")
-        origin = np.concatenate([origin, np.full(filled.added_vertices.size, -1)])
-        face_origin = np.concatenate([face_origin, np.full(filled.added_faces.size, -1)])
-        mesh = filled.mesh
-    if repairs.punctures:
-        asked = None if repairs.puncture is True else int(repairs.puncture or 0)
-        with _named("--up"):
-            pole = default_puncture_vertex(mesh, up=repairs.up)
-        v = pole if asked is None else \
-            _current(asked, where, "--puncture")
-        with _named("--puncture"):
-            r = puncture(mesh, vertex=v, rings=repairs.puncture_rings)
-        info["punctured"] = {"vertex": int(origin[v]), "rings": repairs.puncture_rings,
-                             "removed_vertices": mesh.n_vertices - r.mesh.n_vertices,
-                             "removed_faces": mesh.n_faces - r.mesh.n_faces,
-                             "kept_vertices": origin[r.kept_vertices].tolist()
-                             if r.kept_vertices.size <= 64 else None}
-        say(f"punctured at vertex {info['punctured']['vertex']}: removed "
-            f"{info['punctured']['removed_faces']} faces")
-        subset(r.kept_vertices, r.kept_faces)
-        mesh = r.mesh
-    if repairs.seam is not None:
-        path = np.asarray(repairs.seam, dtype=np.int64)
-        outside = path[(path < 0) | (path >= n_input)]
-        if outside.size:
-            _current(int(outside[0]), where, "--seam")
-        now = where[path]
-        if (now < 0).any():
-            _current(int(path[now < 0][0]), where, "--seam")
-        with _named("--seam"):
-            r = cut_seam(mesh, now)
-        info["seam"] = {"vertices": int(path.size),
-                        "added_vertices": r.mesh.n_vertices - mesh.n_vertices,
-                        "boundary_vertices": int(2 * (path.size - 1))}
-        say(f"cut along a seam of {path.size - 1} edges")
-        origin = np.concatenate([origin, np.full(r.mesh.n_vertices - mesh.n_vertices, -1)])
-        mesh = r.mesh
-    return RepairedInput(mesh, info, origin, face_origin)
+    def moved(self, now: IndexArray, kept: IndexArray) -> None:
+        """Current vertex i is now vertex now[i]; the new vertices came from `kept`."""
+        self.where = self._moved(now)
+        self.origin = self.origin[kept]
+
+    def added(self, vertices: int, faces: int = 0) -> None:
+        """A repair appended new vertices and faces, not the input's."""
+        self.origin = np.concatenate([self.origin, np.full(vertices, -1)])
+        self.face_origin = np.concatenate([self.face_origin, np.full(faces, -1)])
+
+    def current(self, index: int, what: str) -> int:
+        """The current index of input vertex `index`, or a ValueError naming `what`."""
+        return _current(index, self.where, what)
+
+    def _moved(self, now: IndexArray) -> IndexArray:
+        return np.where(self.where >= 0, now[np.maximum(self.where, 0)], -1)
+
+
+_Say = Callable[[str], None]
+
+
+def _weld_step(mesh: TriMesh, repairs: Repairs, track: _Origins, info: dict[str, Any],
+               say: _Say) -> TriMesh:
+    if repairs.weld is False:
+        return mesh
+    tol = None if repairs.weld is True else float(repairs.weld)
+    with _named("--weld"):
+        w = weld(mesh, tolerance=tol)
+    info["welded"] = {"merged_vertices": w.merged, "tolerance": w.tolerance,
+                      "point_contacts": w.point_contacts}
+    say(f"welded {w.merged} vertices (within {w.tolerance:.3g}); {w.mesh.n_vertices} left")
+    track.moved(w.vertex_map, w.kept_vertices)
+    return w.mesh
+
+
+def _split_step(mesh: TriMesh, repairs: Repairs, track: _Origins, info: dict[str, Any],
+                say: _Say) -> TriMesh:
+    if not repairs.split_nonmanifold:
+        return mesh
+    r = split_nonmanifold(mesh)
+    info["split_nonmanifold"] = {"added_vertices": r.mesh.n_vertices - mesh.n_vertices}
+    say(f"split the non-manifold places: {r.mesh.n_vertices - mesh.n_vertices} vertices added")
+    first_copy = np.full(mesh.n_vertices, -1, dtype=np.int64)
+    first_copy[r.kept_vertices[::-1]] = np.arange(r.kept_vertices.size)[::-1]
+    track.moved(first_copy, r.kept_vertices)
+    return r.mesh
+
+
+def _part_step(mesh: TriMesh, repairs: Repairs, track: _Origins, info: dict[str, Any],
+               say: _Say) -> TriMesh:
+    if not (repairs.keep_largest or repairs.component is not None):
+        return mesh
+    with _named("--component"):
+        r = keep_largest(mesh) if repairs.keep_largest else \
+            keep_component(mesh, repairs.component)  # type: ignore[arg-type]
+    info["kept_part"] = {"faces": int(r.kept_faces.size),
+                         "removed_faces": mesh.n_faces - int(r.kept_faces.size)}
+    say(f"kept a part of {r.kept_faces.size} faces, removed "
+        f"{info['kept_part']['removed_faces']}")
+    track.subset(r.kept_vertices, r.kept_faces)
+    return r.mesh
+
+
+def _unreferenced_step(mesh: TriMesh, repairs: Repairs, track: _Origins,
+                       info: dict[str, Any], say: _Say) -> TriMesh:
+    if not repairs.remove_unreferenced:
+        return mesh
+    r = remove_unreferenced(mesh)
+    info["removed_unreferenced"] = mesh.n_vertices - r.mesh.n_vertices
+    say(f"removed {info['removed_unreferenced']} unreferenced vertices")
+    track.subset(r.kept_vertices, r.kept_faces)
+    return r.mesh
+
+
+def _ears_step(mesh: TriMesh, repairs: Repairs, track: _Origins, info: dict[str, Any],
+               say: _Say) -> TriMesh:
+    if not repairs.remove_ears:
+        return mesh
+    r = remove_ears(mesh)
+    info["removed_ear_faces"] = mesh.n_faces - r.mesh.n_faces
+    say(f"removed {info['removed_ear_faces']} ear faces")
+    track.subset(r.kept_vertices, r.kept_faces)
+    return r.mesh
+
+
+def _fill_all_step(mesh: TriMesh, repairs: Repairs, track: _Origins, info: dict[str, Any],
+                   say: _Say) -> TriMesh:
+    if not repairs.fill_all:
+        return mesh
+    filled = fill_holes(mesh, keep_outer=False)
+    info["filled_all"] = {"loops": [len(lp) for lp in filled.filled_loops],
+                          "added_vertices": int(filled.added_vertices.size),
+                          "added_faces": int(filled.added_faces.size)}
+    say(f"closed all {len(filled.filled_loops)} boundary loops")
+    track.added(filled.added_vertices.size, filled.added_faces.size)
+    return filled.mesh
+
+
+def _puncture_step(mesh: TriMesh, repairs: Repairs, track: _Origins, info: dict[str, Any],
+                   say: _Say) -> TriMesh:
+    if not repairs.punctures:
+        return mesh
+    asked = None if repairs.puncture is True else int(repairs.puncture or 0)
+    with _named("--up"):
+        pole = default_puncture_vertex(mesh, up=repairs.up)
+    v = pole if asked is None else track.current(asked, "--puncture")
+    with _named("--puncture"):
+        r = puncture(mesh, vertex=v, rings=repairs.puncture_rings)
+    info["punctured"] = {"vertex": int(track.origin[v]), "rings": repairs.puncture_rings,
+                         "removed_vertices": mesh.n_vertices - r.mesh.n_vertices,
+                         "removed_faces": mesh.n_faces - r.mesh.n_faces,
+                         "kept_vertices": track.origin[r.kept_vertices].tolist()
+                         if r.kept_vertices.size <= 64 else None}
+    say(f"punctured at vertex {info['punctured']['vertex']}: removed "
+        f"{info['punctured']['removed_faces']} faces")
+    track.subset(r.kept_vertices, r.kept_faces)
+    return r.mesh
+
+
+def _seam_step(mesh: TriMesh, repairs: Repairs, track: _Origins, info: dict[str, Any],
+               say: _Say) -> TriMesh:
+    if repairs.seam is None:
+        return mesh
+    path = np.asarray(repairs.seam, dtype=np.int64)
+    outside = path[(path < 0) | (path >= track.n_input)]
+    if outside.size:
+        track.current(int(outside[0]), "--seam")
+    now = track.where[path]
+    if (now < 0).any():
+        track.current(int(path[now < 0][0]), "--seam")
+    with _named("--seam"):
+        r = cut_seam(mesh, now)
+    info["seam"] = {"vertices": int(path.size),
+                    "added_vertices": r.mesh.n_vertices - mesh.n_vertices,
+                    "boundary_vertices": int(2 * (path.size - 1))}
+    say(f"cut along a seam of {path.size - 1} edges")
+    track.added(r.mesh.n_vertices - mesh.n_vertices)
+    return r.mesh
+
+
+#: the repairs in their documented order (`Repairs`)
+_STEPS = (_weld_step, _split_step, _part_step, _unreferenced_step, _ears_step,
+          _fill_all_step, _puncture_step, _seam_step)
