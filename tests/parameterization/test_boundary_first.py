@@ -177,7 +177,7 @@ def test_a_fold_free_balanced_map_never_falls_back():
 def test_the_mips_descent_never_folds_and_lowers_the_angle_distortion():
     # a fold-free but strongly distorted start: the harmonic map of a bumpy cap with its
     # boundary on the circle, then squeezed towards one side (a Moebius-like crowding)
-    from bemap.parameterization._folds import minimise_mips
+    from bemap.parameterization._newton import minimise_mips
     from bemap.shapes import bumpy_cap
 
     m = bumpy_cap(rings=10)
@@ -234,7 +234,7 @@ def test_a_stalled_equiareal_map_is_opened_by_newton_on_the_area_distortion(tree
 
 
 def test_the_mips_descent_with_nothing_free_returns_the_map():
-    from bemap.parameterization._folds import minimise_mips
+    from bemap.parameterization._newton import minimise_mips
     from bemap.shapes import bumpy_cap
 
     m = bumpy_cap(rings=6)

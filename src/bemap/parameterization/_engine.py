@@ -104,17 +104,19 @@ def initial_map(mesh: TriMesh, system: DiskSystem, *, mass_centre: str,
 
 
 #: conformal shares tried, in turn, when L_beta(f) does not factor
-_REGULARISATION = (1e-6, 1e-3, 1e-1)
+REGULARISATION = (1e-6, 1e-3, 1e-1)
 
 
-def _regularised(system: DiskSystem, w: np.ndarray, eta: float) -> np.ndarray:
+def regularised(system: DiskSystem, w: np.ndarray, eta: float) -> np.ndarray:
     """``w + eta (||w|| / ||L_D||) w_D``: a share eta of the conformal Laplacian."""
     return w + (eta * system.norm(w) / system.norm_d) * system.w_d
 
 
-def _regularised_retry(system: DiskSystem, w: np.ndarray,
-                       solve: Callable[[np.ndarray], np.ndarray],
-                       failures: list[str]) -> np.ndarray:
+def regularised_retry(system: DiskSystem, w: np.ndarray,
+                      solve: Callable[[np.ndarray], np.ndarray],
+                      failures: list[str], *, what: str = "",
+                      failed: str = "L_beta did not factor even with a 10 % share of the "
+                                    "conformal Laplacian added") -> np.ndarray:
     """``solve(w)``, retried with ever larger shares of the conformal Laplacian.
 
     L_beta(f) is positive semidefinite for every f, but an image that collapses a
@@ -122,36 +124,37 @@ def _regularised_retry(system: DiskSystem, w: np.ndarray,
     small) makes it singular in floating point, and the Cholesky factorization
     meets a non-positive pivot. The solve is then retried with a small share of
     L_D added (positive definite on the interior); each failure is recorded in
-    `failures`.
+    `failures` (`what` names the solve there), and `failed` is the `SolverError` when
+    every share fails.
     """
-    for eta in (0.0, *_REGULARISATION):
-        wt = w if eta == 0.0 else _regularised(system, w, eta)
+    for eta in (0.0, *REGULARISATION):
+        wt = w if eta == 0.0 else regularised(system, w, eta)
         try:
             out = solve(wt)
         except SolverError as exc:
-            failures.append(f"{exc} (conformal share {eta:g})")
+            failures.append(f"{exc} ({what}conformal share {eta:g})")
             continue
         if np.isfinite(out).all():
             return out
         failures.append(f"a solve produced non-finite values (conformal share {eta:g})")
-    raise SolverError("L_beta did not factor even with a 10 % share of the conformal "
-                      "Laplacian added")
+    raise SolverError(failed)
 
 
-def _step(system: DiskSystem, w: np.ndarray, f: np.ndarray, failures: list[str]) -> np.ndarray:
-    """One iteration (2.7)-(2.10) with the weights `w` of L_beta(f) (`_regularised_retry`)."""
+def fixed_point_step(system: DiskSystem, w: np.ndarray, f: np.ndarray, failures: list[str]
+                     ) -> np.ndarray:
+    """One iteration (2.7)-(2.10) with the weights `w` of L_beta(f) (`regularised_retry`)."""
     def solve(wt: np.ndarray) -> np.ndarray:
         new = f.copy()
         # (2.7): the boundary from the interior inverted in the unit circle, f / |f|^2
         new[system.B] = _normalise_boundary(system.solve_boundary(wt, f, invert=True))
         return system.solve_interior(wt, new)
-    return _regularised_retry(system, w, solve, failures)
+    return regularised_retry(system, w, solve, failures)
 
 
 def solve_interior_safe(system: DiskSystem, w: np.ndarray, z: np.ndarray,
                         failures: list[str]) -> np.ndarray:
-    """`DiskSystem.solve_interior` through `_regularised_retry`."""
-    return _regularised_retry(system, w, lambda wt: system.solve_interior(wt, z), failures)
+    """`DiskSystem.solve_interior` through `regularised_retry`."""
+    return regularised_retry(system, w, lambda wt: system.solve_interior(wt, z), failures)
 
 
 #: step fractions tried, in turn, when a full step (2.7)-(2.10) raises the energy
@@ -301,7 +304,7 @@ class Engine:
             rtol = self.energy_rtol
             if iterate:
                 try:
-                    new = _step(s, w, f, self.failures)
+                    new = fixed_point_step(s, w, f, self.failures)
                 except SolverError as exc:
                     self.failures.append(str(exc))
                     stop = "solver"

@@ -17,7 +17,8 @@ import numpy as np
 from bemap.mesh.core import TriMesh
 from bemap.operators.geometry import count_folds, signed_areas
 from bemap.parameterization._engine import STOPS, Engine, initial_map
-from bemap.parameterization._folds import fold_free, grow_rings, minimise_mips
+from bemap.parameterization._folds import fold_free, grow_rings
+from bemap.parameterization._newton import minimise_mips
 from bemap.parameterization._refine import (
     boundary_first_disk,
     conformal_correction,
@@ -221,7 +222,7 @@ def representable_conformal(mesh: TriMesh, system: DiskSystem, z: np.ndarray, fo
     boundary-first map is then made with its boundary scale factors held above
     ``-floor`` (`SCALE_FLOORS`, the largest first), and the first that is fold-free
     is the start of a projected Newton descent of the scale-free MIPS energy that
-    never folds a face (`bemap.parameterization._folds.minimise_mips`): the
+    never folds a face (`bemap.parameterization._newton.minimise_mips`): the
     floor's harmonic interior squeezes the limbs' triangles, which this descent
     opens again, putting the distortion into area instead of angles (the L = 3
     starfish: angle mean 28.07 -> 18.22). ``info["conformal_refinement"]

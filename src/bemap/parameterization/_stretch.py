@@ -24,11 +24,10 @@ import numpy as np
 from bemap.errors import SolverError
 from bemap.operators.geometry import count_folds
 from bemap.parameterization._engine import (
-    _REGULARISATION,
     Engine,
-    _regularised,
-    _step,
+    fixed_point_step,
     loop_area,
+    regularised_retry,
 )
 from bemap.parameterization._system import DiskSystem, to_uv
 
@@ -221,14 +220,12 @@ def minimise_stretch(system: DiskSystem, z: np.ndarray, w: np.ndarray, surface_a
 def _factor_preconditioner(s: DiskSystem, w: np.ndarray, failures: list[str]) -> np.ndarray:
     """Factor L_S's interior block, or, when it is numerically singular (a deep pit), that
     of L_S plus a small share of L_D (a preconditioner need not be exact); the weights used."""
-    for eta in (0.0, *_REGULARISATION):
-        wt = w if eta == 0.0 else _regularised(s, w, eta)
-        try:
-            s.interior.factor(wt, s.degree(wt))
-            return wt
-        except SolverError as exc:
-            failures.append(f"{exc} (L-BFGS preconditioner, conformal share {eta:g})")
-    raise SolverError("L_S did not factor even with a 10 % share of the conformal Laplacian")
+    def factor(wt: np.ndarray) -> np.ndarray:
+        s.interior.factor(wt, s.degree(wt))
+        return wt
+    return regularised_retry(s, w, factor, failures, what="L-BFGS preconditioner, ",
+                             failed="L_S did not factor even with a 10 % share of the "
+                                    "conformal Laplacian")
 
 
 #: fixed-point steps (2.7)-(2.10) after the L-BFGS steps: each solves the exact harmonic
@@ -273,7 +270,7 @@ def finish_equiareal(engine: Engine, z: np.ndarray, *, lbfgs_iter: int, fallback
     w, R = engine.stretch_ratio(out)
     for _ in range(POLISH_ITER):
         try:
-            new = _step(s, w, out, engine.failures)
+            new = fixed_point_step(s, w, out, engine.failures)
         except SolverError as exc:
             engine.failures.append(str(exc))
             break

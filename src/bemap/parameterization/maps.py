@@ -22,7 +22,7 @@ from __future__ import annotations
 import time
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -136,48 +136,69 @@ def check_beta(beta: Any) -> float | str:
 
 
 @dataclass
-class _Prepared:
-    mesh: TriMesh
+class _Run:
+    """One BEM map in the making: its prepared systems, the engine, the map `z` with its
+    energy `E` and fold count, and its report `info`. The finishing steps of each method
+    (`_finish_balanced`, `_finish_conformal`, `_finish_equiareal`) move `z` on."""
+
+    opt: _Options
+    mesh: TriMesh            # unit-scaled
+    input_mesh: TriMesh
     boundary: np.ndarray
     system: DiskSystem
-    f0: np.ndarray
+    engine: Engine
+    beta: float
+    searched: bool
+    best: Any                # the engine's Evaluation at beta
+    z: np.ndarray
+    E: float
     info: dict[str, Any]
-    t0: float
-    t1: float
+    xatol: float = 1e-4
+    folds: int = 0
+    times: list[float] = field(default_factory=list)
+
+    def energy(self, beta: float) -> None:
+        """E_beta of the current map."""
+        self.E = self.engine.weights(beta, self.z)[1]
+
+    def repair_folds(self) -> None:
+        """Count the folds of the BEM map (``folds_bem``) and, in the default mode, repair
+        them keeping the map (`bemap.parameterization._folds.fold_free`)."""
+        self.folds = count_folds(to_uv(self.z), self.mesh.faces)
+        self.info["folds_bem"] = self.folds
+        if self.opt.paper or not self.folds:
+            return
+        w, _ = self.engine.weights(self.beta, self.z)
+        # the barrier keeps the shape (MIPS) term for the conformal end, adds area for beta > 0
+        before = map_measures(self.mesh, self.z)
+        self.z, repair = fold_free(self.system, self.z, w, theta=min(self.beta, 0.9))
+        repair["measures_before"] = before
+        repair["measures_after"] = map_measures(self.mesh, self.z)
+        self.info["fold_repair"] = repair
+        self.energy(self.beta)
+        self.folds = repair["folds_after"]
 
 
-def _prepare(mesh: TriMesh, opt: _Options) -> _Prepared:
-    """Validate the mesh, build its systems once and the initial map (2.4)-(2.6)."""
+def _start(mesh: TriMesh, opt: _Options, *, beta: float | str, xatol: float, ratio: bool,
+           callback: Callable[[GEvaluation], None] | None) -> _Run:
+    """Validate the mesh, build its systems once and the initial map (2.4)-(2.6), then
+    search beta* (``beta="auto"``) or take `beta`, and iterate (2.7)-(2.10) there."""
     t0 = time.perf_counter()
-    mesh = unit_scaled(mesh)   # the maps are scale-free: a mesh in units of 1e100 maps too
-    boundary = require_disk(mesh)
-    wc = require_well_conditioned(mesh, boundary, allow_ears=opt.allow_ears)
+    scaled = unit_scaled(mesh)   # the maps are scale-free: a mesh in units of 1e100 maps too
+    boundary = require_disk(scaled)
+    wc = require_well_conditioned(scaled, boundary, allow_ears=opt.allow_ears)
     if wc.ears.size:
         warnings.warn(
             f"{wc.ears.size} boundary vertices have no interior neighbour (ears, outside the "
             f"paper's Definition 3.1), first: {wc.ears[:5].tolist()}; they are kept; remove "
             "them with bemap.remove_ears (--remove-ears on param and remesh) if they fold",
             NotWellConditionedWarning, stacklevel=4)
-    system = DiskSystem(mesh, boundary, backend=opt.backend)
-    f0 = initial_map(mesh, system, mass_centre=opt.mass_centre, boundary_init=opt.boundary_init)
+    system = DiskSystem(scaled, boundary, backend=opt.backend)
+    f0 = initial_map(scaled, system, mass_centre=opt.mass_centre, boundary_init=opt.boundary_init)
     info: dict[str, Any] = {"mode": "paper" if opt.paper else "default",
                             "backend": system.backend, "ears": wc.ears.tolist()}
-    return _Prepared(mesh, boundary, system, f0, info, t0, time.perf_counter())
-
-
-def _bem(mesh: TriMesh, opt: _Options, *, beta: float | str, xatol: float = 1e-4,
-         ratio: bool = False, stretch_iter: int = 0, refine_conformal: bool = False,
-         callback: Callable[[GEvaluation], None] | None = None) -> DiskMap:
-    """One BEM map: prepare, search beta* or take `beta`, refine, repair folds, report.
-
-    `ratio` drives the beta = 1 iteration by the scale-free stretch energy and
-    `stretch_iter` L-BFGS steps then finish it (the default equiareal map,
-    `bemap.parameterization._stretch`); `refine_conformal` adds the conformal refinements of
-    `bemap.parameterization._refine` to the beta = 0 map (the default conformal map).
-    """
-    prep = _prepare(mesh, opt)
-    system, info = prep.system, prep.info
-    engine = Engine(system, prep.f0, max_iter=opt.max_iter, energy_rtol=opt.energy_rtol,
+    t1 = time.perf_counter()
+    engine = Engine(system, f0, max_iter=opt.max_iter, energy_rtol=opt.energy_rtol,
                     ratio=ratio, paper=opt.paper, callback=callback)
     with blas_single_thread():
         if beta == "auto":
@@ -185,83 +206,123 @@ def _bem(mesh: TriMesh, opt: _Options, *, beta: float | str, xatol: float = 1e-4
         else:
             beta_v = float(beta)
         best = engine.run(beta_v)
-        z, E = best.map, best.energy
-        if engine.objective:
-            info["objective"] = {"name": "E_S |M| / |f(M)|^2", "values": list(engine.objective)}
-        if engine.failures:
-            info["solver_recovered"] = engine.failures
-            warnings.warn(f"a factorization of L_beta failed during the iteration "
-                          f"({engine.failures[0]}); the last good map was kept",
-                          NotWellConditionedWarning, stacklevel=3)
-        info["stop"] = best.stop
-        if best.iterations == 0:
-            info["note_start_map"] = (f"the map is the initial map: {STOPS[best.stop]}")
-        if refine_conformal:
-            z, info["conformal_refinement"] = conformal_refinement(prep.mesh, system, z)
-            E = engine.weights(0.0, z)[1]
-        if ratio and stretch_iter:
-            z, info["stretch_refinement"] = finish_equiareal(
-                engine, z, lbfgs_iter=stretch_iter, rtol=opt.energy_rtol,
+    if engine.objective:
+        info["objective"] = {"name": "E_S |M| / |f(M)|^2", "values": list(engine.objective)}
+    if engine.failures:
+        info["solver_recovered"] = engine.failures
+        warnings.warn(f"a factorization of L_beta failed during the iteration "
+                      f"({engine.failures[0]}); the last good map was kept",
+                      NotWellConditionedWarning, stacklevel=4)
+    info["stop"] = best.stop
+    if best.iterations == 0:
+        info["note_start_map"] = (f"the map is the initial map: {STOPS[best.stop]}")
+    return _Run(opt, scaled, mesh, boundary, system, engine, beta_v, beta == "auto", best,
+                best.map, best.energy, info, xatol=xatol, times=[t0, t1])
+
+
+def _bem(mesh: TriMesh, opt: _Options, *, finish: Callable[[_Run], None],
+         beta: float | str, xatol: float = 1e-4, ratio: bool = False,
+         callback: Callable[[GEvaluation], None] | None = None) -> DiskMap:
+    """One BEM map: `_start` (prepare, search beta* or take `beta`, iterate), the method's
+    own `finish`, then the report.
+
+    `ratio` drives the beta = 1 iteration by the scale-free stretch energy (the default
+    equiareal map, `bemap.parameterization._stretch`).
+    """
+    run = _start(mesh, opt, beta=beta, xatol=xatol, ratio=ratio, callback=callback)
+    finish(run)
+    if run.folds:
+        warnings.warn(f"the {opt.method} map has {run.folds} folded faces", FoldoverWarning,
+                      stacklevel=3)
+    t0, t1, t2 = run.times[:3]
+    t3 = time.perf_counter()
+    info = run.info
+    info["convergence"] = convergence(info, run.best.stop, run.best.iterations)
+    info["factorizations"] = run.system.factorizations
+    info["folds"] = run.folds
+    bem = BEMReport(beta=run.beta, energy=float(run.E), iterations=run.best.iterations,
+                    energies=run.best.energies,
+                    evaluations=run.engine.evaluations() if run.searched else ())
+    return DiskMap(mesh=run.input_mesh, uv=to_uv(run.z), boundary=run.boundary,
+                   method=opt.method, bem=bem,
+                   seconds={"initial": t1 - t0, "search": t2 - t1, "fold_repair": t3 - t2,
+                            "total": t3 - t0},
+                   info=info)
+
+
+def _finish_balanced(run: _Run) -> None:
+    """Say when beta* is at a bound, repair the folds, and, where a map at an interior
+    beta still folds, run the iteration again from the arc-length start."""
+    run.times.append(time.perf_counter())
+    near = near_bound(run.xatol)
+    run.info["beta_at_bound"] = run.searched and not near <= run.beta <= 1.0 - near
+    if run.info["beta_at_bound"]:
+        _say_at_bound(run)
+    with blas_single_thread():
+        run.repair_folds()
+    if run.folds and not run.opt.paper and 0.0 < run.beta < 1.0:
+        run.z, run.folds, run.E = balanced_from_arclength(
+            run.mesh, run.system, run.beta, run.z, run.folds, run.E, run.info,
+            mass_centre=run.opt.mass_centre, max_iter=run.opt.max_iter,
+            energy_rtol=run.opt.energy_rtol)
+
+
+def _say_at_bound(run: _Run) -> None:
+    """A searched beta* at a bound: the note and its `BetaAtBoundWarning`."""
+    b = run.beta
+    stops = [ev.iterations for ev in run.engine.evaluations()]
+    end, other = ("conformal", "area") if b < 0.5 else ("equiareal", "angle")
+    msg = (f"beta* = {b:.4f} is at a bound: g(beta) = min E_beta is largest at "
+           f"the {end} end ({'de' if b < 0.5 else 'in'}creasing across [0, 1], "
+           f"{len(stops)} evaluations), so no balance is found and the map is the "
+           f"{end} map. Its {other} distortion may still be large (a closed surface "
+           "opened at a seam or a small puncture, a long limb); to trade some of it, "
+           "choose a balance yourself: --beta VALUE (beta=VALUE in Python)")
+    run.info["note"] = msg
+    warnings.warn(msg, BetaAtBoundWarning, stacklevel=5)
+
+
+def _finish_conformal(run: _Run, *, refine: bool) -> None:
+    """The boundary angles and the interior refined (`conformal_refinement`), the folds
+    repaired, and a map that still folds replaced by a representable one."""
+    with blas_single_thread():
+        if refine:
+            run.z, run.info["conformal_refinement"] = conformal_refinement(
+                run.mesh, run.system, run.z)
+            run.energy(0.0)
+        run.times.append(time.perf_counter())
+        run.info["beta_at_bound"] = False
+        run.repair_folds()
+    if run.folds and refine:
+        run.z, run.folds = representable_conformal(run.mesh, run.system, run.z, run.folds,
+                                                   run.info)
+        if not run.folds:
+            run.energy(0.0)
+
+
+def _finish_equiareal(run: _Run, *, stretch_iter: int) -> None:
+    """L-BFGS on the stretch energy and a polish (`finish_equiareal`), the folds
+    repaired, and, where the map folded or stalled far from equiareal, L-BFGS from the
+    start map as well (`equiareal_from_start`)."""
+    info, opt = run.info, run.opt
+    with blas_single_thread():
+        if stretch_iter:
+            run.z, info["stretch_refinement"] = finish_equiareal(
+                run.engine, run.z, lbfgs_iter=stretch_iter, rtol=opt.energy_rtol,
                 fallback_iter=max(FALLBACK_ITER - opt.max_iter, 0))
-            E = engine.weights(1.0, z)[1]
+            run.energy(1.0)
             extra = info["stretch_refinement"].pop("e_beta")
             info["objective"]["values"] += info["stretch_refinement"]["energies"][1:]
-            best = replace(best, iterations=best.iterations + len(extra),
-                           energies=best.energies + tuple(extra))
-        t2 = time.perf_counter()
-        near = near_bound(xatol)
-        if beta == "auto" and (beta_v < near or beta_v > 1.0 - near):
-            stops = [ev.iterations for ev in engine.evaluations()]
-            info["beta_at_bound"] = True
-            end, other = ("conformal", "area") if beta_v < 0.5 else ("equiareal", "angle")
-            msg = (f"beta* = {beta_v:.4f} is at a bound: g(beta) = min E_beta is largest at "
-                   f"the {end} end ({'de' if beta_v < 0.5 else 'in'}creasing across [0, 1], "
-                   f"{len(stops)} evaluations), so no balance is found and the map is the "
-                   f"{end} map. Its {other} distortion may still be large (a closed surface "
-                   "opened at a seam or a small puncture, a long limb); to trade some of it, "
-                   "choose a balance yourself: --beta VALUE (beta=VALUE in Python)")
-            info["note"] = msg
-            warnings.warn(msg, BetaAtBoundWarning, stacklevel=3)
-        else:
-            info["beta_at_bound"] = False
-        folds = count_folds(to_uv(z), mesh.faces)
-        info["folds_bem"] = folds
-        if not opt.paper and folds:
-            w, _ = engine.weights(beta_v, z)
-            # the barrier keeps the shape (MIPS) term for the conformal end, adds area for beta > 0
-            before = map_measures(prep.mesh, z)
-            z, repair = fold_free(system, z, w, theta=min(beta_v, 0.9))
-            repair["measures_before"] = before
-            repair["measures_after"] = map_measures(prep.mesh, z)
-            info["fold_repair"] = repair
-            _, E = engine.weights(beta_v, z)
-            folds = repair["folds_after"]
+            run.best = replace(run.best, iterations=run.best.iterations + len(extra),
+                               energies=run.best.energies + tuple(extra))
+        run.times.append(time.perf_counter())
+        info["beta_at_bound"] = False
+        run.repair_folds()
     sr = info.get("stretch_refinement")
     if sr is not None and (info["folds_bem"] or sr["excess_after"] > FAR_FROM_EQUIAREAL):
-        z, folds = equiareal_from_start(engine, z, folds, info, 2 * stretch_iter)
-        E = engine.weights(1.0, z)[1]
-    if folds and refine_conformal:
-        z, folds = representable_conformal(prep.mesh, system, z, folds, info)
-        if not folds:
-            E = engine.weights(0.0, z)[1]
-    if folds and not opt.paper and not refine_conformal and not ratio and 0.0 < beta_v < 1.0:
-        z, folds, E = balanced_from_arclength(
-            prep.mesh, system, beta_v, z, folds, E, info, mass_centre=opt.mass_centre,
-            max_iter=opt.max_iter, energy_rtol=opt.energy_rtol)
-    if folds:
-        warnings.warn(f"the {opt.method} map has {folds} folded faces", FoldoverWarning,
-                      stacklevel=3)
-    t3 = time.perf_counter()
-    info["convergence"] = convergence(info, best.stop, best.iterations)
-    info["factorizations"] = system.factorizations
-    info["folds"] = folds
-    bem = BEMReport(beta=beta_v, energy=float(E), iterations=best.iterations,
-                    energies=best.energies,
-                    evaluations=engine.evaluations() if beta == "auto" else ())
-    return DiskMap(mesh=mesh, uv=to_uv(z), boundary=prep.boundary, method=opt.method, bem=bem,
-                   seconds={"initial": prep.t1 - prep.t0, "search": t2 - prep.t1,
-                            "fold_repair": t3 - t2, "total": t3 - prep.t0},
-                   info=info)
+        run.z, run.folds = equiareal_from_start(run.engine, run.z, run.folds, info,
+                                                2 * stretch_iter)
+        run.energy(1.0)
 
 
 @register_method("balanced")
@@ -341,7 +402,7 @@ def balanced_disk_map(mesh: TriMesh, /, *, beta: float | str = "auto", paper: bo
     opt = _options("balanced", paper=paper, max_iter=max_iter, mass_centre=mass_centre,
                    boundary_init=boundary_init, backend=backend, allow_ears=allow_ears,
                    energy_rtol=0.0 if energy_rtol is None else energy_rtol)
-    result = _bem(mesh, opt, beta=beta, xatol=xatol, callback=callback)
+    result = _bem(mesh, opt, finish=_finish_balanced, beta=beta, xatol=xatol, callback=callback)
     if paper or not result.info.get("beta_at_bound"):
         return result
     # beta* on a bound: the map is that end's, so it is that end's own map, refinements
@@ -424,8 +485,8 @@ def conformal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int =
     """
     opt = _options("conformal", paper=paper, max_iter=max_iter, mass_centre=mass_centre,
                    boundary_init=boundary_init, backend=backend, allow_ears=allow_ears)
-    return _bem(mesh, opt, beta=0.0,
-                refine_conformal=(not paper) if refine is None else bool(refine))
+    refine = (not paper) if refine is None else bool(refine)
+    return _bem(mesh, opt, beta=0.0, finish=lambda run: _finish_conformal(run, refine=refine))
 
 
 @register_method("equiareal")
@@ -513,4 +574,6 @@ def equiareal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int |
     if isinstance(stretch_iter, bool) or not isinstance(stretch_iter, int | np.integer) \
             or stretch_iter < 0:
         raise ValueError(f"stretch_iter must be an integer >= 0, got {stretch_iter!r}")
-    return _bem(mesh, opt, beta=1.0, ratio=not opt.paper, stretch_iter=int(stretch_iter))
+    iters = int(stretch_iter) if not opt.paper else 0   # the stretch stage drives by ratio
+    return _bem(mesh, opt, beta=1.0, ratio=not opt.paper,
+                finish=lambda run: _finish_equiareal(run, stretch_iter=iters))
