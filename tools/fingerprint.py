@@ -87,6 +87,8 @@ def _commands(lion: Path, work: Path, broadcast: bool) -> None:
     _cli(["example", "faces", "-o", str(faces), "-q"], work)
     print("param", _report(_cli(["param", str(lion), "-o", "lion_map.obj", "--json",
                                  "--plot", "lion.png"], work)))
+    print("param glb", _report(_cli(["param", str(lion), "-o", "lion_map.glb", "--json"],
+                                    work)))
     print("remesh", _report(_cli(["remesh", str(lion), "-o", "lion_remesh.ply", "--json",
                                   "--compare"], work)))
     neutral, opened = faces / "neutral.ply", faces / "open.ply"

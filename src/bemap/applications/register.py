@@ -31,7 +31,7 @@ from bemap.mesh.checks import require_disk
 from bemap.mesh.core import TriMesh
 from bemap.mesh.topology import uniform_laplacian
 from bemap.metrics.distortion import folded_faces
-from bemap.operators.geometry import closest_surface_points, corner_angles, face_areas
+from bemap.operators.geometry import closest_surface_points, corner_angles, vertex_area_ratios
 from bemap.operators.laplacian import assemble_laplacian, cotangent_weights
 from bemap.parameterization import DiskMap, DiskSystem, balanced_disk_map, to_complex, to_uv
 from bemap.solvers.sparse import SPDPattern
@@ -454,8 +454,21 @@ def register_landmarks(source: TriMesh, target: TriMesh, landmarks: Landmarks, *
     if g is None:
         g, notes = disk_map_passing_warnings(target, "target", backend=backend)
         passed_on += notes
-    fz, gz = to_complex(f.uv), to_complex(g.uv)
+    gz = to_complex(g.uv)
     q = landmarks.interior_target_values(gz, target.faces)   # the targets in g's disk
+    h, hB, system = _initial_harmonic(source, landmarks, to_complex(f.uv), gz, q, sb, backend)
+    h, steps = _penalised_steps(source, landmarks, system, h, hB, q, schedule=schedule, tol=tol)
+    X, tri, bary = surface_points(g, to_uv(h))
+    info = {"warnings": passed_on, **steps,
+            **_residuals(source, target, X, h, landmarks, given, sb, tb)}
+    return Registration(TriMesh(X, source.faces), to_uv(h), tri, bary, f, g, info)
+
+
+def _initial_harmonic(source: TriMesh, landmarks: Landmarks, fz: np.ndarray, gz: np.ndarray,
+                      q: np.ndarray, sb: IndexArray, backend: str
+                      ) -> tuple[np.ndarray, np.ndarray, DiskSystem]:
+    """The start of (5.3): the boundary landmarks met by `boundary_landmark_map` (without
+    any, f turned onto g by its best rotation) and the interior harmonic in f's disk."""
     if landmarks.boundary_source.size == 0 and landmarks.interior_source.size:
         # no boundary landmarks: first the best rotation of f onto g (a disk automorphism)
         c = np.vdot(fz[landmarks.interior_source], q)
@@ -473,6 +486,15 @@ def register_landmarks(source: TriMesh, target: TriMesh, landmarks: Landmarks, *
     if folded_faces(source, to_uv(h)).size:
         raise LandmarkError("the boundary landmarks force a fold of the initial harmonic map; "
                             "check that they correspond")
+    return h, hB, system
+
+
+def _penalised_steps(source: TriMesh, landmarks: Landmarks, system: DiskSystem, h: np.ndarray,
+                     hB: np.ndarray, q: np.ndarray, *, schedule: tuple[float, ...], tol: float
+                     ) -> tuple[np.ndarray, dict[str, Any]]:
+    """The iteration (5.3) along `schedule`: a step that folds is rejected and the penalty
+    halved for the rest; it stops once the landmarks move less than `tol`."""
+    sb = system.B
     pos = np.full(source.n_vertices, -1, dtype=np.int64)
     pos[system.I] = np.arange(system.I.size)
     sel = pos[landmarks.interior_source]
@@ -497,11 +519,18 @@ def register_landmarks(source: TriMesh, target: TriMesh, landmarks: Landmarks, *
         residual.append(float(np.abs(h[landmarks.interior_source] - q).max()))
         if move < tol:
             break
-    X, tri, bary = surface_points(g, to_uv(h))
-    reg_mesh = TriMesh(X, source.faces)
+    return h, {"lambdas": lambdas, "disk_residual": residual, "rejected_steps": rejected,
+               "iterations": len(lambdas), "folds": int(folded_faces(source, to_uv(h)).size)}
+
+
+def _residuals(source: TriMesh, target: TriMesh, X: np.ndarray, h: np.ndarray,
+               lm: Landmarks, given: Landmarks, sb: IndexArray, tb: IndexArray
+               ) -> dict[str, Any]:
+    """The landmark residuals on the target (over its box diagonal) and the distortion of
+    the source placed at `X`: angle difference and |log area ratio| per vertex, as
+    `bemap.metrics.distortion_summary` measures a map."""
     diag = float(np.linalg.norm(target.vertices.max(0) - target.vertices.min(0)))
     T = target.vertices
-    lm = landmarks
     res_i = np.linalg.norm(X[lm.interior_source] - lm.interior_target_values(T, target.faces),
                            axis=1) / diag
     res_b = np.linalg.norm(X[lm.boundary_source] - T[lm.boundary_target], axis=1) / diag
@@ -511,18 +540,14 @@ def register_landmarks(source: TriMesh, target: TriMesh, landmarks: Landmarks, *
                                       & ~np.isin(given.interior_target, tb)]
     ang = np.degrees(np.abs(corner_angles(source.vertices, source.faces)
                             - corner_angles(X, source.faces)))
-    a0, a1 = face_areas(source.vertices, source.faces), face_areas(X, source.faces)
-    logar = np.abs(np.log(np.maximum(a1 / a1.sum(), 1e-300) / (a0 / a0.sum())))
-    info: dict[str, Any] = {
-        "warnings": passed_on,
-        "lambdas": lambdas, "disk_residual": residual, "rejected_steps": rejected,
-        "iterations": len(lambdas), "folds": int(folded_faces(source, to_uv(h)).size),
+    ratios = vertex_area_ratios(source.vertices, source.faces, X)
+    return {
         "interior_residual_mean": float(res_i.mean()) if res_i.size else 0.0,
         "interior_residual_max": float(res_i.max()) if res_i.size else 0.0,
         "boundary_residual_max": float(res_b.max()) if res_b.size else 0.0,
         "given_interior_residual_max": float(res_all.max()) if res_all.size else 0.0,
         "unmatched_landmarks": unmatched.tolist(),
-        "angle_distortion_mean": float(ang.mean()), "log_area_ratio_mean": float(logar.mean()),
+        "angle_distortion_mean": float(ang.mean()),
+        "log_area_ratio_mean": float(np.abs(np.log(np.maximum(ratios, 1e-300))).mean()),
         "target_diagonal": diag,
     }
-    return Registration(reg_mesh, to_uv(h), tri, bary, f, g, info)

@@ -10,9 +10,7 @@ size (a micrometre on a head), or turns the normal of by more than `NORMAL_TOLER
 
 from __future__ import annotations
 
-import json
 import os
-import struct
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -21,6 +19,7 @@ import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
 from bemap.io._atomic import atomic_path
+from bemap.io._glb_buffer import ELEMENT_ARRAY_BUFFER, GlbBuffer
 from bemap.io._material import Material, resolve_parts
 from bemap.operators.geometry import facing_rotation, vertex_normals
 
@@ -191,6 +190,9 @@ def _write(path: str | os.PathLike[str], faces: IndexArray, base: np.ndarray,
            view: FloatArray | None, extent: np.ndarray, camera: GlbCamera | None,
            turn: tuple[np.ndarray, np.ndarray] | None = None,
            vertex_colors: Mapping[str, FloatArray] | None = None) -> None:
+    """The scene both layouts share: the base with its targets (`deltas`, whose surfaces
+    are `shapes`), one primitive per part, the facing frame, the camera and the weights
+    track; written atomically to `path`."""
     F = np.ascontiguousarray(faces, dtype=np.uint32)
     F64 = np.asarray(faces, dtype=np.int64)
     parts_, mats = resolve_parts(len(F), parts, materials)
@@ -199,107 +201,22 @@ def _write(path: str | os.PathLike[str], faces: IndexArray, base: np.ndarray,
     if camera is not None:
         centre = np.asarray(camera.centre, dtype=np.float64)
     n0 = vertex_normals(base, F64)
-    T = np.asarray(times, dtype=np.float32)
-    blobs: list[bytes] = []
-    views: list[dict[str, Any]] = []
-    accessors: list[dict[str, Any]] = []
-
-    def put(arr: np.ndarray, target: int | None = None) -> int:
-        offset = sum(len(b) for b in blobs)
-        data = np.ascontiguousarray(arr).tobytes()
-        blobs.append(data + b"\x00" * (-len(data) % 4))
-        view_: dict[str, Any] = {"buffer": 0, "byteOffset": offset, "byteLength": len(data)}
-        if target is not None:
-            view_["target"] = target
-        views.append(view_)
-        return len(views) - 1
-
-    def add(arr: np.ndarray, target: int | None, acc: dict[str, Any]) -> int:
-        acc["bufferView"] = put(arr, target)
-        accessors.append(acc)
-        return len(accessors) - 1
-
-    def vec3(a: np.ndarray, bounds: bool = True) -> int:
-        a = np.ascontiguousarray(a, dtype=np.float32)
-        acc = {"componentType": 5126, "count": len(a), "type": "VEC3"}
-        if bounds:
-            acc.update(min=a.min(0).tolist(), max=a.max(0).tolist())
-        return add(a, 34962, acc)
-
-    def sparse_vec3(d: np.ndarray, tol: float) -> int:
-        """A zero-based VEC3 accessor holding only the rows of `d` over `tol` (max norm)."""
-        d32 = np.asarray(d, dtype=np.float32)
-        idx = np.flatnonzero(np.abs(d32).max(axis=1) > tol).astype(np.uint32)
-        if idx.size == 0:      # glTF needs one entry at least: a zero
-            idx = np.zeros(1, dtype=np.uint32)
-        lo = np.minimum(d32[idx].min(0), 0.0) if idx.size < len(d32) else d32[idx].min(0)
-        hi = np.maximum(d32[idx].max(0), 0.0) if idx.size < len(d32) else d32[idx].max(0)
-        accessors.append({
-            "componentType": 5126, "count": len(d32), "type": "VEC3",
-            "min": [float(x) for x in lo], "max": [float(x) for x in hi],
-            "sparse": {"count": int(idx.size),
-                       "indices": {"bufferView": put(idx), "componentType": 5125},
-                       "values": {"bufferView": put(np.ascontiguousarray(d32[idx]))}}})
-        return len(accessors) - 1
-
-    i_pos = vec3(base)
-    i_nrm = vec3(n0, bounds=False)
+    buf = GlbBuffer()
+    attributes = {"POSITION": buf.vec3(base), "NORMAL": buf.vec3(n0, bounds=False)}
     targets = []
     tol = POSITION_TOLERANCE * float(np.linalg.norm(np.ptp(base, axis=0)))
     for d, x in zip(deltas, shapes, strict=True):  # over targets
         dn = vertex_normals(x, F64) - n0
-        targets.append({"POSITION": sparse_vec3(d, tol),
-                        "NORMAL": sparse_vec3(dn, NORMAL_TOLERANCE)})
-    gltf_materials: list[dict[str, Any]] = []
-    prims = []
-    colour_of: dict[int, int] = {}   # parts that share one colour array share its accessor
-    for name, idx in parts_.items():
-        Fi = F[idx]
-        i_idx = add(Fi.ravel(), 34963, {"componentType": 5125, "count": int(Fi.size),
-                                        "type": "SCALAR"})
-        m = mats[name]
-        rgb = srgb_to_linear(np.asarray(m.color[:3]))
-        attributes = {"POSITION": i_pos, "NORMAL": i_nrm}
-        if vertex_colors is not None and name in vertex_colors:
-            rgb = np.ones(3)
-            key = id(vertex_colors[name])
-            if key not in colour_of:
-                lin = srgb_to_linear(np.asarray(vertex_colors[name], dtype=np.float64))
-                colour_of[key] = vec3(np.clip(lin, 0, 1), bounds=False)
-            attributes["COLOR_0"] = colour_of[key]
-        material: dict[str, Any] = {
-            "name": name, "doubleSided": True, "pbrMetallicRoughness": {
-                "baseColorFactor": [*(float(c) for c in rgb), float(m.color[3])],
-                "metallicFactor": 0.0, "roughnessFactor": float(m.roughness)}}
-        if m.color[3] < 1.0:
-            material["alphaMode"] = "BLEND"
-        gltf_materials.append(material)
-        prim: dict[str, Any] = {"attributes": attributes, "indices": i_idx, "mode": 4,
-                                "material": len(gltf_materials) - 1}
-        if targets:
-            prim["targets"] = targets
-        prims.append(prim)
+        targets.append({"POSITION": buf.sparse_vec3(d, tol),
+                        "NORMAL": buf.sparse_vec3(dn, NORMAL_TOLERANCE)})
+    prims, gltf_materials = _primitives(buf, F, parts_, mats, attributes, targets,
+                                        vertex_colors)
     mesh: dict[str, Any] = {"primitives": prims, "name": "bemap morph"}
     if targets:
         mesh["weights"] = [0.0] * len(targets)
         if names is not None:
             mesh["extras"] = {"targetNames": [str(s) for s in names]}
-    from scipy.spatial.transform import Rotation
-
-    node: dict[str, Any] = {"name": "bemap",
-                            "rotation": [float(q) for q in Rotation.from_matrix(R).as_quat()],
-                            "translation": [float(t) for t in -(R @ centre)]}
-    nodes: list[dict[str, Any]] = [node]
-    mesh_node = 0
-    if turn is None:
-        node["mesh"] = 0
-    else:   # facing frame -> the turn about the pivot (animated) -> the mesh, shifted back
-        node["children"] = [1]
-        nodes.append({"name": "bemap turn", "translation": [float(x) for x in turn[1]],
-                      "children": [2]})
-        nodes.append({"name": "bemap surface", "mesh": 0,
-                      "translation": [float(-x) for x in turn[1]]})
-        mesh_node = 2
+    nodes, mesh_node = _nodes(R, centre, turn)
     gltf: dict[str, Any] = {
         "asset": {"version": "2.0", "generator": "bemap"},
         "scene": 0, "scenes": [{"nodes": [0]}], "nodes": nodes, "meshes": [mesh],
@@ -312,33 +229,89 @@ def _write(path: str | os.PathLike[str], faces: IndexArray, base: np.ndarray,
         nodes.append({"camera": 0, "name": "bemap video camera",
                       "translation": [0.0, 0.0, float(camera.distance)]})
         gltf["scenes"][0]["nodes"].append(len(nodes) - 1)
+    T = np.asarray(times, dtype=np.float32)
     if targets and len(T):
-        Wk = np.ascontiguousarray(weights, dtype=np.float32)
-        i_t = add(T, None, {"componentType": 5126, "count": len(T), "type": "SCALAR",
-                            "min": [float(T.min())], "max": [float(T.max())]})
-        i_w = add(Wk.ravel(), None, {"componentType": 5126, "count": int(Wk.size),
-                                     "type": "SCALAR"})
-        fps = (len(T) - 1) / float(T[-1] - T[0]) if len(T) > 1 and T[-1] > T[0] else None
-        samplers = [{"input": i_t, "output": i_w, "interpolation": "LINEAR"}]
-        channels = [{"sampler": 0, "target": {"node": mesh_node, "path": "weights"}}]
-        if turn is not None:
-            q = Rotation.from_matrix(turn[0]).as_quat().astype(np.float32)
-            q[np.flatnonzero(np.cumsum(np.r_[0, np.sign((q[1:] * q[:-1]).sum(1)) < 0]) % 2)] *= -1
-            i_q = add(np.ascontiguousarray(q).ravel(), None,
-                      {"componentType": 5126, "count": len(q), "type": "VEC4"})
-            samplers.append({"input": i_t, "output": i_q, "interpolation": "LINEAR"})
-            channels.append({"sampler": 1, "target": {"node": 1, "path": "rotation"}})
-        gltf["animations"] = [{"name": "morph", "samplers": samplers, "channels": channels,
-                               "extras": {"frames": len(T), "fps": fps,
-                                          "seconds": float(T[-1] - T[0])}}]
-    gltf["buffers"] = [{"byteLength": sum(len(b) for b in blobs)}]
-    gltf["bufferViews"] = views
-    gltf["accessors"] = accessors
-    js = json.dumps(gltf, separators=(",", ":")).encode()
-    js += b" " * (-len(js) % 4)
-    binary = b"".join(blobs)
-    total = 12 + 8 + len(js) + 8 + len(binary)
+        gltf["animations"] = [_animation(buf, T, weights, turn, mesh_node)]
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        fh.write(struct.pack("<4sII", b"glTF", 2, total))
-        fh.write(struct.pack("<I4s", len(js), b"JSON") + js)
-        fh.write(struct.pack("<I4s", len(binary), b"BIN\x00") + binary)
+        fh.write(buf.encode(gltf))
+
+
+def _primitives(buf: GlbBuffer, F: np.ndarray, parts: Mapping[str, IndexArray],
+                mats: Mapping[str, Material], attributes: dict[str, int],
+                targets: list[dict[str, int]],
+                vertex_colors: Mapping[str, FloatArray] | None
+                ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """One primitive and one material per part; parts that share one colour array share
+    its accessor."""
+    gltf_materials: list[dict[str, Any]] = []
+    prims = []
+    colour_of: dict[int, int] = {}
+    for name, idx in parts.items():
+        Fi = F[idx]
+        i_idx = buf.scalars(Fi.ravel(), ELEMENT_ARRAY_BUFFER)
+        m = mats[name]
+        rgb = srgb_to_linear(np.asarray(m.color[:3]))
+        attrs = dict(attributes)
+        if vertex_colors is not None and name in vertex_colors:
+            rgb = np.ones(3)
+            key = id(vertex_colors[name])
+            if key not in colour_of:
+                lin = srgb_to_linear(np.asarray(vertex_colors[name], dtype=np.float64))
+                colour_of[key] = buf.vec3(np.clip(lin, 0, 1), bounds=False)
+            attrs["COLOR_0"] = colour_of[key]
+        material: dict[str, Any] = {
+            "name": name, "doubleSided": True, "pbrMetallicRoughness": {
+                "baseColorFactor": [*(float(c) for c in rgb), float(m.color[3])],
+                "metallicFactor": 0.0, "roughnessFactor": float(m.roughness)}}
+        if m.color[3] < 1.0:
+            material["alphaMode"] = "BLEND"
+        gltf_materials.append(material)
+        prim: dict[str, Any] = {"attributes": attrs, "indices": i_idx, "mode": 4,
+                                "material": len(gltf_materials) - 1}
+        if targets:
+            prim["targets"] = targets
+        prims.append(prim)
+    return prims, gltf_materials
+
+
+def _nodes(R: np.ndarray, centre: np.ndarray, turn: tuple[np.ndarray, np.ndarray] | None
+           ) -> tuple[list[dict[str, Any]], int]:
+    """The facing frame's node (and, with a `turn`, the animated turn about its pivot and
+    the mesh shifted back under it); the nodes and the index of the mesh's node."""
+    from scipy.spatial.transform import Rotation
+
+    node: dict[str, Any] = {"name": "bemap",
+                            "rotation": [float(q) for q in Rotation.from_matrix(R).as_quat()],
+                            "translation": [float(t) for t in -(R @ centre)]}
+    nodes: list[dict[str, Any]] = [node]
+    if turn is None:
+        node["mesh"] = 0
+        return nodes, 0
+    node["children"] = [1]
+    nodes.append({"name": "bemap turn", "translation": [float(x) for x in turn[1]],
+                  "children": [2]})
+    nodes.append({"name": "bemap surface", "mesh": 0,
+                  "translation": [float(-x) for x in turn[1]]})
+    return nodes, 2
+
+
+def _animation(buf: GlbBuffer, T: np.ndarray, weights: np.ndarray,
+               turn: tuple[np.ndarray, np.ndarray] | None, mesh_node: int) -> dict[str, Any]:
+    """The weights track at times `T` (and the turn's rotations, hemisphere-consistent)."""
+    from scipy.spatial.transform import Rotation
+
+    Wk = np.ascontiguousarray(weights, dtype=np.float32)
+    i_t = buf.scalars(T, bounds=True)
+    i_w = buf.scalars(Wk.ravel())
+    fps = (len(T) - 1) / float(T[-1] - T[0]) if len(T) > 1 and T[-1] > T[0] else None
+    samplers = [{"input": i_t, "output": i_w, "interpolation": "LINEAR"}]
+    channels = [{"sampler": 0, "target": {"node": mesh_node, "path": "weights"}}]
+    if turn is not None:
+        q = Rotation.from_matrix(turn[0]).as_quat().astype(np.float32)
+        q[np.flatnonzero(np.cumsum(np.r_[0, np.sign((q[1:] * q[:-1]).sum(1)) < 0]) % 2)] *= -1
+        i_q = buf.accessor(np.ascontiguousarray(q).ravel(), None,
+                           {"componentType": 5126, "count": len(q), "type": "VEC4"})
+        samplers.append({"input": i_t, "output": i_q, "interpolation": "LINEAR"})
+        channels.append({"sampler": 1, "target": {"node": 1, "path": "rotation"}})
+    return {"name": "morph", "samplers": samplers, "channels": channels,
+            "extras": {"frames": len(T), "fps": fps, "seconds": float(T[-1] - T[0])}}

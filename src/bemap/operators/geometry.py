@@ -307,7 +307,8 @@ def beltrami_coefficients(vertices: FloatArray, faces: IndexArray, uv: FloatArra
 
 def vertex_area_ratios(vertices: FloatArray, faces: IndexArray, uv: FloatArray) -> FloatArray:
     """(n,) area ratio (4.2) of a map per vertex: its 1-ring's share of the image area
-    (unsigned) over its share of the surface area.
+    (unsigned) over its share of the surface area. The image `uv` is 2D (a disk map) or
+    3D (a surface placed on another, as a registration's).
 
     Examples
     --------
@@ -317,7 +318,7 @@ def vertex_area_ratios(vertices: FloatArray, faces: IndexArray, uv: FloatArray) 
     """
     F = np.asarray(faces)
     a3 = face_areas(vertices, F)
-    a2 = np.abs(signed_areas(uv, F))
+    a2 = face_areas(uv, F)   # |signed areas| in 2D, bit for bit
     n = int(np.asarray(vertices).shape[0])
     ring3 = np.bincount(F.ravel(), np.repeat(a3 / a3.sum(), 3), n)
     ring2 = np.bincount(F.ravel(), np.repeat(a2 / a2.sum(), 3), n)

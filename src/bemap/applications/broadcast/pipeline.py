@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -131,147 +132,216 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
     if framing not in ("face", "head"):
         raise ValueError(f"framing must be 'face' or 'head', got {framing!r}")
     units = text_to_units(text, latin=latin)
-    clips = None
-    note = None
-    durations = None
-    if audio:
-        from bemap.applications.broadcast.audio import (
-            find_synthesizer,
-            speak_syllables,
-            syllable_durations,
-        )
-
-        synth = find_synthesizer()
-        if synth is None:
-            import warnings
-
-            note = "no Mandarin speech synthesizer found (install espeak-ng); the video is silent"
-            warnings.warn(note, UserWarning, stacklevel=2)
-        else:
-            chars = [u.char for u in units if isinstance(u, Syllable)]
-            clips, rate = speak_syllables(chars, synthesizer=synth)
-            durations = syllable_durations(clips, rate)
-    timeline = make_timeline(units, syllable_seconds=syllable_seconds, durations=durations)
-    if clips is not None and progress is not None:
+    speech = _speech(units) if audio else _Speech()
+    timeline = make_timeline(units, syllable_seconds=syllable_seconds,
+                             durations=speech.durations)
+    if speech.clips is not None and progress is not None:
         progress(f"speech: {timeline.duration:.1f} s, every syllable timed by the synthesizer")
-    infos: list[dict] = []
-    view: FloatArray | None = None
-    parts = video_parts = frame_vertices = colors = None
-    anim = None
-    zoom = 1.0
     if manifest is None and face_set is None and head is None:
-        th = load_talking_head()
-        F = th.faces
-        loud = None
-        if clips is not None:   # the jaw follows the voice
-            from bemap.applications.broadcast.audio import loudness
-
-            n_frames = int(np.ceil(timeline.duration * fps))
-            loud = loudness(clips, rate, timeline, np.arange(n_frames) / fps)
-        anim = talking_head_animation(timeline, fps, head=th, idle=idle, loudness=loud)
-        frames = animate_head(th, anim)
-        view, parts = np.array([0.0, 0.0, 1.0]), th.parts
-        # the lashes are translucent cards: in the video they cost an eighth of the render
-        # time and read as eyeliner at this size; in glTF viewers they draw as dark bands
-        # (their alpha sorts badly), so the glb leaves them out too: it shows the video
-        video_parts = parts = {k: v for k, v in parts.items() if k != "lashes"}
-        frame_vertices = th.frame_vertices(framing)
-        # one colour per vertex for the skin (its lips) and the eyes (soft iris and pupil
-        # edges, a limbal ring): one array, so the glb stores it once
-        shade = th.skin_colors(MATERIALS)
-        on_eyes = np.concatenate(th.eyeballs)
-        shade[on_eyes] = th.eye_colors(MATERIALS)[on_eyes]
-        colors = {"skin": shade, "sclera": shade, "iris": shade, "pupil": shade}
-        zoom = 1.3 if framing == "face" else 1.25
-        if progress is not None:
-            progress(f"the built-in head: {len(frames)} frames, no registration needed")
+        a = _builtin_animation(timeline, fps, speech, framing=framing, idle=idle,
+                               progress=progress)
     else:
-        symbol_shape = None
-        if manifest is not None:
-            from bemap.applications.broadcast.manifest import load_manifest, manifest_surfaces
-
-            fm = load_manifest(manifest)
-            # the lips split where the face stays a face; fused into a head it must stay a disk
-            F, surfaces, hit, opening = manifest_surfaces(fm, n_vertices=n_vertices,
-                                                          mouth=head is None,
-                                                          progress=progress)
-            if progress is not None:
-                progress("face set from the cache" if hit else "face set registered and cached")
-            symbol_shape = fm.symbol_shape
-            if opening.size:
-                parts = video_parts = {"skin": np.setdiff1d(np.arange(len(F)), opening),
-                                       "mouth": opening}
-        else:
-            faces_set = builtin_face_set() if face_set is None else face_set
-            F, surfaces, infos = viseme_surfaces(faces_set, n_vertices=n_vertices,
-                                                 progress=progress)
-        frames = broadcast_frames(timeline, F, surfaces, fps, symbol_shape=symbol_shape)
-        if head is not None:
-            if head_landmarks is None:
-                raise LandmarkError("a talking head needs the head's landmarks")
-            if manifest is not None:
-                lm_points = _manifest_landmark_points(fm)
-            else:
-                neutral = faces_set[NEUTRAL]
-                lm_points = neutral.mesh.vertices[neutral.landmarks]
-            F, frames, view, finfo = _fuse_head(head, head_landmarks, F, surfaces[NEUTRAL],
-                                                frames, lm_points, progress)
-            infos.append(finfo)
+        a = _scanned_animation(timeline, fps, manifest=manifest, face_set=face_set,
+                               n_vertices=n_vertices, head=head, head_landmarks=head_landmarks,
+                               progress=progress)
     if progress is not None:
-        progress(f"{len(frames)} frames of {frames.shape[1]} vertices, {timeline.duration:.1f} s")
-    from bemap.io import write_glb, write_glb_blendshapes
+        progress(f"{len(a.frames)} frames of {a.frames.shape[1]} vertices, "
+                 f"{timeline.duration:.1f} s")
+    _write_video(output, a, fps=fps, size=size, progress=progress)
+    _write_tracks(output, timeline, speech, subtitles=subtitles)
+    if glb is not None:
+        _write_glb(glb, a, fps=fps, size=size)
+    return Broadcast(timeline, a.faces, a.frames, fps, a.infos,
+                     audio=speech.clips is not None, note=speech.note)
+
+
+@dataclass(frozen=True)
+class _Speech:
+    """The spoken text: one clip per syllable at `rate`, and their durations (all None
+    without speech; `note` says why when it was asked for)."""
+
+    clips: list | None = None
+    rate: int = 0
+    durations: list[float] | None = None
+    note: str | None = None
+
+
+def _speech(units: list) -> _Speech:
+    """Speak the syllables with the synthesizer, each timed by it; a silent `_Speech` with
+    a note (and a warning) where none is installed."""
+    from bemap.applications.broadcast.audio import (
+        find_synthesizer,
+        speak_syllables,
+        syllable_durations,
+    )
+
+    synth = find_synthesizer()
+    if synth is None:
+        import warnings
+
+        note = "no Mandarin speech synthesizer found (install espeak-ng); the video is silent"
+        warnings.warn(note, UserWarning, stacklevel=3)
+        return _Speech(note=note)
+    chars = [u.char for u in units if isinstance(u, Syllable)]
+    clips, rate = speak_syllables(chars, synthesizer=synth)
+    return _Speech(clips, rate, syllable_durations(clips, rate))
+
+
+@dataclass
+class _Animation:
+    """What the outputs need of the animated face: its faces (m, 3) and frames (k, n, 3),
+    the view, the parts drawn in the video and the glb, per-vertex colours, the framing
+    (`frame_vertices`, `zoom`), and for the built-in head its model and animation."""
+
+    faces: IndexArray
+    frames: FloatArray
+    view: FloatArray | None = None
+    parts: dict[str, IndexArray] | None = None
+    video_parts: dict[str, IndexArray] | None = None
+    frame_vertices: IndexArray | None = None
+    colors: dict[str, FloatArray] | None = None
+    zoom: float = 1.0
+    head: Any = None
+    anim: Any = None
+    infos: list[dict] = field(default_factory=list)
+
+
+def _builtin_animation(timeline: Timeline, fps: int, speech: _Speech, *, framing: str,
+                       idle: bool, progress: Callable[[str], None] | None) -> _Animation:
+    """bemap's talking head driven along the timeline (nothing to register)."""
+    th = load_talking_head()
+    loud = None
+    if speech.clips is not None:   # the jaw follows the voice
+        from bemap.applications.broadcast.audio import loudness
+
+        n_frames = int(np.ceil(timeline.duration * fps))
+        loud = loudness(speech.clips, speech.rate, timeline, np.arange(n_frames) / fps)
+    anim = talking_head_animation(timeline, fps, head=th, idle=idle, loudness=loud)
+    frames = animate_head(th, anim)
+    # the lashes are translucent cards: in the video they cost an eighth of the render
+    # time and read as eyeliner at this size; in glTF viewers they draw as dark bands
+    # (their alpha sorts badly), so the glb leaves them out too: it shows the video
+    parts = {k: v for k, v in th.parts.items() if k != "lashes"}
+    # one colour per vertex for the skin (its lips) and the eyes (soft iris and pupil
+    # edges, a limbal ring): one array, so the glb stores it once
+    shade = th.skin_colors(MATERIALS)
+    on_eyes = np.concatenate(th.eyeballs)
+    shade[on_eyes] = th.eye_colors(MATERIALS)[on_eyes]
+    if progress is not None:
+        progress(f"the built-in head: {len(frames)} frames, no registration needed")
+    return _Animation(th.faces, frames, view=np.array([0.0, 0.0, 1.0]), parts=parts,
+                      video_parts=parts, frame_vertices=th.frame_vertices(framing),
+                      colors={"skin": shade, "sclera": shade, "iris": shade, "pupil": shade},
+                      zoom=1.3 if framing == "face" else 1.25, head=th, anim=anim)
+
+
+def _scanned_animation(timeline: Timeline, fps: int, *, manifest: Any, face_set: Any,
+                       n_vertices: int | None, head: TriMesh | None,
+                       head_landmarks: IndexArray | None,
+                       progress: Callable[[str], None] | None) -> _Animation:
+    """The paper's pipeline: a face set's mouth shapes registered onto the neutral face's
+    remesh and blended along the timeline; with a `head`, fused into it."""
+    symbol_shape = None
+    infos: list[dict] = []
+    parts = None
+    if manifest is not None:
+        from bemap.applications.broadcast.manifest import load_manifest, manifest_surfaces
+
+        fm = load_manifest(manifest)
+        # the lips split where the face stays a face; fused into a head it must stay a disk
+        F, surfaces, hit, opening = manifest_surfaces(fm, n_vertices=n_vertices,
+                                                      mouth=head is None, progress=progress)
+        if progress is not None:
+            progress("face set from the cache" if hit else "face set registered and cached")
+        symbol_shape = fm.symbol_shape
+        if opening.size:
+            parts = {"skin": np.setdiff1d(np.arange(len(F)), opening), "mouth": opening}
+    else:
+        faces_set = builtin_face_set() if face_set is None else face_set
+        F, surfaces, infos = viseme_surfaces(faces_set, n_vertices=n_vertices,
+                                             progress=progress)
+    frames = broadcast_frames(timeline, F, surfaces, fps, symbol_shape=symbol_shape)
+    view = None
+    if head is not None:
+        if head_landmarks is None:
+            raise LandmarkError("a talking head needs the head's landmarks")
+        if manifest is not None:
+            lm_points = _manifest_landmark_points(fm)
+        else:
+            neutral = faces_set[NEUTRAL]
+            lm_points = neutral.mesh.vertices[neutral.landmarks]
+        F, frames, view, finfo = _fuse_head(head, head_landmarks, F, surfaces[NEUTRAL],
+                                            frames, lm_points, progress)
+        infos.append(finfo)
+    if parts is None:   # a face scan, or a scan fused into a head: all skin
+        parts = {"skin": np.arange(len(F))}
+    return _Animation(F, frames, view=view, parts=parts, video_parts=parts, infos=infos)
+
+
+def _write_video(output: str | os.PathLike[str], a: _Animation, *, fps: int,
+                 size: tuple[int, int], progress: Callable[[str], None] | None) -> None:
     from bemap.viz import render_mp4
 
-    builtin_head = anim is not None   # closed and outward: back faces can be culled
-    if parts is None:   # a face scan, or a scan fused into a head: all skin
-        parts = video_parts = {"skin": np.arange(len(F))}
-    render_mp4(output, F, frames, fps=fps, size=size, view=view, parts=video_parts,
-               materials=MATERIALS, frame_vertices=frame_vertices, zoom=zoom,
+    builtin_head = a.anim is not None   # closed and outward: back faces can be culled
+    render_mp4(output, a.faces, a.frames, fps=fps, size=size, view=a.view, parts=a.video_parts,
+               materials=MATERIALS, frame_vertices=a.frame_vertices, zoom=a.zoom,
                cull_back=builtin_head,
                multi_samples=1 if builtin_head else None, smooth_edges=builtin_head,
-               vertex_colors=colors,
+               vertex_colors=a.colors,
                progress=(lambda i, n: progress(f"rendered {i}/{n}") if i % 25 == 0 or i == n
                          else None) if progress is not None else None)
-    srt_path = Path(output).with_suffix(".srt")
+
+
+def _write_tracks(output: str | os.PathLike[str], timeline: Timeline, speech: _Speech, *,
+                  subtitles: str) -> None:
+    """The subtitles beside the video (``"srt"``) or in it (``"embed"``), and the speech."""
     if subtitles == "srt":
-        write_srt(srt_path, timeline)
-    if clips is not None or subtitles == "embed":
-        import tempfile
+        write_srt(Path(output).with_suffix(".srt"), timeline)
+    if speech.clips is None and subtitles != "embed":
+        return
+    import tempfile
 
-        from bemap.applications.broadcast.audio import mux, write_speech
+    from bemap.applications.broadcast.audio import mux, write_speech
 
-        with tempfile.TemporaryDirectory() as tmp:
-            wav = None
-            if clips is not None:
-                wav = Path(tmp) / "speech.wav"
-                write_speech(wav, clips, rate, timeline)
-            srt = None
-            if subtitles == "embed":
-                srt = Path(tmp) / "subtitles.srt"
-                write_srt(srt, timeline)
-            mux(output, wav=wav, srt=srt)
-    if glb is not None:
-        from bemap.io import GlbCamera
-        from bemap.viz.video import VIEW_ANGLE, video_framing
+    with tempfile.TemporaryDirectory() as tmp:
+        wav = None
+        if speech.clips is not None:
+            wav = Path(tmp) / "speech.wav"
+            write_speech(wav, speech.clips, speech.rate, timeline)
+        srt = None
+        if subtitles == "embed":
+            srt = Path(tmp) / "subtitles.srt"
+            write_srt(srt, timeline)
+        mux(output, wav=wav, srt=srt)
 
-        _, centre, dist = video_framing(frames, F, view=view, frame_vertices=frame_vertices,
-                                        zoom=zoom)
-        camera = GlbCamera((float(centre[0]), float(centre[1]), float(centre[2])), dist,
-                           float(np.radians(VIEW_ANGLE)), size[0] / size[1])
-        keep = np.concatenate(list(parts.values()))
-        glb_faces = F[np.sort(keep)]
-        glb_parts = {k: np.searchsorted(np.sort(keep), v) for k, v in parts.items()}
-        t_glb = np.arange(len(frames)) / fps
-        if anim is not None:   # the built-in head: its shapes, their weights and its turns
-            write_glb_blendshapes(glb, glb_faces, th.vertices, th.model_offsets, anim.weights,
-                                  t_glb, names=th.model_names, parts=glb_parts,
-                                  materials=MATERIALS, view=view, camera=camera,
-                                  rotations=anim.rotations() if anim.pose.any() else None,
-                                  pivot=th.pivot, vertex_colors=colors)
-        else:
-            write_glb(glb, glb_faces, frames, t_glb, parts=glb_parts, materials=MATERIALS,
-                      view=view, camera=camera)
-    return Broadcast(timeline, F, frames, fps, infos, audio=clips is not None, note=note)
+
+def _write_glb(glb: str | os.PathLike[str], a: _Animation, *, fps: int,
+               size: tuple[int, int]) -> None:
+    """The animation as glTF, seen from the video's camera: the built-in head as its
+    shapes, their weights and its turns; a scanned face as one morph target per frame."""
+    from bemap.io import GlbCamera, write_glb, write_glb_blendshapes
+    from bemap.viz.video import VIEW_ANGLE, video_framing
+
+    F, frames, parts = a.faces, a.frames, a.parts
+    assert parts is not None
+    _, centre, dist = video_framing(frames, F, view=a.view, frame_vertices=a.frame_vertices,
+                                    zoom=a.zoom)
+    camera = GlbCamera((float(centre[0]), float(centre[1]), float(centre[2])), dist,
+                       float(np.radians(VIEW_ANGLE)), size[0] / size[1])
+    keep = np.concatenate(list(parts.values()))
+    glb_faces = F[np.sort(keep)]
+    glb_parts = {k: np.searchsorted(np.sort(keep), v) for k, v in parts.items()}
+    t_glb = np.arange(len(frames)) / fps
+    if a.anim is not None:   # the built-in head: its shapes, their weights and its turns
+        th, anim = a.head, a.anim
+        write_glb_blendshapes(glb, glb_faces, th.vertices, th.model_offsets, anim.weights,
+                              t_glb, names=th.model_names, parts=glb_parts,
+                              materials=MATERIALS, view=a.view, camera=camera,
+                              rotations=anim.rotations() if anim.pose.any() else None,
+                              pivot=th.pivot, vertex_colors=a.colors)
+    else:
+        write_glb(glb, glb_faces, frames, t_glb, parts=glb_parts, materials=MATERIALS,
+                  view=a.view, camera=camera)
 
 
 def _manifest_landmark_points(fm) -> FloatArray:
