@@ -14,6 +14,7 @@ True
 """
 
 from bemap import examples, shapes
+from bemap._version import __version__
 from bemap.errors import (
     BemapError,
     ConvergenceError,
@@ -69,7 +70,6 @@ from bemap.parameterization import (
     parameterize_disk,
 )
 
-__version__ = "0.1.0"
 
 __all__ = [
     "METHODS",

@@ -203,9 +203,18 @@ def split_mouth(faces: IndexArray, uv: FloatArray, contour_uv: FloatArray) -> Mo
     orig_chain = path
     copy_chain = np.r_[path[0], copies, path[-1]]
     up, low = (orig_chain, copy_chain) if upper_left else (copy_chain, orig_chain)
-    # the backdrop: a strip between copies of the two lips' chains
-    k = path.size
-    base = n + inner.size
+    tris, backdrop = _backdrop_strip(Q, path.size, up, low)
+    return MouthSplit(np.vstack([np.asarray(cut.mesh.faces), tris]), Q, path, up, low,
+                      backdrop)
+
+
+def _backdrop_strip(Q: FloatArray, k: int, up: IndexArray, low: IndexArray
+                    ) -> tuple[IndexArray, IndexArray]:
+    """The backdrop behind a cut of `k` path vertices: triangles of a strip between
+    copies of the two lips' chains `up` and `low` (new vertices after the `Q` ones, the
+    lips' shared corners once), counter-clockwise as the surface; and the vertices the
+    copies are of."""
+    base = len(Q)
     bu = base + np.arange(k)
     bl = np.r_[bu[0], base + k + np.arange(k - 2), bu[-1]]
     quads = np.column_stack([bu[:-1], bu[1:], bl[1:], bl[:-1]])
@@ -213,13 +222,11 @@ def split_mouth(faces: IndexArray, uv: FloatArray, contour_uv: FloatArray) -> Mo
     tris = tris[(tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) &
                 (tris[:, 0] != tris[:, 2])]
     backdrop = np.r_[up, low[1:-1]]
-    Qb = Q[backdrop]
-    P = np.vstack([Q, Qb])
+    P = np.vstack([Q, Q[backdrop]])
     e1, e2 = P[tris[:, 1]] - P[tris[:, 0]], P[tris[:, 2]] - P[tris[:, 0]]
     area = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
     tris[area < 0] = tris[area < 0][:, [0, 2, 1]]    # counter-clockwise, as the surface
-    return MouthSplit(np.vstack([np.asarray(cut.mesh.faces), tris]), Q, path, up, low,
-                      backdrop)
+    return tris, backdrop
 
 
 def _lip_sides(U: FloatArray, split: MouthSplit, s: FloatArray, reach: float) -> FloatArray:
@@ -455,17 +462,28 @@ def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
     K = np.stack(frames)
     if mouth is None:
         return Morph(F, K, T, infos)
+    return _with_mouth(F, K, T, infos, base.uv, base.mesh.edges, g.uv,
+                       np.asarray(mouth, dtype=np.int64), pulls, landmarks, progress)
+
+
+def _with_mouth(F: IndexArray, K: FloatArray, T: FloatArray, infos: list[dict],
+                base_uv: FloatArray, plane: IndexArray, g_uv: FloatArray,
+                mouth_ix: IndexArray,
+                pulls: list[tuple[Any, IndexArray, TriMesh]],
+                landmarks: Sequence[Landmarks], progress: Callable[[str], None] | None
+                ) -> Morph:
+    """`build_morph`'s keyframes `K` with the mouth opened: the remesh (faces `F`, at
+    `base_uv` in g's disk, its edges `plane`) split along the reference's lips, each
+    keyframe's lips placed on its own inner-lip curve, a backdrop behind them."""
     # the reference's inner-lip landmarks in its disk: the closed lips' contact line
-    split = split_mouth(F, base.uv, g.uv[np.asarray(mouth, dtype=np.int64)])
-    n = len(base.uv)
-    plane = base.mesh.edges
-    spacing = float(np.median(np.linalg.norm(base.uv[plane[:, 0]] - base.uv[plane[:, 1]],
+    split = split_mouth(F, base_uv, g_uv[mouth_ix])
+    n = len(base_uv)
+    spacing = float(np.median(np.linalg.norm(base_uv[plane[:, 0]] - base_uv[plane[:, 1]],
                                              axis=1)))
     depth = MOUTH_DEPTH * float(np.linalg.norm(np.ptp(K[0], axis=0)))
     placed = []
-    closed = np.vstack([base.uv, base.uv[split.path[1:-1]]])
-    mouth_ix = np.asarray(mouth, dtype=np.int64)
-    lips_uv = g.uv[mouth_ix]
+    closed = np.vstack([base_uv, base_uv[split.path[1:-1]]])
+    lips_uv = g_uv[mouth_ix]
     for X, (h, edge, m), pairs in zip(K, pulls, [None, *landmarks], strict=True):
         lips = _keyframe_lips(m, pairs, mouth_ix, h, edge, lips_uv)
         ring = np.isin(F, split.path).any(axis=1)
@@ -475,7 +493,7 @@ def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
         # original (no gap along the lips); an open keyframe's opening is cleared
         W = closed if pairs is None else open_lips(split.uv, split, lips_uv, h, m.vertices,
                                                    lips, view, spacing)
-        moved = np.flatnonzero(np.any(W[:n] != base.uv, axis=1))
+        moved = np.flatnonzero(np.any(W[:n] != base_uv, axis=1))
         at = pull_back(h, m.faces, edge, m.vertices, np.vstack([W[moved], W[n:]]))[0]
         Y = np.vstack([X, at[moved.size:]])
         Y[moved] = at[:moved.size]

@@ -45,7 +45,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``bemap`` parser: every subcommand with the shared option families it names."""
-    from bemap import __version__
+    from bemap._version import __version__
 
     parser = _Parser(
         prog="bemap", description="Balanced energy minimization disk maps of triangle meshes.")

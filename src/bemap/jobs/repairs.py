@@ -269,26 +269,20 @@ def _part_step(mesh: TriMesh, repairs: Repairs, track: _Origins, info: dict[str,
     return r.mesh
 
 
-def _unreferenced_step(mesh: TriMesh, repairs: Repairs, track: _Origins,
-                       info: dict[str, Any], say: _Say) -> TriMesh:
-    if not repairs.remove_unreferenced:
-        return mesh
-    r = remove_unreferenced(mesh)
-    info["removed_unreferenced"] = mesh.n_vertices - r.mesh.n_vertices
-    say(f"removed {info['removed_unreferenced']} unreferenced vertices")
-    track.subset(r.kept_vertices, r.kept_faces)
-    return r.mesh
-
-
-def _ears_step(mesh: TriMesh, repairs: Repairs, track: _Origins, info: dict[str, Any],
-               say: _Say) -> TriMesh:
-    if not repairs.remove_ears:
-        return mesh
-    r = remove_ears(mesh)
-    info["removed_ear_faces"] = mesh.n_faces - r.mesh.n_faces
-    say(f"removed {info['removed_ear_faces']} ear faces")
-    track.subset(r.kept_vertices, r.kept_faces)
-    return r.mesh
+def _removals_step(mesh: TriMesh, repairs: Repairs, track: _Origins, info: dict[str, Any],
+                   say: _Say) -> TriMesh:
+    """``--remove-unreferenced``, then ``--remove-ears``: each keeps a subset, in order."""
+    for on, remove, key, count, what in (
+            (repairs.remove_unreferenced, remove_unreferenced, "removed_unreferenced",
+             "n_vertices", "unreferenced vertices"),
+            (repairs.remove_ears, remove_ears, "removed_ear_faces", "n_faces", "ear faces")):
+        if on:
+            r = remove(mesh)
+            info[key] = getattr(mesh, count) - getattr(r.mesh, count)
+            say(f"removed {info[key]} {what}")
+            track.subset(r.kept_vertices, r.kept_faces)
+            mesh = r.mesh
+    return mesh
 
 
 def _fill_all_step(mesh: TriMesh, repairs: Repairs, track: _Origins, info: dict[str, Any],
@@ -347,5 +341,5 @@ def _seam_step(mesh: TriMesh, repairs: Repairs, track: _Origins, info: dict[str,
 
 
 #: the repairs in their documented order (`Repairs`)
-_STEPS = (_weld_step, _split_step, _part_step, _unreferenced_step, _ears_step,
-          _fill_all_step, _puncture_step, _seam_step)
+_STEPS = (_weld_step, _split_step, _part_step, _removals_step, _fill_all_step, _puncture_step,
+          _seam_step)

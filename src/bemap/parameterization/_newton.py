@@ -116,7 +116,20 @@ def minimise_mips(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, max_iter: 
             return float(vertex_area_ratios(mesh.vertices, mesh.faces, X).std(ddof=1))
         return float(np.degrees((rest + np.abs(A3 - corner_angles(X, F)).sum()) / (3 * m)))
 
-    x = X[idx].ravel().copy()
+    best_x, run = _newton(evaluate, score, hessian, X[idx].ravel().copy(), max_iter=max_iter,
+                          rtol=rtol, patience=patience)
+    X[idx] = best_x.reshape(-1, 2)
+    return X[:, 0] + 1j * X[:, 1], {
+        "iterations": run["iterations"], "stop": run["stop"],
+        "energy_before": run["energy_before"], "energy_after": run["energy_after"],
+        f"{name}_before": run["score_before"], f"{name}_after": run["score_after"],
+        "best_iteration": run["best_iteration"], "moved_vertices": int(idx.size)}
+
+
+def _newton(evaluate: Any, score: Any, hessian: _Hessian, x: np.ndarray, *, max_iter: int,
+            rtol: float, patience: int | None) -> tuple[np.ndarray, dict[str, Any]]:
+    """Newton steps from `x` on ``evaluate(x, hessian) -> (E, grad, Hessian values)``,
+    keeping the iterate of lowest ``score(x)``; that iterate and how the run went."""
     E, g, vals = evaluate(x, True)
     E0 = E
     best_x, best_a = x.copy(), score(x)
@@ -146,11 +159,8 @@ def minimise_mips(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, max_iter: 
         if patience is not None and it - best_it >= patience:
             stop = "no_progress"
             break
-    X[idx] = best_x.reshape(-1, 2)
-    return X[:, 0] + 1j * X[:, 1], {
-        "iterations": it, "stop": stop, "energy_before": E0, "energy_after": E,
-        f"{name}_before": a0, f"{name}_after": best_a, "best_iteration": best_it,
-        "moved_vertices": int(idx.size)}
+    return best_x, {"iterations": it, "stop": stop, "energy_before": E0, "energy_after": E,
+                    "score_before": a0, "score_after": best_a, "best_iteration": best_it}
 
 
 def _measure_terms(mesh: TriMesh, faces: np.ndarray, X: np.ndarray, measure: str

@@ -146,64 +146,28 @@ def minimise_stretch(system: DiskSystem, z: np.ndarray, w: np.ndarray, surface_a
         out[2 * k:] = v[2 * k:] / (scale * deg_b)
         return out
 
-    S: list[np.ndarray] = []
-    Y: list[np.ndarray] = []
-    RHO: list[float] = []
+    memory = _Memory()
     energies = [R]
     e_beta: list[float] = []
     stop = "max_iter"
     it = 0
     for it in range(1, max_iter + 1):
-        # two-loop recursion with the preconditioner as the initial inverse Hessian
-        q = g.copy()
-        alphas = []
-        for sv, yv, rho in zip(reversed(S), reversed(Y), reversed(RHO), strict=True):
-            a = rho * float(np.dot(sv, q))
-            alphas.append(a)
-            q -= a * yv
-        r = precondition(q)
-        for sv, yv, rho, a in zip(S, Y, RHO, reversed(alphas), strict=True):
-            r += (a - rho * float(np.dot(yv, r))) * sv
-        d = -r
+        d = -memory.apply(g, precondition)
         slope = float(np.dot(g, d))
         if not slope < 0.0:  # curvature pairs gone stale: restart from the preconditioner
-            S.clear()
-            Y.clear()
-            RHO.clear()
+            memory.clear()
             d = -precondition(g)
             slope = float(np.dot(g, d))
             if not slope < 0.0:
                 stop = "stationary"
                 it -= 1
                 break
-        t = 1.0
-        while True:
-            xn = x + t * d
-            Rn, gn, _ = fun(xn)
-            # Armijo; from a folded map also no step that folds more faces than it has
-            # (R sees squared areas, so a step can pass a triangle through zero area).
-            # From a fold-free map the check is left out: it costs a fold count per trial
-            # and shortened steps that fold only on the way (camel_head: area SD 0.0083 ->
-            # 0.0128); a map that ends folded is replaced by the fixed-point one
-            # (`finish_equiareal`)
-            if (np.isfinite(Rn) and Rn <= R + 1e-4 * t * slope
-                    and (not guard or count_folds(to_uv(fun.unpack(xn)), F) <= folds)):
-                break
-            t *= 0.5
-            if t < 1e-10:
-                Rn = np.inf
-                break
+        xn, Rn, gn = _line_search(fun, x, d, R, slope, F, folds if guard else None)
         if not np.isfinite(Rn):
             stop = "stationary"
             it -= 1
             break
-        sv, yv = xn - x, gn - g
-        sy = float(np.dot(sv, yv))
-        if sy > 1e-12 * float(np.linalg.norm(sv)) * float(np.linalg.norm(yv)):
-            S.append(sv)
-            Y.append(yv)
-            RHO.append(1.0 / sy)
-            del S[:-MEMORY], Y[:-MEMORY], RHO[:-MEMORY]
+        memory.add(xn - x, gn - g)
         small = R - Rn <= rtol * (Rn - 1.0)
         x, R, g = xn, Rn, gn
         energies.append(R)
@@ -215,6 +179,66 @@ def minimise_stretch(system: DiskSystem, z: np.ndarray, w: np.ndarray, surface_a
     return out, {"iterations": it, "evaluations": fun.evaluations,
                  "excess_before": energies[0] - 1.0, "excess_after": R - 1.0, "stop": stop,
                  "energies": energies, "e_beta": e_beta}
+
+
+def _line_search(fun: _Stretch, x: np.ndarray, d: np.ndarray, R: float, slope: float,
+                 F: np.ndarray, folds: int | None
+                 ) -> tuple[np.ndarray, float, np.ndarray]:
+    """Backtrack along `d` to Armijo's condition; with `folds`, also to no more folded
+    faces than that. The point, R there (inf: no step found) and its gradient.
+
+    R sees squared areas, so a step can pass a triangle through zero area; from a
+    fold-free map the fold check is left out: it costs a fold count per trial and
+    shortened steps that fold only on the way (camel_head: area SD 0.0083 -> 0.0128); a
+    map that ends folded is replaced by the fixed-point one (`finish_equiareal`).
+    """
+    t = 1.0
+    while True:
+        xn = x + t * d
+        Rn, gn, _ = fun(xn)
+        if (np.isfinite(Rn) and Rn <= R + 1e-4 * t * slope
+                and (folds is None or count_folds(to_uv(fun.unpack(xn)), F) <= folds)):
+            return xn, Rn, gn
+        t *= 0.5
+        if t < 1e-10:
+            return xn, np.inf, gn
+
+
+class _Memory:
+    """L-BFGS's last `MEMORY` curvature pairs and the two-loop recursion over them."""
+
+    def __init__(self) -> None:
+        self.S: list[np.ndarray] = []
+        self.Y: list[np.ndarray] = []
+        self.RHO: list[float] = []
+
+    def add(self, sv: np.ndarray, yv: np.ndarray) -> None:
+        """Keep the pair (step, gradient change) when its curvature is positive."""
+        sy = float(np.dot(sv, yv))
+        if sy > 1e-12 * float(np.linalg.norm(sv)) * float(np.linalg.norm(yv)):
+            self.S.append(sv)
+            self.Y.append(yv)
+            self.RHO.append(1.0 / sy)
+            del self.S[:-MEMORY], self.Y[:-MEMORY], self.RHO[:-MEMORY]
+
+    def clear(self) -> None:
+        self.S.clear()
+        self.Y.clear()
+        self.RHO.clear()
+
+    def apply(self, g: np.ndarray, precondition: Any) -> np.ndarray:
+        """The inverse Hessian estimate times `g`, `precondition` its initial guess."""
+        q = g.copy()
+        alphas = []
+        for sv, yv, rho in zip(reversed(self.S), reversed(self.Y), reversed(self.RHO),
+                               strict=True):
+            a = rho * float(np.dot(sv, q))
+            alphas.append(a)
+            q -= a * yv
+        r = precondition(q)
+        for sv, yv, rho, a in zip(self.S, self.Y, self.RHO, reversed(alphas), strict=True):
+            r += (a - rho * float(np.dot(yv, r))) * sv
+        return r
 
 
 def _factor_preconditioner(s: DiskSystem, w: np.ndarray, failures: list[str]) -> np.ndarray:

@@ -65,24 +65,39 @@ def _cubic_vertex(X: list[float], Y: list[float], k: int, left: float, right: fl
     return X[k] + t[0] if t else None
 
 
+def _golden_start(lo: float, hi: float, ev: Callable[[float], None], ys: list[float]
+                  ) -> list[float]:
+    """fminbnd's first points: evaluate ``lo + 0.382 (hi - lo)`` and its mirror, then
+    return the golden step into the better side (the third point)."""
+    a, b = lo + _GOLD * (hi - lo), hi - _GOLD * (hi - lo)
+    ev(a)
+    ev(b)
+    return [a - _GOLD * (a - lo)] if ys[0] >= ys[1] else [b + _GOLD * (hi - b)]
+
+
+def _golden_step(best: float, left: float, right: float) -> float:
+    """The golden step into the larger side of the bracket around the best point."""
+    return (best + _GOLD * (right - best) if right - best > best - left
+            else best - _GOLD * (best - left))
+
+
 def maximise_scalar(fun: Callable[[float], float], lo: float = 0.0, hi: float = 1.0, *,
                     xatol: float = 1e-2, max_evals: int = 30) -> tuple[float, int]:
     """Maximise a smooth unimodal `fun` on [lo, hi] with few evaluations.
 
-    Successive parabolic interpolation through the best point and its two
-    neighbours, with golden-section steps where the parabola is not concave,
-    points outside the bracket, or converges slowly (Brent's rule: a parabolic
-    step must be shorter than half the step before last). It stops when the
-    next parabolic vertex lies within `xatol` of the best evaluated point and
-    the maximum of the cubic through it, its neighbours and the next nearest
-    point within `CUBIC_AGREEMENT` `xatol` (a parabola through a wide bracket of a skewed function
-    misplaces its vertex; fminbnd would still evaluate points until its bracket
-    has shrunk to about 2 `xatol`), when the bracket is narrower than 2 `xatol`, or when the best
-    point is within `xatol` of a bound; when the best point is an end of the
-    evaluated set it never stops on the vertex alone, since that is an
-    extrapolation. The starting points are fminbnd's (``lo + 0.382 (hi - lo)``, then
-    the golden step into the better side), so on a monotone `fun` it walks to
-    the bound as fminbnd does.
+    Successive parabolic interpolation through the best point and its two neighbours,
+    with golden-section steps where the parabola is not concave, points outside the
+    bracket, or converges slowly (Brent's rule: a parabolic step must be shorter than
+    half the step before last). It stops when the next parabolic vertex lies within
+    `xatol` of the best evaluated point and the maximum of the cubic through it, its
+    neighbours and the next nearest point within `CUBIC_AGREEMENT` `xatol` (a parabola
+    through a wide bracket of a skewed function misplaces its vertex; fminbnd would
+    still evaluate points until its bracket has shrunk to about 2 `xatol`), when the
+    bracket is narrower than 2 `xatol`, or when the best point is within `xatol` of a
+    bound; when the best point is an end of the evaluated set it never stops on the
+    vertex alone (an extrapolation). The starting points are fminbnd's (``lo + 0.382
+    (hi - lo)``, then the golden step into the better side), so on a monotone `fun` it
+    walks to the bound as fminbnd does.
 
     Parameters
     ----------
@@ -116,13 +131,8 @@ def maximise_scalar(fun: Callable[[float], float], lo: float = 0.0, hi: float = 
         xs.append(float(x))
         ys.append(float(fun(float(x))))
 
-    span = hi - lo
-    ev(lo + _GOLD * span)
-    ev(hi - _GOLD * span)
-    if ys[0] >= ys[1]:
-        ev(xs[0] - _GOLD * (xs[0] - lo))
-    else:
-        ev(xs[1] + _GOLD * (hi - xs[1]))
+    for x in _golden_start(lo, hi, ev, ys):
+        ev(x)
     while len(xs) < max_evals:
         order = np.argsort(xs)
         X = [xs[i] for i in order]
@@ -164,9 +174,7 @@ def maximise_scalar(fun: Callable[[float], float], lo: float = 0.0, hi: float = 
         slow = v is not None and len(steps) >= 2 and abs(v - best) >= 0.5 * steps[-2]
         if (v is None or slow or not left + xatol < v < right - xatol
                 or abs(v - best) <= xatol):
-            # golden step into the larger side of the bracket around the best point
-            v = (best + _GOLD * (right - best) if right - best > best - left
-                 else best - _GOLD * (best - left))
+            v = _golden_step(best, left, right)
         if min(abs(v - x) for x in xs) < 0.5 * xatol:
             break
         steps.append(abs(v - best))

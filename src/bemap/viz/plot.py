@@ -54,14 +54,12 @@ def plot_disk_maps(path: str | os.PathLike[str], maps: Sequence[DiskMap], *,
     MeshIOError
         If the folder is not writable.
     """
-    try:
-        import matplotlib
+    import matplotlib  # a dependency of bemap
 
-        matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
-        from matplotlib.tri import Triangulation
-    except ImportError as exc:  # pragma: no cover - matplotlib is a dependency
-        raise ImportError("bemap.viz needs matplotlib: pip install matplotlib") from exc
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    from matplotlib.tri import Triangulation
+
     k = len(maps)
     fig, axes = plt.subplots(3, max(k, 2), figsize=(4.2 * max(k, 2), 12.0), squeeze=False)
     ang = [angle_distortion(m.mesh, m.uv).mean(axis=1) for m in maps]

@@ -8,6 +8,7 @@ import os
 import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
+from bemap.errors import require_extra
 from bemap.io import atomic_path
 from bemap.operators.geometry import facing_rotation
 
@@ -15,10 +16,9 @@ __all__ = ["checkerboard", "plot_checkerboard", "plot_fusion"]
 
 
 def load_pyvista():
-    try:
-        import pyvista as pv
-    except ImportError as exc:
-        raise ImportError("renders need pyvista: pip install 'bemap[morph]'") from exc
+    require_extra("pyvista", "morph", "rendering")
+    import pyvista as pv
+
     pv.OFF_SCREEN = True
     with contextlib.suppress(Exception):
         import vtk

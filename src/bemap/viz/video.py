@@ -5,10 +5,12 @@ from __future__ import annotations
 import copy
 import os
 from collections.abc import Callable, Mapping
+from typing import Any
 
 import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
+from bemap.errors import require_extra
 from bemap.io import Material, atomic_path, resolve_parts
 from bemap.operators.geometry import facing_rotation, vertex_normals
 from bemap.viz.render import load_pyvista
@@ -68,6 +70,37 @@ def video_framing(frames: FloatArray, faces: IndexArray, *, view: FloatArray | N
     return R, (lo + hi) / 2, 1.7 * float(np.linalg.norm(hi - lo)) / zoom
 
 
+def _add_parts(plotter: Any, pv: Any, F: np.ndarray, frames: FloatArray,
+               parts: Mapping[str, IndexArray], mats: Mapping[str, Material], *,
+               vertex_colors: Mapping[str, FloatArray] | None, cull_back: bool
+               ) -> list[tuple[Any, np.ndarray, np.ndarray]]:
+    """Add one surface per part, on its own vertices, in its material (or its vertices'
+    colours); the parts that move, as (surface, vertices, local faces) to update."""
+    surfaces = []
+    for name, idx in parts.items():
+        Fi = F[idx]
+        vi = np.unique(Fi)
+        local = np.searchsorted(vi, Fi)
+        cells = np.hstack([np.full((len(local), 1), 3), local]).astype(np.int64).ravel()
+        surf = pv.PolyData(np.asarray(frames[0][vi], dtype=np.float64), cells)
+        surf.point_data.set_array(vertex_normals(frames[0][vi], local), "Normals")
+        surf.point_data.active_normals_name = "Normals"   # VTK uses ours, computes none
+        m = mats[name]
+        paint: dict = {"color": m.color[:3]}
+        if vertex_colors is not None and name in vertex_colors:   # colour per vertex
+            rgb = np.asarray(vertex_colors[name], dtype=np.float64)[vi]
+            surf.point_data["rgb"] = np.clip(rgb * 255 + 0.5, 0, 255).astype(np.uint8)
+            paint = {"scalars": "rgb", "rgb": True}
+        plotter.add_mesh(surf, smooth_shading=True, specular=0.5 * (1.0 - m.roughness),
+                         specular_power=20.0, culling="back" if cull_back else None,
+                         opacity=float(m.color[3]), **paint)
+        # a part that never moves (the eyeballs while the mouth speaks) is uploaded once
+        moves = bool(np.ptp(frames[:, vi], axis=0).max() > 0) if len(frames) > 1 else False
+        if moves:
+            surfaces.append((surf, vi, local))
+    return surfaces
+
+
 def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArray, *,
                fps: int = 25, size: tuple[int, int] = (640, 480),
                view: FloatArray | None = None, parts: Mapping[str, IndexArray] | None = None,
@@ -124,39 +157,18 @@ def render_mp4(path: str | os.PathLike[str], faces: IndexArray, frames: FloatArr
     """
     F = np.asarray(faces, dtype=np.int64)
     parts_, mats = resolve_parts(len(F), parts, materials, cover=False)
-    try:
-        import imageio_ffmpeg
-    except ImportError as exc:
-        raise ImportError("rendering needs pyvista and imageio-ffmpeg: "
-                          "pip install 'bemap[morph]'") from exc
+    require_extra("imageio_ffmpeg", "morph", "the MP4 writer")
+    import imageio_ffmpeg
+
     pv = load_pyvista()
     theme = copy.deepcopy(pv.global_theme)
     if multi_samples is not None:
         theme.multi_samples = multi_samples
     plotter = pv.Plotter(off_screen=True, window_size=list(size), theme=theme)
     plotter.set_background("white")
-    surfaces = []   # one surface per part, on its own vertices: (surface, vertices, faces)
-    for name, idx in parts_.items():
-        Fi = F[idx]
-        vi = np.unique(Fi)
-        local = np.searchsorted(vi, Fi)
-        cells = np.hstack([np.full((len(local), 1), 3), local]).astype(np.int64).ravel()
-        surf = pv.PolyData(np.asarray(frames[0][vi], dtype=np.float64), cells)
-        surf.point_data.set_array(vertex_normals(frames[0][vi], local), "Normals")
-        surf.point_data.active_normals_name = "Normals"   # VTK uses ours, computes none
-        m = mats[name]
-        paint: dict = {"color": m.color[:3]}
-        if vertex_colors is not None and name in vertex_colors:   # colour per vertex
-            rgb = np.asarray(vertex_colors[name], dtype=np.float64)[vi]
-            surf.point_data["rgb"] = np.clip(rgb * 255 + 0.5, 0, 255).astype(np.uint8)
-            paint = {"scalars": "rgb", "rgb": True}
-        plotter.add_mesh(surf, smooth_shading=True, specular=0.5 * (1.0 - m.roughness),
-                         specular_power=20.0, culling="back" if cull_back else None,
-                         opacity=float(m.color[3]), **paint)
-        # a part that never moves (the eyeballs while the mouth speaks) is uploaded once
-        moves = bool(np.ptp(frames[:, vi], axis=0).max() > 0) if len(frames) > 1 else False
-        if moves:
-            surfaces.append((surf, vi, local))
+    surfaces = _add_parts(plotter, pv, F, frames, parts_, mats, vertex_colors=vertex_colors,
+                          cull_back=cull_back)
+
     # fixed camera on the view direction, framing the chosen faces in all frames
     R, centre, dist = video_framing(frames, F, view=view, frame_vertices=frame_vertices,
                                     zoom=zoom)

@@ -116,7 +116,7 @@ def cache_dir() -> Path:
 
 
 def _key(manifest: FaceManifest, n_vertices: int | None, mouth: bool) -> str:
-    from bemap import __version__
+    from bemap._version import __version__
 
     h = hashlib.sha256(f"bemap {__version__} n={n_vertices} mouth={mouth}".encode())
     for name, (mesh, lm) in [(NEUTRAL, manifest.neutral), *sorted(manifest.shapes.items())]:
