@@ -107,7 +107,8 @@ def private_imports(root: Path) -> list[str]:
                 continue
             for mod, names in mods:
                 parts = mod.split(".")
-                if parts[0] != "bemap" or len(parts) < 2 or mod in ("bemap._typing", "bemap._version"):
+                if parts[0] != "bemap" or len(parts) < 2 or \
+                        mod in ("bemap._typing", "bemap._version"):
                     continue
                 pkg = parts[1]
                 private_mod = any(p.startswith("_") for p in parts[1:])

@@ -24,7 +24,7 @@ from matplotlib.tri import Triangulation
 
 import bemap
 from bemap.metrics.distortion import angle_distortion
-from bemap.operators.geometry import flipped_faces
+from bemap.operators.geometry import fold_faces
 from bemap.shapes import starfish, tree
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -76,7 +76,7 @@ def main() -> None:
             pc = ax.tripcolor(tri, facecolors=vals[name], cmap="viridis" if kind == "angle"
                               else "magma", vmin=0, vmax=vmax[kind], edgecolors="none",
                               rasterized=True)
-            flips = flipped_faces(uv, m.faces)
+            flips = fold_faces(uv, m.faces)
             if flips.size:
                 ax.tripcolor(Triangulation(uv[:, 0], uv[:, 1], m.faces[flips]),
                              facecolors=np.ones(flips.size), cmap="Reds", vmin=0, vmax=1,

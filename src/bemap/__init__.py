@@ -17,7 +17,6 @@ from bemap import examples, shapes
 from bemap._version import __version__
 from bemap.errors import (
     BemapError,
-    ConvergenceError,
     CutSurfaceWarning,
     DegenerateMeshError,
     FoldoverWarning,
@@ -70,12 +69,10 @@ from bemap.parameterization import (
     parameterize_disk,
 )
 
-
 __all__ = [
     "METHODS",
     "BemapError",
     "BetaAtBoundWarning",
-    "ConvergenceError",
     "CutSurfaceWarning",
     "DegenerateMeshError",
     "DiskMap",

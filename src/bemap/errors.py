@@ -12,7 +12,6 @@ import numpy as np
 __all__ = [
     "BatchError",
     "BemapError",
-    "ConvergenceError",
     "CutSurfaceWarning",
     "DegenerateMeshError",
     "FoldoverWarning",
@@ -130,15 +129,6 @@ class LandmarkError(BemapError, ValueError):
 
 class SolverError(BemapError, RuntimeError):
     """A linear or nonlinear solve failed (singular system, NaN, no convergence)."""
-
-
-class ConvergenceError(SolverError):
-    """An iterative method did not converge (raised only when asked to be strict)."""
-
-    def __init__(self, message: str, *, iterations: int, residual: float):
-        super().__init__(message)
-        self.iterations = iterations
-        self.residual = residual
 
 
 class MeshIOError(BemapError, OSError):

@@ -75,3 +75,18 @@ def test_the_stretch_matrix_is_symmetric():
     m = bumpy_cap(rings=8)
     K = DiskSystem(m, require_disk(m), backend="scipy")._stretch
     assert abs(K - K.T).max() == 0.0
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), rings=st.integers(2, 6))
+def test_the_maps_own_measures_are_the_metrics_numbers(seed, rings):
+    """map_measures (what the solvers steer by) and distortion_summary (what users read)
+    agree on any map, folded or not: one formula each for (4.1) and (4.2)."""
+    from bemap.metrics import distortion_summary
+    from bemap.operators import map_measures
+
+    mesh = bumpy_cap(rings)
+    uv = np.random.default_rng(seed).normal(size=(mesh.n_vertices, 2))
+    mine, theirs = map_measures(mesh, uv), distortion_summary(mesh, uv)
+    assert mine["angle_mean"] == pytest.approx(theirs["angle_mean"], rel=1e-12)
+    assert mine["area_sd"] == pytest.approx(theirs["area_sd"], rel=1e-12)

@@ -12,11 +12,10 @@ from hypothesis import strategies as st
 
 from bemap.mesh import TriMesh, require_disk
 from bemap.metrics import distortion_summary
-from bemap.operators import beltrami_coefficients, flipped_faces
+from bemap.operators import beltrami_coefficients, count_folds, fold_faces
 from bemap.parameterization import (
     balanced_disk_map,
     conformal_disk_map,
-    count_folds,
     equiareal_disk_map,
 )
 from bemap.parameterization._folds import untangle
@@ -158,7 +157,7 @@ def _folded_planar_map() -> tuple[TriMesh, np.ndarray, int]:
 
 def test_untangle_removes_folds_and_moves_only_the_vertices_near_them():
     m, uv, _ = _folded_planar_map()
-    assert flipped_faces(uv, m.faces).size > 0
+    assert fold_faces(uv, m.faces).size > 0
     z = uv[:, 0] + 1j * uv[:, 1]
     out, info = untangle(m, z, m.boundary_mask)
     assert info["folds_after"] == 0 and count_folds(to_uv(out), m.faces) == 0

@@ -17,7 +17,7 @@ from bemap._typing import FloatArray, IndexArray
 from bemap.errors import InvalidMeshArrayError, MeshError
 from bemap.mesh.core import TriMesh, extreme_exponent, unit_scaled
 from bemap.metrics.distortion import triangle_quality
-from bemap.operators.geometry import corner_angles, face_areas, flipped_faces
+from bemap.operators.geometry import corner_angles, face_areas, fold_faces
 from bemap.parameterization import DiskMap
 
 __all__ = ["Remesh", "disk_lattice", "locate_points", "remesh", "remesh_quality"]
@@ -126,7 +126,7 @@ def locate_points(uv: FloatArray, faces: IndexArray, points: FloatArray
 
     U = np.asarray(uv, dtype=np.float64)
     F = np.asarray(faces, dtype=np.int64)
-    folded = flipped_faces(U, F)
+    folded = fold_faces(U, F)
     if folded.size:
         raise InvalidMeshArrayError(
             f"expected a fold-free map for point location, found {folded.size} folded faces, "

@@ -11,8 +11,8 @@ from bemap._typing import FloatArray, IndexArray
 from bemap.errors import InvalidMeshArrayError
 from bemap.mesh.core import TriMesh, extreme_exponent, unit_scaled
 from bemap.operators.geometry import (
-    corner_angles,
-    flipped_faces,
+    angle_differences,
+    fold_faces,
     signed_areas,
     vertex_area_ratios,
 )
@@ -56,8 +56,7 @@ def angle_distortion(mesh: TriMesh, uv: FloatArray) -> FloatArray:
     """
     U = _check_uv(mesh, uv)
     mesh = unit_scaled(mesh)   # the same angles; no overflow for a mesh in units of 1e100
-    d = mesh.corner_angles - corner_angles(U, mesh.faces)
-    return np.degrees(np.abs(d))
+    return np.degrees(angle_differences(mesh.corner_angles, U, mesh.faces))
 
 
 def area_ratios(mesh: TriMesh, uv: FloatArray) -> FloatArray:
@@ -80,7 +79,7 @@ def area_ratios(mesh: TriMesh, uv: FloatArray) -> FloatArray:
 
 def folded_faces(mesh: TriMesh, uv: FloatArray) -> IndexArray:
     """Indices of faces with signed area <= 0 relative to the whole map's orientation."""
-    return flipped_faces(_check_uv(mesh, uv), mesh.faces)
+    return fold_faces(_check_uv(mesh, uv), mesh.faces)
 
 
 def triangle_quality(vertices: FloatArray, faces: IndexArray) -> tuple[FloatArray, FloatArray]:

@@ -3,6 +3,7 @@
 from bemap.mesh.topology import uniform_laplacian
 from bemap.operators.geodesic import geodesic_distance
 from bemap.operators.geometry import (
+    angle_differences,
     beltrami_coefficients,
     corner_angles,
     corner_dots,
@@ -11,7 +12,8 @@ from bemap.operators.geometry import (
     face_frames,
     face_normals,
     facing_rotation,
-    flipped_faces,
+    fold_faces,
+    map_measures,
     signed_areas,
     vertex_area_ratios,
     vertex_normals,
@@ -27,6 +29,7 @@ from bemap.operators.laplacian import (
 )
 
 __all__ = [
+    "angle_differences",
     "assemble_laplacian",
     "balanced_weights",
     "beltrami_coefficients",
@@ -40,9 +43,10 @@ __all__ = [
     "face_frames",
     "face_normals",
     "facing_rotation",
-    "flipped_faces",
+    "fold_faces",
     "geodesic_distance",
     "laplacian_frobenius_norm",
+    "map_measures",
     "signed_areas",
     "stretch_weights",
     "uniform_laplacian",

@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
-from bemap.mesh.core import corner_angles, corner_coordinates
+from bemap.mesh.core import TriMesh, corner_angles, corner_coordinates
 
 __all__ = [
+    "angle_differences",
     "beltrami_coefficients",
     "closest_surface_points",
     "corner_angles",
@@ -17,7 +18,8 @@ __all__ = [
     "face_frames",
     "face_normals",
     "facing_rotation",
-    "flipped_faces",
+    "fold_faces",
+    "map_measures",
     "signed_areas",
     "vertex_area_ratios",
     "vertex_normals",
@@ -136,7 +138,7 @@ def corner_dots(vertices: FloatArray, faces: IndexArray) -> FloatArray:
     return np.einsum("fcd,fcd->fc", a, b)
 
 
-def flipped_faces(uv: FloatArray, faces: IndexArray) -> IndexArray:
+def fold_faces(uv: FloatArray, faces: IndexArray) -> IndexArray:
     """Faces with signed area <= 0 relative to the orientation of the whole map.
 
     The one definition of a fold in bemap: a mirrored map is not "all folded".
@@ -144,7 +146,7 @@ def flipped_faces(uv: FloatArray, faces: IndexArray) -> IndexArray:
     Examples
     --------
     >>> uv = np.array([[0., 0.], [1., 0.], [0., 1.], [1., 1.]])
-    >>> flipped_faces(uv, np.array([[0, 1, 2], [1, 3, 2], [1, 2, 3]])).tolist()
+    >>> fold_faces(uv, np.array([[0, 1, 2], [1, 3, 2], [1, 2, 3]])).tolist()
     [2]
     """
     s = signed_areas(uv, faces)
@@ -231,7 +233,7 @@ def closest_surface_points(vertices: FloatArray, faces: IndexArray, points: Floa
 
 
 def count_folds(uv: FloatArray, faces: IndexArray) -> int:
-    """Number of folded faces: ``flipped_faces(uv, faces).size``.
+    """Number of folded faces: ``fold_faces(uv, faces).size``.
 
     Examples
     --------
@@ -239,7 +241,7 @@ def count_folds(uv: FloatArray, faces: IndexArray) -> int:
     >>> count_folds(uv, np.array([[0, 1, 2], [1, 3, 2], [1, 2, 3]]))
     1
     """
-    return int(flipped_faces(uv, faces).size)
+    return int(fold_faces(uv, faces).size)
 
 
 def face_frames(vertices: FloatArray, faces: IndexArray) -> tuple[np.ndarray, np.ndarray,
@@ -323,3 +325,31 @@ def vertex_area_ratios(vertices: FloatArray, faces: IndexArray, uv: FloatArray) 
     ring3 = np.bincount(F.ravel(), np.repeat(a3 / a3.sum(), 3), n)
     ring2 = np.bincount(F.ravel(), np.repeat(a2 / a2.sum(), 3), n)
     return ring2 / ring3
+
+
+def angle_differences(angles: FloatArray, uv: FloatArray, faces: IndexArray) -> FloatArray:
+    """(m, 3) |angle (4.1) of the surface - angle of the map| at every corner, in radians.
+
+    `angles` are the surface's own corner angles (``TriMesh.corner_angles``).
+
+    Examples
+    --------
+    >>> V = np.array([[0., 0., 0.], [1., 0., 0.], [0., 1., 0.]])
+    >>> F = np.array([[0, 1, 2]])
+    >>> float(angle_differences(corner_angles(V, F), 2.0 * V[:, :2], F).max())
+    0.0
+    """
+    return np.abs(np.asarray(angles) - corner_angles(uv, faces))
+
+
+def map_measures(mesh: TriMesh, uv: FloatArray) -> dict[str, float]:
+    """The two measures the maps steer by: ``angle_mean`` (degrees of the mean of (4.1)) and
+    ``area_sd`` (SD, ddof 1, of the per-vertex area ratios (4.2)).
+
+    No checks, for the solvers' own use on their own maps; `bemap.metrics`'
+    ``distortion_summary`` is the checked report of any map, built on the same two kernels
+    (its ``angle_mean`` is the mean of the degrees: equal up to rounding).
+    """
+    d = angle_differences(mesh.corner_angles, uv, mesh.faces)
+    ratios = vertex_area_ratios(mesh.vertices, mesh.faces, uv)
+    return {"angle_mean": float(np.degrees(d.mean())), "area_sd": float(ratios.std(ddof=1))}

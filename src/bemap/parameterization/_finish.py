@@ -15,14 +15,13 @@ from typing import Any
 import numpy as np
 
 from bemap.mesh.core import TriMesh
-from bemap.operators.geometry import count_folds, signed_areas
+from bemap.operators.geometry import count_folds, map_measures, signed_areas
 from bemap.parameterization._engine import STOPS, Engine, initial_map
 from bemap.parameterization._folds import fold_free, grow_rings
 from bemap.parameterization._newton import minimise_mips
 from bemap.parameterization._refine import (
     boundary_first_disk,
     conformal_correction,
-    map_measures,
     optimise_conformal_boundary,
 )
 from bemap.parameterization._stretch import minimise_stretch
@@ -147,9 +146,10 @@ def balanced_from_arclength(mesh: TriMesh, system: DiskSystem, beta: float, z: n
         w, _ = engine.weights(beta, cand)
         cand, _ = fold_free(system, cand, w, theta=min(beta, 0.9))
     left = count_folds(to_uv(cand), mesh.faces)
-    info["arclength_fallback"] = {"folded_map": {"folds": folds, **map_measures(mesh, z)},
+    info["arclength_fallback"] = {"folded_map": {"folds": folds,
+                                                 **map_measures(mesh, to_uv(z))},
                                   "iterations": ev.iterations, "stop": ev.stop,
-                                  "folds": left, **map_measures(mesh, cand),
+                                  "folds": left, **map_measures(mesh, to_uv(cand)),
                                   "kept": left == 0}
     if left:
         return z, folds, E
@@ -190,8 +190,8 @@ def equiareal_from_start(engine: Engine, z: np.ndarray, folds: int, info: dict[s
         cand, ci = minimise_stretch(s, engine.f0, ws, engine.surface_area,
                                     max_iter=lbfgs_iter, rtol=0.0, failures=engine.failures,
                                     guard=True)
-        mine = map_measures(s.mesh, cand)["area_sd"]
-        theirs = map_measures(s.mesh, z)["area_sd"]
+        mine = map_measures(s.mesh, to_uv(cand))["area_sd"]
+        theirs = map_measures(s.mesh, to_uv(z))["area_sd"]
         kept = folds > 0 or mine < theirs
         sr["from_start"] = {"iterations": ci["iterations"], "stop": ci["stop"],
                             "area_sd": mine, "repaired_area_sd": theirs, "kept": kept}
@@ -234,7 +234,7 @@ def representable_conformal(mesh: TriMesh, system: DiskSystem, z: np.ndarray, fo
         if count_folds(to_uv(z_f), F) == 0:
             cr = info["conformal_refinement"]
             cr["scale_floor"] = {"floor": floor, "folded_map": {
-                "folds": folds, **map_measures(mesh, z)}, **first}
+                "folds": folds, **map_measures(mesh, to_uv(z))}, **first}
             z_f, cr["mips"] = minimise_mips(mesh, z_f, system.is_b, backend=system.backend)
             cr["start"] = "boundary_first_floored"
             return z_f, count_folds(to_uv(z_f), F)
@@ -264,7 +264,7 @@ def conformal_refinement(mesh: TriMesh, system: DiskSystem, z: np.ndarray
     folds = count_folds(to_uv(z), F)
     if folds:
         z_f, first = boundary_first_disk(mesh, system)
-        raw = map_measures(mesh, z_f)["angle_mean"]
+        raw = map_measures(mesh, to_uv(z_f))["angle_mean"]
         first["angle_mean_uncorrected"] = raw
         # the correction lowers a map's angle mean by at most 2.5x on the benchmark meshes:
         # a candidate 3x worse than the map at hand is not corrected (the face scans)

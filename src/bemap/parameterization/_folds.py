@@ -21,7 +21,7 @@ from bemap._typing import IndexArray
 from bemap.mesh.core import TriMesh
 from bemap.operators.geometry import (
     count_folds,
-    flipped_faces,
+    fold_faces,
 )
 from bemap.parameterization._barrier import barrier_terms, jacobian_dofs, reference_inverse
 from bemap.parameterization._engine import solve_interior_safe
@@ -29,6 +29,17 @@ from bemap.parameterization._system import DiskSystem, to_uv
 
 __all__ = ["fold_free", "grow_rings", "monotone_boundary", "near_folds", "tutte_clamp",
            "untangle"]
+
+# The untangling schedule (Garanzha et al. 2021, with the settings that hold on the scans)
+_NEWTON_STEPS = 8          # Newton steps at one barrier eps before eps is shrunk
+_HOPELESS_AFTER = 20       # rounds after which a worst det that has not halved gives up
+_HESSIAN_SHIFT = 1e-9      # diagonal shift, relative to the largest Hessian entry
+_MIN_STEP = 1e-6           # backtracking stops below this step fraction
+_ARMIJO = 1e-4             # sufficient-decrease constant of the line search
+_SETTLED = 1e-9            # relative energy drop at which one eps is done
+_EPS_DONE = 1e-4           # eps below which a fold-free region is finished
+_EPS_START = 1e-3          # the smallest starting eps
+_EPS_FLOOR = 1e-12         # eps never shrinks below this
 
 
 def monotone_boundary(mesh: TriMesh, B: IndexArray, fb: np.ndarray) -> tuple[np.ndarray, int]:
@@ -154,9 +165,10 @@ def _untangle_region(mesh: TriMesh, uv: np.ndarray, free: np.ndarray, theta: flo
 
     Projected Newton on the barrier energy (sparse Hessian, per-face PSD projection,
     backtracking line search), with eps shrunk after each round as in Garanzha et al.
+    The region's systems are small and change pattern with the region, so each Newton
+    step is one direct `spsolve` (no symbolic analysis to reuse).
     """
     import scipy.sparse as sp
-    import scipy.sparse.linalg as spla
 
     F = mesh.faces
     faces = np.flatnonzero(free[F].any(axis=1))
@@ -197,41 +209,57 @@ def _untangle_region(mesh: TriMesh, uv: np.ndarray, free: np.ndarray, theta: flo
 
     x = uv[idx].ravel().copy()
     E, g, H, dmin = evaluate(x, 1.0, False)
-    eps = max(1e-3, 2.0 * abs(min(dmin, 0.0)))
+    eps = max(_EPS_START, 2.0 * abs(min(dmin, 0.0)))
     worst = [dmin]
     for r in range(max_rounds):
-        if r >= 20 and dmin < 0 and dmin < 0.5 * worst[r - 20]:
+        if r >= _HOPELESS_AFTER and dmin < 0 and dmin < 0.5 * worst[r - _HOPELESS_AFTER]:
             break  # the worst face has not moved out of inversion: hopeless here
         worst.append(dmin)
         E, g, H, dmin = evaluate(x, eps, True)
         E_start = E
-        for _ in range(8):  # Newton steps at this eps
-            reg = 1e-9 * max(float(np.abs(H.diagonal()).max()), 1e-300)
-            step = spla.spsolve((H + reg * sp.identity(2 * k, format="csc")).tocsc(), -g)
-            t = 1.0
-            slope = float(np.dot(g, step))
-            while t > 1e-6:
-                E_new = evaluate(x + t * step, eps, False)[0]
-                if E_new <= E + 1e-4 * t * slope:
-                    break
-                t *= 0.5
-            if t <= 1e-6:
-                break
-            x = x + t * step
-            done = E - E_new <= 1e-9 * abs(E)
-            E, g, H, dmin = evaluate(x, eps, True)
-            if done:
-                break
-        if dmin > 0 and eps < 1e-4:
+        x, E, dmin = _newton_at(evaluate, x, eps, (E, g, H, dmin))
+        if dmin > 0 and eps < _EPS_DONE:
             break
         # Garanzha et al.'s schedule: follow the energy's settling, stay above the worst det
         sigma = max(1.0 - E / E_start, 0.1) if E_start > 0 else 0.1
         root = np.sqrt(eps * eps + dmin * dmin)
         chi_min = (0.5 * (dmin + root) if dmin >= 0 else 0.5 * eps * eps / (root - dmin))
         mu = (1.0 - sigma) * chi_min
-        eps = 2.0 * np.sqrt(mu * (mu - dmin)) if dmin < mu else max(0.1 * eps, 1e-12)
+        eps = 2.0 * np.sqrt(mu * (mu - dmin)) if dmin < mu else max(0.1 * eps, _EPS_FLOOR)
     X[idx] = x.reshape(-1, 2)
     return X.copy()
+
+
+def _newton_at(evaluate: Any, x: np.ndarray, eps: float,
+               state: tuple[float, np.ndarray, Any, float]) -> tuple[np.ndarray, float, float]:
+    """Up to `_NEWTON_STEPS` backtracking Newton steps of the barrier at one `eps`.
+
+    `evaluate(x, eps, hessian)` returns (energy, gradient, Hessian or None, worst det);
+    `state` is its value at `x`. Returns the new x, its energy and its worst det.
+    """
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    E, g, H, dmin = state
+    n = x.size
+    for _ in range(_NEWTON_STEPS):
+        reg = _HESSIAN_SHIFT * max(float(np.abs(H.diagonal()).max()), 1e-300)
+        step = spla.spsolve((H + reg * sp.identity(n, format="csc")).tocsc(), -g)
+        t = 1.0
+        slope = float(np.dot(g, step))
+        while t > _MIN_STEP:
+            E_new = evaluate(x + t * step, eps, False)[0]
+            if E_new <= E + _ARMIJO * t * slope:
+                break
+            t *= 0.5
+        if t <= _MIN_STEP:
+            break
+        x = x + t * step
+        done = E - E_new <= _SETTLED * abs(E)
+        E, g, H, dmin = evaluate(x, eps, True)
+        if done:
+            break
+    return x, E, dmin
 
 
 def near_folds(mesh: TriMesh, uv: np.ndarray, rings: int) -> np.ndarray:
@@ -239,7 +267,7 @@ def near_folds(mesh: TriMesh, uv: np.ndarray, rings: int) -> np.ndarray:
     of them (grown one ring per pass, vectorised over the edges)."""
     F = mesh.faces
     region = np.zeros(mesh.n_vertices, dtype=bool)
-    region[F[flipped_faces(uv, F)].ravel()] = True
+    region[F[fold_faces(uv, F)].ravel()] = True
     return grow_rings(mesh, region, rings)
 
 
@@ -272,11 +300,11 @@ def untangle(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, theta: float = 
     info: dict[str, Any] = {}
     k = rings
     for r in range(rounds):
-        if flipped_faces(uv, F).size == 0:
+        if fold_faces(uv, F).size == 0:
             break
         free = near_folds(mesh, uv, k) & ~fixed
         uv = _untangle_region(mesh, uv, free, theta, Rinv_all)
         info = {"moved_vertices": int(free.sum()), "rings": k, "rounds": r + 1}
         k *= 2
-    info["folds_after"] = int(flipped_faces(uv, F).size)
+    info["folds_after"] = int(fold_faces(uv, F).size)
     return uv[:, 0] + 1j * uv[:, 1], info

@@ -1,6 +1,6 @@
 r"""Refinements of the BEM maps beyond Algorithm 1 (private kernel of the default mode).
 
-Two steps, each measured against the public peers (see ``docs/accuracy.md``):
+Three steps, each measured against the public peers (see ``docs/accuracy.md``):
 
 `optimise_conformal_boundary`
     The conformal energy :math:`E_C = E_D - |f(M)|` minimised over the boundary
@@ -42,23 +42,13 @@ from bemap.operators.geometry import (
     beltrami_coefficients,
     corner_angles,
     face_frames,
-    flipped_faces,
+    fold_faces,
     signed_areas,
-    vertex_area_ratios,
 )
 from bemap.parameterization._system import DiskSystem, to_uv
 from bemap.solvers.sparse import SPDPattern
 
-__all__ = ["boundary_first_disk", "conformal_correction", "map_measures",
-           "optimise_conformal_boundary"]
-
-
-def map_measures(mesh: TriMesh, z: np.ndarray) -> dict[str, float]:
-    """Angle-difference mean (4.1, degrees) and area-ratio SD (4.2) of a map."""
-    uv = to_uv(z)
-    d = np.abs(mesh.corner_angles - corner_angles(uv, mesh.faces))
-    ratios = vertex_area_ratios(mesh.vertices, mesh.faces, uv)
-    return {"angle_mean": float(np.degrees(d.mean())), "area_sd": float(ratios.std(ddof=1))}
+__all__ = ["boundary_first_disk", "conformal_correction", "optimise_conformal_boundary"]
 
 
 def optimise_conformal_boundary(system: DiskSystem, z: np.ndarray, *, max_iter: int = 40,
@@ -298,7 +288,7 @@ def conformal_correction(mesh: TriMesh, system: DiskSystem, z: np.ndarray, *,
     def angle_mean(zz: np.ndarray) -> float:
         return float(np.abs(ang3 - corner_angles(to_uv(zz), F)).mean())
 
-    folds0 = flipped_faces(to_uv(z), F).size
+    folds0 = fold_faces(to_uv(z), F).size
     best, best_a = z, angle_mean(z)
     start_a = best_a
     system_l = _LSCMInterior(mesh, system, backend)
@@ -319,7 +309,7 @@ def conformal_correction(mesh: TriMesh, system: DiskSystem, z: np.ndarray, *,
         if not np.isfinite(cur).all():
             break
         val = angle_mean(cur)
-        if val < best_a and flipped_faces(to_uv(cur), F).size <= folds0:
+        if val < best_a and fold_faces(to_uv(cur), F).size <= folds0:
             best, best_a, taken = cur, val, it + 1
     info = {"angle_mean_before": float(np.degrees(start_a)),
             "angle_mean_after": float(np.degrees(best_a)), "iterations": taken,

@@ -5,16 +5,24 @@ Implements Algorithm 1 of the paper: the initial map (2.4)-(2.6), the iteration
 the search for :math:`\beta^* = \arg\max_\beta g(\beta)`
 (`bemap.parameterization.search`).
 
-Two modes:
+Each map is one short pipeline, `_bem`: `_start` (checks, the disk systems, the initial
+map, then the search or the iteration at a fixed beta), the method's own finish, the
+report. With ``paper=True`` the finishes count the folds and change nothing: the
+algorithm exactly as published, with the conventions of ``shared/paper/NOTES.md`` that reproduce
+Table 4.1. By default (``paper=False``) each map finishes in steps of its own:
 
-``paper=True``
-    The algorithm exactly as published, with the conventions of
-    ``shared/paper/NOTES.md`` that reproduce Table 4.1.
-``paper=False`` (default)
-    The same search, then documented additions: fold repair that keeps the map
-    (`bemap.parameterization._folds`), the conformal and equiareal refinements
-    (`bemap.parameterization._refine`), and an explicit report when g(beta) is
-    monotone so that beta* lands on a bound (its largest value at one end).
+balanced (`_finish_balanced`)
+    a beta* at a bound said (`BetaAtBoundWarning`), fold repair that keeps the map
+    (`bemap.parameterization._folds`), and a restart from the arc-length boundary where
+    an interior beta still folds (`bemap.parameterization._finish`);
+conformal (`_finish_conformal`)
+    the boundary angles, the scale factors and the interior refined
+    (`bemap.parameterization._refine`, the Newton MIPS finisher of
+    `bemap.parameterization._newton`), fold repair, and a representable map where the
+    refined one still folds;
+equiareal (`_finish_equiareal`)
+    L-BFGS on the stretch energy and a polish (`bemap.parameterization._stretch`), fold
+    repair, and L-BFGS from the start map where the map folded or stalled.
 """
 
 from __future__ import annotations
@@ -30,7 +38,7 @@ import numpy as np
 from bemap.errors import FoldoverWarning, NotWellConditionedWarning
 from bemap.mesh.checks import require_disk, require_well_conditioned
 from bemap.mesh.core import TriMesh, unit_scaled
-from bemap.operators.geometry import count_folds
+from bemap.operators.geometry import count_folds, map_measures
 from bemap.parameterization._engine import STOPS, Engine, initial_map
 from bemap.parameterization._finish import (
     FAR_FROM_EQUIAREAL,
@@ -41,7 +49,6 @@ from bemap.parameterization._finish import (
     representable_conformal,
 )
 from bemap.parameterization._folds import fold_free
-from bemap.parameterization._refine import map_measures
 from bemap.parameterization._registry import BEMReport, DiskMap, GEvaluation, register_method
 from bemap.parameterization._stretch import finish_equiareal
 from bemap.parameterization._system import DiskSystem, to_uv
@@ -170,10 +177,10 @@ class _Run:
             return
         w, _ = self.engine.weights(self.beta, self.z)
         # the barrier keeps the shape (MIPS) term for the conformal end, adds area for beta > 0
-        before = map_measures(self.mesh, self.z)
+        before = map_measures(self.mesh, to_uv(self.z))
         self.z, repair = fold_free(self.system, self.z, w, theta=min(self.beta, 0.9))
         repair["measures_before"] = before
-        repair["measures_after"] = map_measures(self.mesh, self.z)
+        repair["measures_after"] = map_measures(self.mesh, to_uv(self.z))
         self.info["fold_repair"] = repair
         self.energy(self.beta)
         self.folds = repair["folds_after"]
