@@ -26,7 +26,7 @@ from scipy.spatial import cKDTree
 
 from bemap import balanced_disk_map, fill_holes, read_mesh
 from bemap.applications import Landmarks, register_landmarks, surface_points
-from bemap.parameterization import to_complex, to_uv
+from bemap.parameterization.kernels import to_complex, to_uv
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "meshes"
 

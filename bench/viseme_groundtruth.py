@@ -33,7 +33,7 @@ from bemap.applications.broadcast.head import VISEME_WEIGHTS, load_talking_head
 from bemap.applications.remesh import locate_points, remesh
 from bemap.mesh.core import TriMesh
 from bemap.mesh.topology import boundary_loops
-from bemap.parameterization import to_complex, to_uv
+from bemap.parameterization.kernels import to_complex, to_uv
 
 #: landmarks as exact target points (face, barycentric), not snapped to the nearest vertex
 EXACT = "--vertex-landmarks" not in sys.argv

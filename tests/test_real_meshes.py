@@ -13,7 +13,8 @@ import pytest
 from bemap.cli import main
 from bemap.io import read_mesh
 from bemap.metrics import distortion_summary
-from bemap.parameterization import balanced_disk_map, count_folds, equiareal_disk_map
+from bemap.operators import count_folds
+from bemap.parameterization import balanced_disk_map, equiareal_disk_map
 from tests.conftest import SHARED_MESHES, shared_mesh
 
 pytestmark = pytest.mark.slow

@@ -12,19 +12,18 @@ from hypothesis import strategies as st
 from bemap.errors import FoldoverWarning, MultipleBoundariesError, NotADiskError
 from bemap.mesh import TriMesh, require_disk
 from bemap.metrics import distortion_summary
-from bemap.operators import signed_areas
+from bemap.operators import count_folds, signed_areas
 from bemap.parameterization import (
     METHODS,
     BetaAtBoundWarning,
     balanced_disk_map,
     conformal_disk_map,
-    count_folds,
     equiareal_disk_map,
-    initial_disk_map,
     parameterize_disk,
 )
 from bemap.parameterization._folds import monotone_boundary as _monotone_boundary
 from bemap.parameterization._system import DiskSystem
+from bemap.parameterization.kernels import initial_disk_map
 from bemap.shapes import bumpy_cap, planar_disk, rough_disk
 from tests.strategies import disk_meshes, similarity_transforms
 

@@ -33,7 +33,8 @@ from bemap.mesh.topology import uniform_laplacian
 from bemap.metrics.distortion import folded_faces
 from bemap.operators.geometry import closest_surface_points, corner_angles, vertex_area_ratios
 from bemap.operators.laplacian import assemble_laplacian, cotangent_weights
-from bemap.parameterization import DiskMap, DiskSystem, balanced_disk_map, to_complex, to_uv
+from bemap.parameterization import DiskMap, balanced_disk_map
+from bemap.parameterization.kernels import DiskSystem, to_complex, to_uv
 from bemap.solvers.sparse import SPDPattern
 
 __all__ = ["DEFAULT_SCHEDULE", "Landmarks", "Registration", "boundary_landmark_map",

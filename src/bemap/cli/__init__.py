@@ -26,7 +26,13 @@ from bemap.cli import (
     _register,
     _remesh,
 )
-from bemap.cli._common import OPTION_FAMILIES, UsageError
+from bemap.cli._common import (
+    MAP_GROUP,
+    OPTION_FAMILIES,
+    OUTPUTS_GROUP,
+    REPAIRS_GROUP,
+    UsageError,
+)
 from bemap.errors import BemapError
 
 __all__ = ["build_parser", "describe_failure", "main"]
@@ -41,6 +47,21 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: usage error: {message} (see {self.prog} --help)\n")
+
+
+def _order_groups(p: argparse.ArgumentParser) -> None:
+    """``--help`` in the order a run goes: the input and its repairs, the map, the outputs
+    (``-o`` with the outputs where the command has that group, required options first)."""
+    rank = {REPAIRS_GROUP: 1, MAP_GROUP: 2, OUTPUTS_GROUP: 3}
+    p._action_groups.sort(key=lambda g: rank.get(g.title or "", 0))
+    outputs = next((g for g in p._action_groups if g.title == OUTPUTS_GROUP), None)
+    for g in p._action_groups:
+        out = [a for a in g._group_actions if "-o" in a.option_strings]
+        if outputs is not None and g is not outputs and out:
+            g._group_actions.remove(out[0])
+            outputs._group_actions.append(out[0])
+    for g in p._action_groups:
+        g._group_actions.sort(key=lambda a: not a.required)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -59,6 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=module.HELP, description=module.HELP, epilog=epilog,
                            parents=[OPTION_FAMILIES[f] for f in families])  # type: ignore[misc]
         module.add_args(p)
+        _order_groups(p)
         p.set_defaults(run=module.run)
     return parser
 

@@ -174,25 +174,42 @@ def plain_fill(args: argparse.Namespace) -> bool:
     return bool(args.fill_holes)
 
 
-def _parent() -> argparse.ArgumentParser:
-    return argparse.ArgumentParser(add_help=False)
+#: the titles of the argument groups of ``--help``: the map, what is done to the input
+#: first, and what is written
+MAP_GROUP, REPAIRS_GROUP, OUTPUTS_GROUP = "the map", "input repairs", "outputs"
+
+
+def option_group(parser: argparse.ArgumentParser, title: str) -> Any:
+    """The argument group of `parser` titled `title`, made if it has none yet (argparse
+    merges a parent's groups by title, so a subcommand adds to its families' groups)."""
+    for group in parser._action_groups:
+        if group.title == title:
+            return group
+    return parser.add_argument_group(title)
+
+
+def _parent(families: dict[str, argparse.ArgumentParser], name: str,
+            title: str | None = None) -> Any:
+    """A new family `name` in `families`; returns where its options go (its group `title`)."""
+    families[name] = p = argparse.ArgumentParser(add_help=False)
+    return p if title is None else option_group(p, title)
 
 
 def _option_families() -> dict[str, argparse.ArgumentParser]:
     """The option families shared by the subcommands, each built once (argparse parents)."""
-    out = {}
-    out["common"] = p = _parent()
+    out: dict[str, argparse.ArgumentParser] = {}
+    p = _parent(out, "common")
     p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show tracebacks on errors")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
-    out["json"] = p = _parent()
+    p = _parent(out, "json", OUTPUTS_GROUP)
     p.add_argument("--json", action="store_true",
                    help="print one JSON report on stdout (the same keys every run)")
-    out["solver"] = p = _parent()
+    p = _parent(out, "solver", MAP_GROUP)
     p.add_argument("--solver", "--backend", dest="backend", default="auto",
                    choices=("auto", *BACKENDS),
                    help="sparse Cholesky backend (default: the fastest installed)")
-    out["method"] = p = _parent()
+    p = _parent(out, "method", MAP_GROUP)
     p.add_argument("-m", "--method", default="balanced", choices=RegisteredMethods(),
                    help="the disk map (default: balanced)")
     p.add_argument("--beta", type=beta_arg, default="auto",
@@ -200,23 +217,23 @@ def _option_families() -> dict[str, argparse.ArgumentParser]:
                         "(beta*, the default)")
     p.add_argument("--paper", action="store_true",
                    help="the published algorithm exactly (no refinement, no fold repair)")
-    out["plot"] = p = _parent()
+    p = _parent(out, "plot", OUTPUTS_GROUP)
     p.add_argument("--plot", metavar="PNG", help="also draw a picture (what it shows: below)")
-    out["glb"] = p = _parent()
+    p = _parent(out, "glb", OUTPUTS_GROUP)
     p.add_argument("--glb", metavar="OUT.glb",
                    help="also write the animation as glTF (morph targets, one per frame)")
-    out["ply"] = p = _parent()
+    p = _parent(out, "ply", OUTPUTS_GROUP)
     p.add_argument("--double", action="store_true",
                    help="PLY outputs in float64 (default float32, what WebGL viewers such as "
                         "three.js take)")
-    out["fill"] = p = _parent()
+    p = _parent(out, "fill", REPAIRS_GROUP)
     p.add_argument("--fill-holes", nargs="?", const=True, default=False, type=_fill_arg,
                    metavar="all",
                    help="close every boundary loop but the longest with faired patches first; "
                         "'--fill-holes all' closes every loop (then --puncture or --seam "
                         "opens the surface where you choose); outputs keep the input's own "
                         "vertices and faces")
-    out["parts"] = p = _parent()
+    p = _parent(out, "parts", REPAIRS_GROUP)
     p.add_argument("--weld", nargs="?", type=weld_arg, const=True, default=None, metavar="TOL",
                    help="stitch the surface where it is cut along coincident open edges (the "
                         "UV seams and sharp edges of Blender's PLY and glTF exports): vertices "
@@ -229,7 +246,7 @@ def _option_families() -> dict[str, argparse.ArgumentParser]:
     p.add_argument("--component", type=int, metavar="K",
                    help="keep only connected part K (numbered by first face, as errors list "
                         "them)")
-    out["repair"] = p = _parent()
+    p = _parent(out, "repair", REPAIRS_GROUP)
     p.add_argument("--outer-vertex", type=int, metavar="V",
                    help="with --fill-holes: keep the loop through vertex V (default: longest)")
     p.add_argument("--keep-filled", action="store_true",

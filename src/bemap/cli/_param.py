@@ -8,6 +8,8 @@ from pathlib import Path
 from typing import Any
 
 from bemap.cli._common import (
+    MAP_GROUP,
+    OUTPUTS_GROUP,
     Progress,
     UsageError,
     apply_repairs,
@@ -17,6 +19,7 @@ from bemap.cli._common import (
     emit_json,
     float_arg,
     method_call_options,
+    option_group,
     plural,
 )
 from bemap.errors import require_extra
@@ -35,8 +38,9 @@ OPTIONS = ("method", "solver", "json", "plot", "ply", "fill", "parts", "repair")
 PLOT = "the conformal, balanced and equiareal maps with their angle and area distortion"
 
 
-def add_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("input", help="mesh file (.obj, .ply, .off, .stl)")
+def add_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("input", help="mesh file (.obj, .ply, .off, .stl, .glb, .gltf)")
+    p = option_group(parser, OUTPUTS_GROUP)
     p.add_argument("-o", "--output", required=True,
                    help="output; the suffix picks the format: .obj (vt UVs), .ply (s, t UVs), "
                         ".glb (TEXCOORD_0), .npy or .csv (the (n, 2) map)")
@@ -48,6 +52,7 @@ def add_args(p: argparse.ArgumentParser) -> None:
                         "beside it (needs bemap[morph])")
     p.add_argument("--flat", action="store_true",
                    help="write the flattened disk itself as the mesh (z = 0)")
+    p = option_group(parser, MAP_GROUP)
     p.add_argument("--islands", action="store_true",
                    help="map every connected piece to its own disk and pack the disks into "
                         "[0, 1]^2, scaled by surface area (even texel density); the JSON "

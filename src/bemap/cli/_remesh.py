@@ -28,7 +28,7 @@ PLOT = ("histograms of the triangles' angles, areas and quality for the raw mesh
 
 
 def add_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("input", help="mesh file (.obj, .ply, .off, .stl)")
+    p.add_argument("input", help="mesh file (.obj, .ply, .off, .stl, .glb, .gltf)")
     p.add_argument("-o", "--output", required=True,
                    help="the remeshed surface (.obj, .ply, .off, .stl)")
     p.add_argument("--vertices", type=int_arg("vertices"), default=None, metavar="N",
