@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -252,3 +254,42 @@ def test_puncture_up_axis_cuts_a_z_up_sphere_at_its_bottom(tmp_path, capsys):
         assert main(["param", str(tmp_path / "s.ply"), "--puncture", f"--up={up}", "-m",
                      "conformal", "-o", str(tmp_path / "o.obj"), "--json"]) == 0
         assert json.loads(capsys.readouterr().out)["punctured"]["vertex"] == int(want)
+
+
+def _modules_after(code: str) -> list[str]:
+    """The heavy modules a fresh interpreter holds after running `code`."""
+    probe = (f"import sys\n{code}\n"
+             "print(sorted(m for m in ('numpy', 'scipy', 'scipy.sparse', 'matplotlib', "
+             "'bemap.parameterization', 'bemap.mesh') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         check=True).stdout
+    return eval(out.strip().splitlines()[-1])  # a list literal printed by the probe
+
+
+def test_bemap_help_and_import_bemap_load_no_numerics():
+    """``bemap --help``, ``--version`` and ``import bemap`` import neither NumPy nor SciPy
+    (the command modules and the facade's names load on first use): a fraction of a
+    second of CPU, where the full import is about one second."""
+    assert _modules_after("from bemap.cli import main\nmain(['--help'])") == []
+    assert _modules_after("from bemap.cli import main\nmain(['--version'])") == []
+    assert _modules_after("import bemap") == []
+    assert "numpy" in _modules_after("import bemap\nbemap.TriMesh")  # the probe sees loads
+
+
+def test_every_facade_name_is_its_modules_object():
+    import importlib
+
+    import bemap
+
+    for name in bemap.__all__:
+        value = getattr(bemap, name)
+        where = bemap._WHERE.get(name)
+        if where is None:
+            assert name == "__version__"
+        elif where == f"bemap.{name}":
+            assert value is importlib.import_module(where)
+        else:
+            assert value is getattr(importlib.import_module(where), name), name
+    assert sorted(dir(bemap)) == sorted(bemap.__all__)
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        bemap.nope  # noqa: B018

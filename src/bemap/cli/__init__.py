@@ -9,37 +9,58 @@ from __future__ import annotations
 
 import argparse
 import errno
+import importlib
 import sys
 import warnings
+from collections.abc import Iterable, Iterator, Mapping
+from types import ModuleType
 from typing import NoReturn
-
-from bemap.cli import (
-    _batch,
-    _blender,
-    _broadcast,
-    _demo,
-    _example,
-    _fuse,
-    _metrics,
-    _morph,
-    _param,
-    _register,
-    _remesh,
-)
-from bemap.cli._common import (
-    MAP_GROUP,
-    OPTION_FAMILIES,
-    OUTPUTS_GROUP,
-    REPAIRS_GROUP,
-    UsageError,
-)
-from bemap.errors import BemapError
 
 __all__ = ["build_parser", "describe_failure", "main"]
 
-SUBCOMMANDS = {"param": _param, "metrics": _metrics, "remesh": _remesh,
-               "register": _register, "morph": _morph, "broadcast": _broadcast, "fuse": _fuse,
-               "batch": _batch, "demo": _demo, "example": _example, "blender-addon": _blender}
+#: each subcommand: its module in `bemap.cli` and its one-line help. A command's module
+#: (and what it needs: numpy, SciPy, the maps) is imported only when that command is
+#: parsed, so ``bemap --help`` and ``bemap --version`` import none of them.
+COMMANDS = {
+    "param": ("_param", "disk map (balanced, conformal or equiareal) of a simply connected "
+                        "open mesh"),
+    "metrics": ("_metrics", "angle / area distortion, folds and quality of a map, island by "
+                            "island for a seamed one (.obj vt, .glb TEXCOORD_0, .ply s,t, .npy, "
+                            ".csv)"),
+    "remesh": ("_remesh", "remesh a disk-like surface with near-equilateral triangles "
+                          "through its disk map"),
+    "register": ("_register", "register a source surface onto a target through their disk "
+                              "maps and landmarks"),
+    "morph": ("_morph", "morph through surfaces registered by landmarks (linear for 2, pchip "
+                        "for 3 or more)"),
+    "broadcast": ("_broadcast", "Chinese text to a talking-face video (Zhuyin, registered "
+                                "mouth shapes, pchip morph)"),
+    "fuse": ("_fuse", "fuse a scanned face into a head model (alignment, deformation, "
+                      "registration, blend)"),
+    "batch": ("_batch", "run param, remesh or register over many meshes on a Dask cluster, "
+                        "resumably"),
+    "demo": ("_demo", "run bemap on its own face-like relief surface (no data needed)"),
+    "example": ("_example", "write example data: the Lion (a mesh file) or bemap's face set "
+                            "(a folder)"),
+    "blender-addon": ("_blender", "write bemap's Blender add-on (Unwrap to Disk) as a zip to "
+                                  "install in Blender"),
+}
+
+
+class _Commands(Mapping[str, ModuleType]):
+    """Command name -> its module, imported on first use."""
+
+    def __getitem__(self, name: str) -> ModuleType:
+        return importlib.import_module(f"bemap.cli.{COMMANDS[name][0]}")
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(COMMANDS)
+
+    def __len__(self) -> int:
+        return len(COMMANDS)
+
+
+SUBCOMMANDS: Mapping[str, ModuleType] = _Commands()
 
 
 class _Parser(argparse.ArgumentParser):
@@ -52,6 +73,8 @@ class _Parser(argparse.ArgumentParser):
 def _order_groups(p: argparse.ArgumentParser) -> None:
     """``--help`` in the order a run goes: the input and its repairs, the map, the outputs
     (``-o`` with the outputs where the command has that group, required options first)."""
+    from bemap.cli._common import MAP_GROUP, OUTPUTS_GROUP, REPAIRS_GROUP
+
     rank = {REPAIRS_GROUP: 1, MAP_GROUP: 2, OUTPUTS_GROUP: 3}
     p._action_groups.sort(key=lambda g: rank.get(g.title or "", 0))
     outputs = next((g for g in p._action_groups if g.title == OUTPUTS_GROUP), None)
@@ -64,8 +87,12 @@ def _order_groups(p: argparse.ArgumentParser) -> None:
         g._group_actions.sort(key=lambda a: not a.required)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The ``bemap`` parser: every subcommand with the shared option families it names."""
+def build_parser(commands: Iterable[str] | None = None) -> argparse.ArgumentParser:
+    """The ``bemap`` parser: every subcommand with the shared option families it names.
+
+    With `commands`, only those are built in full (their modules imported); the others
+    are named with their help, for ``bemap --help`` and the choices of a typo's error.
+    """
     from bemap._version import __version__
 
     parser = _Parser(
@@ -74,10 +101,16 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
                                 parser_class=_Parser)
-    for name, module in SUBCOMMANDS.items():
+    for name, (_, text) in COMMANDS.items():
+        if commands is not None and name not in commands:
+            sub.add_parser(name, help=text, description=text)  # named only: never parsed
+            continue
+        from bemap.cli._common import OPTION_FAMILIES
+
+        module = SUBCOMMANDS[name]
         families = ("common", *module.OPTIONS)
         epilog = f"--plot PNG draws {module.PLOT}." if "plot" in families else None
-        p = sub.add_parser(name, help=module.HELP, description=module.HELP, epilog=epilog,
+        p = sub.add_parser(name, help=text, description=text, epilog=epilog,
                            parents=[OPTION_FAMILIES[f] for f in families])  # type: ignore[misc]
         module.add_args(p)
         _order_groups(p)
@@ -85,9 +118,16 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _command_in(argv: list[str]) -> str | None:
+    """The subcommand `argv` names (its first word that is not an option), if any: the
+    only one `main` builds in full (the top-level options take no values)."""
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line with `argv` (default ``sys.argv[1:]``); return the exit code."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(() if (name := _command_in(argv)) is None else (name,))
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: 2 on usage errors, 0 on --help
@@ -95,6 +135,9 @@ def main(argv: list[str] | None = None) -> int:
 
     def show(message, category, filename, lineno, file=None, line=None):
         print(f"bemap {args.command}: warning: {message}", file=sys.stderr)
+
+    from bemap.cli._common import UsageError
+    from bemap.errors import BemapError
 
     with warnings.catch_warnings():
         warnings.simplefilter("always")

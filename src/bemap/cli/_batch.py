@@ -16,9 +16,6 @@ from bemap.cli._common import (
 )
 from bemap.errors import require_extra
 
-HELP = "run param, remesh or register over many meshes on a Dask cluster, resumably"
-
-
 OPTIONS = ("method", "solver", "json", "fill", "parts")
 
 

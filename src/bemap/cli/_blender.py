@@ -10,8 +10,6 @@ from pathlib import Path
 from bemap.cli._common import check_output_suffix, emit_json
 from bemap.io import atomic_path
 
-HELP = "write bemap's Blender add-on (Unwrap to Disk) as a zip to install in Blender"
-
 OPTIONS = ("json",)
 
 #: the add-on's module name inside the zip (what Blender's preferences list)

@@ -23,9 +23,6 @@ from bemap.cli._common import (
 )
 from bemap.errors import MeshIOError, require_extra
 
-HELP = "Chinese text to a talking-face video (Zhuyin, registered mouth shapes, pchip morph)"
-
-
 OPTIONS = ("json", "glb")
 
 

@@ -12,9 +12,6 @@ from bemap.metrics.distortion import distortion_summary
 from bemap.parameterization import parameterize_disk
 from bemap.shapes import relief
 
-HELP = "run bemap on its own face-like relief surface (no data needed)"
-
-
 OPTIONS = ()
 
 

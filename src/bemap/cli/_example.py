@@ -9,8 +9,6 @@ from bemap.cli._common import UsageError, check_output_suffix, emit_json
 from bemap.examples import EXAMPLES, write_example
 from bemap.io import MESH_SUFFIXES
 
-HELP = "write example data: the Lion (a mesh file) or bemap's face set (a folder)"
-
 OPTIONS = ("json",)
 
 

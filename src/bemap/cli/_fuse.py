@@ -19,9 +19,6 @@ from bemap.errors import require_extra
 from bemap.io import MESH_SUFFIXES, read_mesh, write_mesh
 from bemap.jobs import fill_report, prepare_holes
 
-HELP = "fuse a scanned face into a head model (alignment, deformation, registration, blend)"
-
-
 OPTIONS = ("solver", "json", "ply", "plot", "fill")
 PLOT = ("the head before and after the fusion, seen from the face, and the blending weight w "
         "on the face region")

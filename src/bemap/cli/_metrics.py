@@ -27,10 +27,6 @@ from bemap.mesh.weld import weld
 from bemap.metrics.distortion import distortion_summary
 from bemap.metrics.islands import match_corner_uv, score_corner_map
 
-HELP = ("angle / area distortion, folds and quality of a map, island by island for a seamed "
-        "one (.obj vt, .glb TEXCOORD_0, .ply s,t, .npy, .csv)")
-
-
 OPTIONS = ("json", "parts")
 
 

@@ -29,9 +29,6 @@ from bemap.cli._common import (
 from bemap.errors import LandmarkError
 from bemap.io import read_mesh, write_glb
 
-HELP = "morph through surfaces registered by landmarks (linear for 2, pchip for 3 or more)"
-
-
 OPTIONS = ("json", "glb", "ply")
 
 

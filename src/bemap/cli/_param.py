@@ -29,7 +29,6 @@ from bemap.mesh.core import TriMesh
 from bemap.metrics.distortion import distortion_summary
 from bemap.parameterization import parameterize_disk
 
-HELP = "disk map (balanced, conformal or equiareal) of a simply connected open mesh"
 OUTPUTS = (".obj", ".ply", ".glb", ".npy", ".csv")
 
 

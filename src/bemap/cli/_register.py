@@ -9,9 +9,6 @@ from bemap.cli._common import Progress, check_output_suffix, emit_json, plain_fi
 from bemap.io import MESH_SUFFIXES, read_mesh, write_mesh
 from bemap.jobs import register_job
 
-HELP = "register a source surface onto a target through their disk maps and landmarks"
-
-
 OPTIONS = ("solver", "json", "ply", "plot", "fill")
 PLOT = ("the two disk maps with the landmarks before and after the registration (the paper's "
         "Fig. 5.3)")

@@ -19,9 +19,6 @@ from bemap.cli._common import (
 from bemap.io import MESH_SUFFIXES, read_mesh, write_mesh
 from bemap.jobs.remesh import map_label, remesh_job
 
-HELP = "remesh a disk-like surface with near-equilateral triangles through its disk map"
-
-
 OPTIONS = ("method", "solver", "json", "ply", "plot", "fill", "repair")
 PLOT = ("histograms of the triangles' angles, areas and quality for the raw mesh and the "
         "remeshes of the conformal, balanced and equiareal maps (implies --compare)")
