@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from bemap.errors import MeshIOError
 from bemap.io import read_uv, to_texture_space, write_map, write_mesh
@@ -178,3 +180,25 @@ def test_register_refuses_landmarks_in_other_units(tmp_path, capsys):
                  str(tmp_path / "lm.json"), "-o", str(tmp_path / "out.ply")])
     assert code == 1 and "units and frame" in capsys.readouterr().err
     assert not (tmp_path / "out.ply").exists()
+
+
+@settings(max_examples=30, deadline=None)
+@given(rows=st.integers(0, 70), seed=st.integers(0, 2**31 - 1))
+def test_obj_rows_are_what_savetxt_writes_byte_for_byte(rows, seed):
+    """The block formatter writes exactly np.savetxt's text, across block boundaries, for
+    floats of every kind (signed zeros, subnormals, inf, nan, 17 digits) and indices."""
+    import io
+
+    from bemap.io import _obj
+
+    rng = np.random.default_rng(seed)
+    V = rng.normal(size=(rows, 3)) * 10.0 ** rng.integers(-310, 300, size=(rows, 3))
+    specials = np.array([0.0, -0.0, np.inf, -np.inf, np.nan, 5e-324, 1.0 / 3.0])
+    V.ravel()[rng.integers(0, V.size, size=min(V.size, 5))] = rng.choice(specials,
+                                                                        min(V.size, 5))
+    F = rng.integers(0, 2**40, size=(rows, 6))
+    for fmt, A in (("v %.17g %.17g %.17g", V), ("f %d/%d %d/%d %d/%d", F)):
+        mine, theirs = io.StringIO(), io.StringIO()
+        _obj.write_rows(mine, fmt, A, block=16)   # several blocks in a small test
+        np.savetxt(theirs, A, fmt=fmt)
+        assert mine.getvalue() == theirs.getvalue()

@@ -215,3 +215,47 @@ def test_a_disk_that_is_only_cut_open_is_mapped_with_a_hint():
     with warnings.catch_warnings():
         warnings.simplefilter("error", CutSurfaceWarning)
         param_job(cap, "conformal")
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(2, 60), d=st.integers(1, 3),
+       near=st.booleans())
+def test_the_grid_prefilter_never_misses_a_pair_the_kd_tree_finds(seed, n, d, near):
+    """may_have_near_pairs is False only where cKDTree.query_pairs finds nothing; a pair
+    planted within tol (on a cell wall or not) is always seen."""
+    from scipy.spatial import cKDTree
+
+    from bemap.mesh.weld import may_have_near_pairs
+
+    rng = np.random.default_rng(seed)
+    tol = 10.0 ** rng.uniform(-6, 0)
+    P = rng.uniform(-1, 1, size=(n, d)) * rng.choice([1.0, 10 * tol])
+    if near:   # a pair within tol, snapped to a cell wall of the unshifted grid sometimes
+        P[1] = P[0] + rng.uniform(-1, 1, d) * tol / np.sqrt(d)
+        if rng.random() < 0.5:
+            P[0, 0] = np.floor(P[0, 0] / (2 * tol)) * 2 * tol
+            P[1, 0] = P[0, 0] - 0.999 * tol / np.sqrt(d)
+    found = len(cKDTree(P).query_pairs(tol)) > 0
+    if found:
+        assert may_have_near_pairs(P, tol)
+    if not may_have_near_pairs(P, tol):
+        assert not found
+
+
+def test_weld_candidates_on_a_clean_mesh_needs_no_kd_tree():
+    """The CutSurfaceWarning check every map runs skips SciPy's spatial module on a mesh
+    with no coincident vertices (it costs about 0.1-0.3 s to import)."""
+    import subprocess
+    import sys
+
+    code = ("import sys, numpy as np\n"
+            "from bemap.mesh import TriMesh\n"
+            "from bemap.mesh.weld import weld_candidates\n"
+            "i, j = np.meshgrid(np.arange(5.0), np.arange(5.0))\n"
+            "V = np.c_[i.ravel(), j.ravel(), np.zeros(25)]\n"
+            "q = np.array([[a, a + 1, a + 6] for a in range(24) if a % 5 < 4 and a < 19]"
+            " + [[a, a + 6, a + 5] for a in range(24) if a % 5 < 4 and a < 19])\n"
+            "print(weld_candidates(TriMesh(V, q)), 'scipy.spatial' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ["0", "False"]

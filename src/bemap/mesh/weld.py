@@ -19,8 +19,18 @@ from bemap.mesh.core import TriMesh
 from bemap.mesh.repair import Repaired, keep_faces
 from bemap.mesh.topology import connected_components
 
-__all__ = ["WELD_TOLERANCE", "Welded", "keep_component", "keep_largest", "merge_pairs",
-           "near_groups", "split_nonmanifold", "weld", "weld_candidates"]
+__all__ = [
+    "WELD_TOLERANCE",
+    "Welded",
+    "keep_component",
+    "keep_largest",
+    "may_have_near_pairs",
+    "merge_pairs",
+    "near_groups",
+    "split_nonmanifold",
+    "weld",
+    "weld_candidates",
+]
 
 #: the default weld distance, as a fraction of the mesh's bounding-box diagonal
 WELD_TOLERANCE = 1e-6
@@ -107,6 +117,33 @@ def near_groups(points: FloatArray, tol: float) -> tuple[IndexArray, IndexArray]
 
     pairs = cKDTree(points).query_pairs(tol, output_type="ndarray")
     return merge_pairs(len(points), pairs)
+
+
+def may_have_near_pairs(points: FloatArray, tol: float) -> bool:
+    """False only when no two of `points` (n, d) are within `tol` of each other.
+
+    Cells of side ``2 tol`` in the ``2^d`` grids shifted by 0 or `tol` along each axis:
+    two points within `tol` (so within `tol` along every axis) share a cell in at least
+    one grid, as the two grids' cell walls along an axis are `tol` apart. Sorting the cell
+    keys finds any shared cell; True (maybe) also when the keys would not fit an integer.
+    """
+    P = np.asarray(points, dtype=np.float64)
+    n, d = P.shape
+    if n < 2:
+        return False
+    if not tol > 0:
+        return True
+    scaled = P / (2.0 * tol)
+    if not np.isfinite(scaled).all() or np.abs(scaled).max() > 2.0 ** 52:
+        return True
+    for shift in range(2 ** d):
+        offset = np.array([(shift >> a) & 1 for a in range(d)]) * 0.5
+        keys = np.floor(scaled + offset).astype(np.int64)
+        order = np.lexsort(keys.T[::-1])
+        k = keys[order]
+        if (k[1:] == k[:-1]).all(axis=1).any():
+            return True
+    return False
 
 
 def _position_classes(mesh: TriMesh, tol: float) -> IndexArray:
@@ -207,7 +244,10 @@ def weld_candidates(mesh: TriMesh) -> int:
     >>> weld_candidates(TriMesh(V, [[0, 1, 2], [3, 4, 5]]))
     2
     """
-    cls = _position_classes(mesh, _default_tolerance(mesh))
+    tol = _default_tolerance(mesh)
+    if not may_have_near_pairs(mesh.vertices, tol):
+        return 0   # the common case, without the k-d tree (and SciPy's spatial import)
+    cls = _position_classes(mesh, tol)
     if len(np.unique(cls)) == mesh.n_vertices:
         return 0
     return mesh.n_vertices - merge_pairs(mesh.n_vertices, _stitch_pairs(mesh, cls))[1].size

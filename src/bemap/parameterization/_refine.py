@@ -34,7 +34,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.optimize import minimize
 
 from bemap.errors import SolverError
 from bemap.mesh.core import TriMesh
@@ -76,6 +75,8 @@ def optimise_conformal_boundary(system: DiskSystem, z: np.ndarray, *, max_iter: 
         ``stop`` ("converged": L-BFGS met its tolerance, "max_iter", or "stationary": its
         line search found no lower energy), ``iterations`` and scipy's ``message``.
     """
+    from scipy.optimize import minimize  # only here: SciPy's optimize loads slowly
+
     s = system
     w = s.w_d
     B = s.B

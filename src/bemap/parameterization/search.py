@@ -17,7 +17,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 __all__ = ["BOUND_TOL", "CUBIC_AGREEMENT", "maximise_scalar", "search_beta"]
 
@@ -213,17 +212,25 @@ def search_beta(g: Callable[[float], float], *, paper: bool, xatol: float) -> fl
     0.3
     """
     if paper:  # MATLAB's fminbnd, as published
-        res = minimize_scalar(lambda b: -g(float(b)), bounds=(0.0, 1.0), method="bounded",
-                              options={"xatol": xatol})
-        return float(res.x)
+        return _fminbnd(g, 0.0, 1.0, xatol)[0]
     beta, _ = maximise_scalar(g, xatol=xatol)
     near = near_bound(xatol)
     if beta < near or beta > 1.0 - near:
         # g looks monotone: walk on towards the bound with fminbnd's tolerance, as
         # --paper does (a few more evaluations, only in this case)
         lo, hi = (0.0, 2.0 * near) if beta < 0.5 else (1.0 - 2.0 * near, 1.0)
-        res = minimize_scalar(lambda b: -g(float(b)), bounds=(lo, hi), method="bounded",
-                              options={"xatol": 1e-4})
-        if -float(res.fun) > g(beta):
-            beta = float(res.x)
+        x, gx = _fminbnd(g, lo, hi, 1e-4)
+        if gx > g(beta):
+            beta = x
     return beta
+
+
+def _fminbnd(g: Callable[[float], float], lo: float, hi: float, xatol: float
+             ) -> tuple[float, float]:
+    """The maximiser of `g` on [lo, hi] by SciPy's bounded Brent (MATLAB's fminbnd) and
+    g there; SciPy's optimize is imported here only, as it loads slowly."""
+    from scipy.optimize import minimize_scalar
+
+    res = minimize_scalar(lambda b: -g(float(b)), bounds=(lo, hi), method="bounded",
+                          options={"xatol": xatol})
+    return float(res.x), -float(res.fun)
