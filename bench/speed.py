@@ -10,7 +10,8 @@ from the harmonic map), all medians of ``--repeats`` runs measured in this one r
 Large meshes are made here by 1-to-4 midpoint subdivision with a small normal
 jitter (not trivially smooth) of ``disk/left_hand`` and ``disk/matterhorn`` (``--large``),
 and of ``disk/ogre_cut`` and ``disk/matterhorn`` to 10.2 M and 11.9 M faces (``--huge``);
-the meshes of 1.69 M faces or more get a table of issue 20's scale targets.
+the meshes of 1.69 M faces or more get a table of issue 33's scale targets; every
+bemap run also reports PARDISO's own time in it (the floor of the balanced map).
 
     pip install -e '.[bench]'
     python bench/speed.py [--repeats 3] [--large | --huge] [--out bench/out]
@@ -40,12 +41,29 @@ def peak_mib():
             return int(line.split()[1]) / 1024
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
+import time
+from bemap.solvers import sparse as _sparse
+spent = {"s": 0.0, "calls": 0}
+_call = _sparse.SPDPattern._pardiso_call
+def _timed(self, phase, b):   # PARDISO's own time: analysis, factorizations, solves
+    if phase < 0:             # the release at garbage collection is not the map's work
+        return _call(self, phase, b)
+    t = time.perf_counter()
+    try:
+        return _call(self, phase, b)
+    finally:
+        spent["s"] += time.perf_counter() - t
+        spent["calls"] += 1
+_sparse.SPDPattern._pardiso_call = _timed
+
 from bemap.cli import main
 buf = io.StringIO()
 with contextlib.redirect_stdout(buf):
     rc = main(["param", sys.argv[1], "-o", sys.argv[2], "--json", "-q"] + sys.argv[3:])
 rep = json.loads(buf.getvalue())
 rep["peak_mib"] = peak_mib()
+rep["pardiso_s"] = spent["s"] if spent["calls"] else None
+rep["pardiso_calls"] = spent["calls"]
 print(json.dumps(rep))
 """
 
@@ -191,13 +209,16 @@ def main() -> int:
                "wall_seconds": statistics.median(r["wall_seconds"] for r in runs),
                "peak_mib": max(r["peak_mib"] for r in runs), "beta": runs[0]["beta"],
                "angle_mean": runs[0]["angle_mean"], "area_sd": runs[0]["area_sd"],
-               "folds": runs[0]["folds"], "all_seconds": [r["seconds"] for r in runs]}
+               "folds": runs[0]["folds"], "all_seconds": [r["seconds"] for r in runs],
+               "pardiso_s": _median_of(runs, "pardiso_s"),
+               "pardiso_calls": runs[0]["pardiso_calls"]}
         for method in args.also:  # the conformal and equiareal maps, same mesh, same run
             mr = [child(BEMAP, str(path), uv, "-m", method) for _ in range(args.repeats)]
             rec[f"{method}_seconds"] = statistics.median(r["seconds"] for r in mr)
             rec[f"{method}_angle_mean"] = mr[0]["angle_mean"]
             rec[f"{method}_area_sd"] = mr[0]["area_sd"]
             rec[f"{method}_folds"] = mr[0]["folds"]
+            rec[f"{method}_pardiso_s"] = _median_of(mr, "pardiso_s")
         if not args.no_paper_mode and label in PAPER_SECONDS:  # the 4x target's meshes
             pr = [child(BEMAP, str(path), uv, "--paper") for _ in range(args.repeats)]
             rec.update(paper_mode_seconds=statistics.median(r["seconds"] for r in pr),
@@ -241,33 +262,45 @@ def main() -> int:
     return 0
 
 
+def _median_of(runs: list[dict], key: str) -> float | None:
+    values = [r[key] for r in runs if r.get(key) is not None]
+    return statistics.median(values) if values else None
+
+
 def targets(records: list[dict], also: list[str]) -> str:
-    """The speed targets (issue 20), each a ratio from this one run: balanced >= 20x the
-    paper's seconds, balanced <= 2x libigl's harmonic map, the other maps <= 3x."""
+    """The speed targets (issue 33), each a ratio from this one run: the balanced map
+    within 1.3x of PARDISO's own time on its trajectory (the floor: analysis,
+    factorizations and solves, timed call by call in the same process) and >= 12x the
+    paper's seconds where that floor allows it (``paper / PARDISO`` is the most the floor
+    allows); balanced <= 4x libigl's harmonic map, the other maps <= 3x."""
     nan = float("nan")
-    head = "| mesh | balanced x paper (>= 20) | balanced / harmonic (<= 2) |"
+    head = ("| mesh | PARDISO s (floor) | balanced / PARDISO (<= 1.3) | floor x paper | "
+            "balanced x paper (>= 12) | balanced / harmonic (<= 4) |")
     for m in also:
         measure = "angle mean" if m == "conformal" else "area SD"
-        head += f" {m} s | {m} / harmonic (<= 3) | {m} {measure} |"
-    out = [head, "|---|" + "---:|" * (2 + 3 * len(also))]
+        head += f" {m} s | {m} / PARDISO | {m} / harmonic (<= 3) | {m} {measure} |"
+    out = [head, "|---|" + "---:|" * (5 + 4 * len(also))]
     for r in records:
         hs = r.get("igl_harmonic_s", nan)
-        row = (f"| {r['mesh']} | {PAPER_SECONDS.get(r['mesh'], nan) / r['seconds']:.1f} | "
-               f"{r['seconds'] / hs:.1f} |")
+        ps = PAPER_SECONDS.get(r["mesh"], nan)
+        floor = r.get("pardiso_s") or nan
+        row = (f"| {r['mesh']} | {floor:.3f} | {r['seconds'] / floor:.2f} | {ps / floor:.1f} | "
+               f"{ps / r['seconds']:.1f} | {r['seconds'] / hs:.1f} |")
         for m in also:
             s = r.get(f"{m}_seconds", nan)
             q = r.get(f"{m}_angle_mean" if m == "conformal" else f"{m}_area_sd", nan)
-            row += f" {s:.2f} | {s / hs:.1f} | {q:.4f} |"
+            mf = r.get(f"{m}_pardiso_s") or nan
+            row += f" {s:.2f} | {s / mf:.2f} | {s / hs:.1f} | {q:.4f} |"
         out.append(row)
     return "\n".join(out)
 
 
-#: issue 20's scale targets: (faces at least, wall seconds at most, peak GiB at most)
-SCALE_TARGETS = ((1_690_000, 30.0, 3.0), (10_000_000, 300.0, 16.0))
+#: issue 33's scale targets: (faces at least, wall seconds at most, peak GiB at most)
+SCALE_TARGETS = ((1_690_000, 45.0, 3.0), (10_000_000, 200.0, 12.0))
 
 
 def scale_targets(records: list[dict]) -> str:
-    """The scale targets (issue 20) for the meshes of 1.69 M faces or more: the whole
+    """The scale targets (issue 33) for the meshes of 1.69 M faces or more: the whole
     ``bemap param`` command's wall time and the peak memory of its process."""
     out = ["| mesh | faces | wall s | target s | peak GiB | target GiB | met |",
            "|---|---:|---:|---:|---:|---:|---|"]
