@@ -18,12 +18,19 @@ from typing import Any
 import numpy as np
 
 from bemap._typing import IndexArray
+from bemap.errors import SolverError
 from bemap.mesh.core import TriMesh
 from bemap.operators.geometry import (
     count_folds,
     fold_faces,
 )
-from bemap.parameterization._barrier import barrier_terms, jacobian_dofs, reference_inverse
+from bemap.parameterization._barrier import (
+    NewtonSystem,
+    barrier_terms,
+    chain_hessian,
+    jacobian_dofs,
+    reference_inverse,
+)
 from bemap.parameterization._engine import solve_interior_safe
 from bemap.parameterization._system import DiskSystem, to_uv
 
@@ -33,7 +40,6 @@ __all__ = ["fold_free", "grow_rings", "monotone_boundary", "near_folds", "tutte_
 # The untangling schedule (Garanzha et al. 2021, with the settings that hold on the scans)
 _NEWTON_STEPS = 8          # Newton steps at one barrier eps before eps is shrunk
 _HOPELESS_AFTER = 20       # rounds after which a worst det that has not halved gives up
-_HESSIAN_SHIFT = 1e-9      # diagonal shift, relative to the largest Hessian entry
 _MIN_STEP = 1e-6           # backtracking stops below this step fraction
 _ARMIJO = 1e-4             # sufficient-decrease constant of the line search
 _SETTLED = 1e-9            # relative energy drop at which one eps is done
@@ -126,7 +132,7 @@ def fold_free(system: DiskSystem, z: np.ndarray, w: np.ndarray, *, theta: float 
     folds = count_folds(to_uv(z), F)
     path = "boundary" if moved else "none"
     if folds:
-        z_local, local = untangle(mesh, z, system.is_b, theta=theta)
+        z_local, local = untangle(mesh, z, system.is_b, theta=theta, backend=system.backend)
         info["local"] = local
         path = "local"
         if local["folds_after"] == 0:
@@ -160,15 +166,14 @@ def grow_rings(mesh: TriMesh, region: np.ndarray, rings: int) -> np.ndarray:
 
 
 def _untangle_region(mesh: TriMesh, uv: np.ndarray, free: np.ndarray, theta: float,
-                     Rinv_all: np.ndarray, max_rounds: int = 40) -> np.ndarray:
+                     Rinv_all: np.ndarray, backend: str, max_rounds: int = 40) -> np.ndarray:
     """Move the `free` vertices of `uv` to remove folds; everything else is fixed.
 
     Projected Newton on the barrier energy (sparse Hessian, per-face PSD projection,
     backtracking line search), with eps shrunk after each round as in Garanzha et al.
-    The region's systems are small and change pattern with the region, so each Newton
-    step is one direct `spsolve` (no symbolic analysis to reuse).
+    The region's Newton systems share one pattern, analysed once (`NewtonSystem`, as
+    the Newton finishers').
     """
-    import scipy.sparse as sp
 
     F = mesh.faces
     faces = np.flatnonzero(free[F].any(axis=1))
@@ -186,6 +191,7 @@ def _untangle_region(mesh: TriMesh, uv: np.ndarray, free: np.ndarray, theta: flo
     where[idx] = np.arange(idx.size)
     k = idx.size
     Mj, dof = jacobian_dofs(Ff, R, free, where)
+    system = NewtonSystem(dof, 2 * k, backend)
     X = uv.copy()
 
     def evaluate(x: np.ndarray, eps: float, hessian: bool
@@ -196,16 +202,9 @@ def _untangle_region(mesh: TriMesh, uv: np.ndarray, free: np.ndarray, theta: flo
         e, g, H = barrier_terms(J, theta, eps, hessian)
         D = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
         gx = np.einsum("fjc,fj->fc", Mj, g) * weight[:, None]
-        ok = dof >= 0
-        grad = np.bincount(dof[ok], gx[ok], 2 * k)
-        hess = None
-        if H is not None:
-            Hx = np.einsum("fja,fjk,fkb->fab", Mj, H, Mj) * weight[:, None, None]
-            both = ok[:, :, None] & ok[:, None, :]
-            rows = np.broadcast_to(dof[:, :, None], Hx.shape)[both]
-            cols = np.broadcast_to(dof[:, None, :], Hx.shape)[both]
-            hess = sp.csc_matrix((Hx[both], (rows, cols)), shape=(2 * k, 2 * k))
-        return float(np.dot(weight, e)), grad, hess, float(D.min())
+        grad = np.bincount(dof[system.ok], gx[system.ok], 2 * k)
+        vals = None if H is None else system.values(chain_hessian(Mj, H) * weight[:, None, None])
+        return float(np.dot(weight, e)), grad, vals, float(D.min())
 
     x = uv[idx].ravel().copy()
     E, g, H, dmin = evaluate(x, 1.0, False)
@@ -217,7 +216,7 @@ def _untangle_region(mesh: TriMesh, uv: np.ndarray, free: np.ndarray, theta: flo
         worst.append(dmin)
         E, g, H, dmin = evaluate(x, eps, True)
         E_start = E
-        x, E, dmin = _newton_at(evaluate, x, eps, (E, g, H, dmin))
+        x, E, dmin = _newton_at(evaluate, system, x, eps, (E, g, H, dmin))
         if dmin > 0 and eps < _EPS_DONE:
             break
         # Garanzha et al.'s schedule: follow the energy's settling, stay above the worst det
@@ -230,21 +229,20 @@ def _untangle_region(mesh: TriMesh, uv: np.ndarray, free: np.ndarray, theta: flo
     return X.copy()
 
 
-def _newton_at(evaluate: Any, x: np.ndarray, eps: float,
+def _newton_at(evaluate: Any, system: NewtonSystem, x: np.ndarray, eps: float,
                state: tuple[float, np.ndarray, Any, float]) -> tuple[np.ndarray, float, float]:
     """Up to `_NEWTON_STEPS` backtracking Newton steps of the barrier at one `eps`.
 
-    `evaluate(x, eps, hessian)` returns (energy, gradient, Hessian or None, worst det);
-    `state` is its value at `x`. Returns the new x, its energy and its worst det.
+    `evaluate(x, eps, hessian)` returns (energy, gradient, Hessian values on `system`'s
+    pattern or None, worst det); `state` is its value at `x`. Returns the new x, its
+    energy and its worst det.
     """
-    import scipy.sparse as sp
-    import scipy.sparse.linalg as spla
-
     E, g, H, dmin = state
-    n = x.size
     for _ in range(_NEWTON_STEPS):
-        reg = _HESSIAN_SHIFT * max(float(np.abs(H.diagonal()).max()), 1e-300)
-        step = spla.spsolve((H + reg * sp.identity(n, format="csc")).tocsc(), -g)
+        try:
+            step = system.newton_step(H, g)
+        except SolverError:
+            break   # the shifted Hessian did not factor: no step at this eps
         t = 1.0
         slope = float(np.dot(g, step))
         while t > _MIN_STEP:
@@ -261,7 +259,6 @@ def _newton_at(evaluate: Any, x: np.ndarray, eps: float,
             break
     return x, E, dmin
 
-
 def near_folds(mesh: TriMesh, uv: np.ndarray, rings: int) -> np.ndarray:
     """(n,) bool: the vertices of the folded faces of `uv` and those within `rings` rings
     of them (grown one ring per pass, vectorised over the edges)."""
@@ -272,7 +269,8 @@ def near_folds(mesh: TriMesh, uv: np.ndarray, rings: int) -> np.ndarray:
 
 
 def untangle(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, theta: float = 0.0,
-             rings: int = 2, rounds: int = 2) -> tuple[np.ndarray, dict[str, Any]]:
+             rings: int = 2, rounds: int = 2, backend: str = "auto"
+             ) -> tuple[np.ndarray, dict[str, Any]]:
     """Remove the folds of `z` by moving only vertices near them.
 
     Parameters
@@ -287,6 +285,8 @@ def untangle(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, theta: float = 
     rings, rounds : int
         The region starts `rings` rings around the folded faces' vertices and doubles
         each round while folds remain.
+    backend : str
+        Sparse backend for the Newton systems.
 
     Returns
     -------
@@ -303,7 +303,7 @@ def untangle(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, theta: float = 
         if fold_faces(uv, F).size == 0:
             break
         free = near_folds(mesh, uv, k) & ~fixed
-        uv = _untangle_region(mesh, uv, free, theta, Rinv_all)
+        uv = _untangle_region(mesh, uv, free, theta, Rinv_all, backend)
         info = {"moved_vertices": int(free.sum()), "rings": k, "rounds": r + 1}
         k *= 2
     info["folds_after"] = int(fold_faces(uv, F).size)

@@ -21,9 +21,14 @@ import numpy as np
 from bemap.errors import SolverError
 from bemap.mesh.core import TriMesh
 from bemap.operators.geometry import corner_angles, signed_areas, vertex_area_ratios
-from bemap.parameterization._barrier import barrier_terms, jacobian_dofs, reference_inverse
+from bemap.parameterization._barrier import (
+    NewtonSystem,
+    barrier_terms,
+    chain_hessian,
+    jacobian_dofs,
+    reference_inverse,
+)
 from bemap.parameterization._system import to_uv
-from bemap.solvers.sparse import SPDPattern
 
 __all__ = ["minimise_mips"]
 
@@ -85,7 +90,7 @@ def minimise_mips(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, max_iter: 
     where[idx] = np.arange(idx.size)
     k2 = 2 * idx.size
     Mj, dof = jacobian_dofs(F, R, ~fixed, where)
-    hessian = _Hessian(dof, k2, backend)
+    hessian = NewtonSystem(dof, k2, backend)
     m = mesh.n_faces
     X = to_uv(z).copy()
     theta = 0.0 if measure == "angle" else 1.0
@@ -105,9 +110,7 @@ def minimise_mips(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, max_iter: 
         grad = np.bincount(dof[hessian.ok], gx[hessian.ok], k2)
         vals = None
         if H is not None:
-            vals = hessian.values(np.einsum("fja,fjk,fkb->fab", Mj,
-                                            H * np.reshape(weight, (-1, 1, 1)), Mj,
-                                            optimize=True))
+            vals = hessian.values(chain_hessian(Mj, H * np.reshape(weight, (-1, 1, 1))))
         return float(np.sum(e * weight)), grad, vals
 
     def score(x: np.ndarray) -> float:
@@ -126,7 +129,7 @@ def minimise_mips(mesh: TriMesh, z: np.ndarray, fixed: np.ndarray, *, max_iter: 
         "best_iteration": run["best_iteration"], "moved_vertices": int(idx.size)}
 
 
-def _newton(evaluate: Any, score: Any, hessian: _Hessian, x: np.ndarray, *, max_iter: int,
+def _newton(evaluate: Any, score: Any, hessian: NewtonSystem, x: np.ndarray, *, max_iter: int,
             rtol: float, patience: int | None) -> tuple[np.ndarray, dict[str, Any]]:
     """Newton steps from `x` on ``evaluate(x, hessian) -> (E, grad, Hessian values)``,
     keeping the iterate of lowest ``score(x)``; that iterate and how the run went."""
@@ -179,8 +182,6 @@ def _measure_terms(mesh: TriMesh, faces: np.ndarray, X: np.ndarray, measure: str
 
 #: the line search's smallest step, its Armijo constant and its longest doubled step
 _T_MIN, _ARMIJO, _T_MAX = 1e-8, 1e-4, 1024.0
-#: the Newton systems' shift, a fraction of their largest diagonal entry
-_SHIFT = 1e-9
 
 
 def _line_search(energy: Any, x: np.ndarray, step: np.ndarray, E: float, slope: float
@@ -205,33 +206,3 @@ def _line_search(energy: Any, x: np.ndarray, step: np.ndarray, E: float, slope: 
                 break
             t, E_new = 2.0 * t, E_try
     return t, E_new
-
-
-class _Hessian:
-    """The Newton systems' upper triangle on one sparse pattern, analysed once: each
-    face's (6, 6) block in its vertices' coordinates summed into the pattern's slots."""
-
-    def __init__(self, dof: np.ndarray, k2: int, backend: str) -> None:
-        self.ok = dof >= 0
-        self.both = self.ok[:, :, None] & self.ok[:, None, :]
-        rows = np.broadcast_to(dof[:, :, None], self.both.shape)[self.both]
-        cols = np.broadcast_to(dof[:, None, :], self.both.shape)[self.both]
-        self.upper = rows <= cols
-        key = rows[self.upper] * k2 + cols[self.upper]
-        diag = np.arange(k2) * (k2 + 1)
-        slots, slot_of = np.unique(np.concatenate([key, diag]), return_inverse=True)
-        self.n_slots = slots.size
-        self.slot_of_entry = slot_of[:key.size]
-        self.on_diag = np.zeros(slots.size)
-        self.on_diag[slot_of[key.size:]] = 1.0
-        self.pattern = SPDPattern(k2, slots // k2, slots % k2, backend=backend)
-
-    def values(self, Hx: np.ndarray) -> np.ndarray:
-        """The pattern's values from the per-face blocks `Hx` (f, 6, 6)."""
-        return np.bincount(self.slot_of_entry, Hx[self.both][self.upper], self.n_slots)
-
-    def newton_step(self, vals: np.ndarray, g: np.ndarray) -> np.ndarray:
-        """``-H^-1 g`` with H shifted to positive definite (`SolverError` if it fails)."""
-        vals = vals + _SHIFT * float(vals[self.on_diag > 0].max()) * self.on_diag
-        self.pattern.factor(vals)
-        return -self.pattern.solve(g)
