@@ -493,6 +493,8 @@ def conformal_disk_map(mesh: TriMesh, /, *, paper: bool = False, max_iter: int =
     opt = _options("conformal", paper=paper, max_iter=max_iter, mass_centre=mass_centre,
                    boundary_init=boundary_init, backend=backend, allow_ears=allow_ears)
     refine = (not paper) if refine is None else bool(refine)
+    if refine:   # its L-BFGS is SciPy's: loaded here, so the map's seconds time the map only
+        import scipy.optimize  # noqa: F401
     return _bem(mesh, opt, beta=0.0, finish=lambda run: _finish_conformal(run, refine=refine))
 
 
