@@ -301,3 +301,30 @@ def test_the_scans_landmark_lists_are_read_as_ibug51():
     lm_file = shared_mesh("faces_scans/face_scan_landmarks.json")
     ref = read_mesh(shared_mesh("faces_scans/chy_1.ply"))
     assert mouth_layout(str(lm_file), ref, "chy_1") == "ibug51"
+
+
+def test_a_morph_folder_holds_one_run_only(tmp_path, capsys):
+    """--frames 6 then --frames 3 into one folder: the second run leaves frames 0-2 of its
+    own, none of the first's 3-5, and nothing else in the folder is touched."""
+    ms = _family([0.3, 0.7])
+    names = []
+    for i, m in enumerate(ms):
+        write_mesh(tmp_path / f"s{i}.ply", m)
+        names.append(str(tmp_path / f"s{i}.ply"))
+    (tmp_path / "lm.json").write_text(json.dumps({"s0": {"centre": [0]}, "s1": {"centre": [0]}}))
+    out = tmp_path / "out"
+    base = ["morph", *names, "--landmarks", str(tmp_path / "lm.json"), "-o", str(out),
+            "--vertices", "300", "--json"]
+    assert main([*base, "--frames", "6"]) == 0
+    (out / "notes.txt").write_text("mine")
+    (out / "frame_12.ply").write_text("not bemap's name")
+    capsys.readouterr()
+    assert main([*base, "--frames", "3"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["removed_stale_frames"] == 3
+    assert sorted(p.name for p in out.glob("frame_*")) == [
+        "frame_0000.ply", "frame_0001.ply", "frame_0002.ply", "frame_12.ply"]
+    assert (out / "notes.txt").read_text() == "mine"
+    assert main([*base, "--frames", "3", "--format", "obj"]) == 0   # another format: replaced
+    assert sorted(p.name for p in out.glob("frame_0*")) == [
+        "frame_0000.obj", "frame_0001.obj", "frame_0002.obj"]

@@ -11,6 +11,7 @@ or more. The frames are written by `write_frames` (one mesh per frame),
 from __future__ import annotations
 
 import os
+import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,7 +33,7 @@ from bemap.mesh.core import TriMesh
 from bemap.parameterization import DiskMap
 
 __all__ = ["Morph", "MouthSplit", "build_morph", "interpolate_frames", "open_lips",
-           "place_backdrop", "split_mouth", "write_frames"]
+           "place_backdrop", "split_mouth", "stale_frames", "write_frames"]
 
 
 @dataclass(frozen=True)
@@ -546,6 +547,19 @@ def interpolate_frames(morph: Morph, t: FloatArray, *, method: str = "auto") -> 
 
         return np.asarray(PchipInterpolator(morph.times, morph.keyframes, axis=0)(t))
     raise ValueError(f"method must be 'auto', 'linear' or 'pchip', got {method!r}")
+
+
+def stale_frames(folder: str | os.PathLike[str], keep: list[Path], *, stem: str = "frame"
+                 ) -> list[Path]:
+    """The frame files of an earlier run in `folder`: bemap's own names (``stem_0000`` and
+    a mesh suffix) that are not in `keep`. Nothing else in the folder is touched."""
+    pattern = re.compile(rf"{re.escape(stem)}_\d{{4}}\.(ply|obj|off|stl)")
+    kept = {Path(p).resolve() for p in keep}
+    folder = Path(folder)
+    if not folder.is_dir():
+        return []
+    return sorted(p for p in folder.iterdir()
+                  if pattern.fullmatch(p.name) and p.is_file() and p.resolve() not in kept)
 
 
 def write_frames(folder: str | os.PathLike[str], faces: IndexArray, frames: FloatArray, *,

@@ -13,7 +13,12 @@ from bemap.applications.landmarks import (
     inner_lips,
     mouth_layout,
 )
-from bemap.applications.morph import build_morph, interpolate_frames, write_frames
+from bemap.applications.morph import (
+    build_morph,
+    interpolate_frames,
+    stale_frames,
+    write_frames,
+)
 from bemap.applications.palette import MATERIALS
 from bemap.applications.register import read_landmarks
 from bemap.cli._common import (
@@ -111,11 +116,19 @@ def run(args: argparse.Namespace) -> int:
     # the face surface and, with --mouth, the opening as a part of its own
     parts = ({"skin": surface, "mouth": morph.opening} if morph.opening.size
              else {"skin": np.arange(len(morph.faces))})
+    frame_files: list[Path] = []
     if not args.no_frames:   # frame files hold the face surface only
         used = np.unique(morph.faces[surface])
-        written += [str(p) for p in write_frames(
-            out, np.searchsorted(used, morph.faces[surface]), frames[:, used],
-            suffix=f".{args.format}", double=args.double)]
+        frame_files = write_frames(out, np.searchsorted(used, morph.faces[surface]),
+                                   frames[:, used], suffix=f".{args.format}", double=args.double)
+        written += [str(p) for p in frame_files]
+    # the folder holds this run's frames only: an earlier run's frame files are removed
+    stale = stale_frames(out, frame_files)
+    for p in stale:
+        p.unlink()
+    if stale:
+        log(f"removed {plural(len(stale), 'frame file')} of an earlier run from {out} "
+            f"(first {stale[0].name})")
     if args.glb:
         write_glb(args.glb, morph.faces, frames, np.arange(len(t)) / args.fps, parts=parts,
                   materials=MATERIALS)
@@ -135,7 +148,8 @@ def run(args: argparse.Namespace) -> int:
               "mouth_backdrop_faces": morph.info[0].get("mouth_backdrop_faces"),
               "registrations": [
                   {k: v for k, v in info.items() if k not in ("disk_residual", "lambdas")}
-                  for info in morph.info], "written": len(written), "output": str(out)}
+                  for info in morph.info], "written": len(written),
+              "removed_stale_frames": len(stale), "output": str(out)}
     if args.json:
         emit_json(report)
     elif not args.quiet:
