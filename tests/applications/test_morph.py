@@ -270,17 +270,58 @@ def test_a_closed_mouth_is_not_stretched_over_an_open_one(target):
     assert inside.sum() <= 10, inside.sum()
 
 
-def test_morph_cuts_the_mouth_by_default_when_the_layout_is_exact(tmp_path, capsys):
-    """--mouth auto: a first surface whose landmark list has exactly 51 (or 68) points is in
-    that layout, and its inner lips are cut (said on stderr and in the report); another count,
-    or --mouth none, leaves the surface closed."""
-    from bemap.applications.landmarks import mouth_layout
+def _face_points(count: int) -> np.ndarray:
+    """(count, 2) a face's landmarks in the ibug51 (or ibug68, with the jaw first) order, in
+    a unit square around the origin: brows, nose, eyes, outer lips, inner lips (and jaw)."""
+    arc = lambda n, cx, cy, rx, ry, a0, a1: np.column_stack(   # noqa: E731
+        [cx + rx * np.cos(np.linspace(a0, a1, n)), cy + ry * np.sin(np.linspace(a0, a1, n))])
+    brows = np.vstack([arc(5, -0.3, 0.45, 0.15, 0.05, np.pi, 0),
+                       arc(5, 0.3, 0.45, 0.15, 0.05, np.pi, 0)])
+    nose = np.vstack([np.column_stack([np.zeros(4), np.linspace(0.3, 0.12, 4)]),
+                      arc(5, 0.0, 0.05, 0.08, 0.02, np.pi, 2 * np.pi)])
+    eyes = np.vstack([arc(6, -0.3, 0.3, 0.08, 0.03, np.pi, -np.pi * 2 / 3),
+                      arc(6, 0.3, 0.3, 0.08, 0.03, np.pi, -np.pi * 2 / 3)])
+    outer = arc(12, 0.0, -0.25, 0.2, 0.08, np.pi, -np.pi * 5 / 6)
+    inner = arc(8, 0.0, -0.25, 0.12, 0.03, np.pi, -np.pi * 3 / 4)
+    P = np.vstack([brows, nose, eyes, outer, inner])
+    if count == 68:
+        P = np.vstack([arc(17, 0.0, 0.05, 0.45, 0.55, np.pi, 2 * np.pi), P])
+    return P
 
-    ms = _family([0.3, 0.7])
-    for count, want in ((51, "ibug51"), (68, "ibug68"), (50, None), (1, None)):
+
+def _face_list(mesh, count: int) -> list[int]:
+    """`_face_points` snapped to the nearest vertices of `mesh` (a cap around the origin)."""
+    P = _face_points(count) * 0.9 * np.abs(mesh.vertices[:, :2]).max()
+    d = np.linalg.norm(mesh.vertices[None, :, :2] - P[:, None], axis=2)
+    idx = np.argmin(d, axis=1)
+    assert len(set(idx.tolist())) == count   # fine enough for distinct vertices
+    return idx.tolist()
+
+
+def test_morph_cuts_the_mouth_by_default_when_the_layout_reads_as_a_face(tmp_path, capsys):
+    """--mouth auto: a first surface whose landmark list has exactly 51 (or 68) points that
+    read as a face in that order is in that layout; the same count in another order is a
+    usage error naming --mouth (it used to cut the brows open); another count, or --mouth
+    none, leaves the surface closed."""
+    from bemap.applications.landmarks import face_layout_failures, mouth_layout
+    from bemap.errors import LandmarkError
+    from bemap.shapes import planar_disk
+
+    fine = planar_disk(60)
+    for count, layout in ((51, "ibug51"), (68, "ibug68")):
+        ok = _face_list(fine, count)
+        assert face_layout_failures(fine.vertices[ok], layout) == []
+        (tmp_path / "lm.json").write_text(json.dumps({"s0": ok}))
+        assert mouth_layout(str(tmp_path / "lm.json"), fine, "s0") == layout
+        for other in (ok[::-1], list(np.random.default_rng(0).permutation(ok))):
+            (tmp_path / "lm.json").write_text(json.dumps({"s0": [int(v) for v in other]}))
+            with pytest.raises(LandmarkError, match=f"--mouth {layout}"):
+                mouth_layout(str(tmp_path / "lm.json"), fine, "s0")
+    for count in (50, 1):
         (tmp_path / "lm.json").write_text(json.dumps({"s0": list(range(count))}))
-        assert mouth_layout(str(tmp_path / "lm.json"), ms[0], "s0") == want, count
-    assert mouth_layout(str(tmp_path / "lm.json"), ms[0], "nobody") is None
+        assert mouth_layout(str(tmp_path / "lm.json"), fine, "s0") is None
+    assert mouth_layout(str(tmp_path / "lm.json"), fine, "nobody") is None
+    ms = _family([0.3, 0.7])
     names = []
     for i, m in enumerate(ms):
         write_mesh(tmp_path / f"s{i}.ply", m)
@@ -291,6 +332,14 @@ def test_morph_cuts_the_mouth_by_default_when_the_layout_is_exact(tmp_path, caps
                      str(tmp_path / "out"), "--frames", "3", "--vertices", "300", "--no-frames",
                      "--json", *extra]) == 0
         assert json.loads(capsys.readouterr().out)["mouth"] is None
+    # a 51-point list out of order: a usage error before any registration
+    rev = list(range(51))[::-1]
+    (tmp_path / "lm.json").write_text(json.dumps({"s0": {"landmarks": rev},
+                                                  "s1": {"landmarks": rev}}))
+    assert main(["morph", *names, "--landmarks", str(tmp_path / "lm.json"), "-o",
+                 str(tmp_path / "out2"), "--frames", "3", "--vertices", "300"]) == 2
+    err = capsys.readouterr().err
+    assert "usage error" in err and "--mouth" in err and not (tmp_path / "out2").exists()
 
 
 def test_the_scans_landmark_lists_are_read_as_ibug51():
@@ -301,6 +350,25 @@ def test_the_scans_landmark_lists_are_read_as_ibug51():
     lm_file = shared_mesh("faces_scans/face_scan_landmarks.json")
     ref = read_mesh(shared_mesh("faces_scans/chy_1.ply"))
     assert mouth_layout(str(lm_file), ref, "chy_1") == "ibug51"
+
+
+def test_the_face_test_holds_on_every_scan_and_ict_shape_and_fails_out_of_order():
+    """face_layout_failures: empty on the ten scans' 51-point lists and on four ICT FaceKit
+    shapes' 68-point list; not empty on each of them reversed or shuffled."""
+    from bemap.applications.landmarks import face_layout_failures
+
+    rng = np.random.default_rng(1)
+    scans = json.loads(shared_mesh("faces_scans/face_scan_landmarks.json").read_text())
+    ict = json.loads(shared_mesh("faces_ict/ict_landmarks_multipie68.json").read_text())
+    cases = [(f"faces_scans/{k}.ply", v["landmarks51"], "ibug51") for k, v in scans.items()
+             if not k.startswith("_")]
+    cases += [(f"faces_ict/ict_face_{k}.ply", ict["multipie68"], "ibug68")
+              for k in ("neutral", "jawOpen", "smile", "mouthFunnel")]
+    for path, order, layout in cases:
+        P = read_mesh(shared_mesh(path)).vertices[np.asarray(order)]
+        assert face_layout_failures(P, layout) == [], path
+        assert face_layout_failures(P[::-1], layout), path
+        assert face_layout_failures(P[rng.permutation(len(P))], layout), path
 
 
 def test_a_morph_folder_holds_one_run_only(tmp_path, capsys):

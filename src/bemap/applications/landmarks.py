@@ -19,8 +19,8 @@ from bemap.io import read_json
 from bemap.mesh.core import TriMesh
 
 __all__ = ["MAX_LANDMARKS", "MOUTH_LAYOUTS", "MOUTH_LIST_SIZES", "SNAP_LIMIT",
-           "inner_lips", "landmark_vertices", "mouth_layout", "read_landmark_list",
-           "read_landmark_sets"]
+           "face_layout_failures", "inner_lips", "landmark_vertices", "mouth_layout",
+           "read_landmark_list", "read_landmark_sets"]
 
 #: the most landmarks one list may hold
 MAX_LANDMARKS = 100_000
@@ -226,9 +226,82 @@ MOUTH_LAYOUTS = {"ibug51": list(range(43, 51)), "ibug68": list(range(60, 68))}
 MOUTH_LIST_SIZES = {"ibug51": 51, "ibug68": 68}
 
 
-def mouth_layout(path: str | os.PathLike[str], mesh: TriMesh, name: str) -> str | None:
-    """The mouth layout whose point count `name`'s ordered landmark list has exactly (51
-    or 68), else None (also when the file holds no ordered list for `name`)."""
+#: where a layout's parts sit in its list: brows, lower nose, the two eyes, outer and inner
+#: lips, and the chin (ibug68 only)
+_FACE_PARTS = {
+    "ibug51": {"brows": range(0, 10), "nose": range(14, 19), "eye_r": range(19, 25),
+               "eye_l": range(25, 31), "outer": range(31, 43), "inner": range(43, 51)},
+    "ibug68": {"brows": range(17, 27), "nose": range(31, 36), "eye_r": range(36, 42),
+               "eye_l": range(42, 48), "outer": range(48, 60), "inner": range(60, 68),
+               "chin": range(8, 9)},
+}
+
+
+def face_layout_failures(points: FloatArray, layout: str) -> list[str]:
+    """What does not hold when `points` (the layout's count, 3) are read in `layout`'s
+    order; empty when they read as a face.
+
+    The outer lips must span less than 0.58 of the landmarks' extent and the eyes be more
+    than 0.25 of it from the mouth; the inner lips sit inside the outer lips (centred within
+    0.3 of the eye distance, no wider), the lower nose between the mouth and the eyes along
+    the mouth-to-eyes axis, the brows above the eyes, the eyes apart, and (ibug68) the chin
+    below the mouth. Measured: it holds on the ten face scans' lists and four ICT FaceKit
+    shapes' (outer lips at most 0.51 of the extent) and fails on each of them reversed and on
+    every one of 500 shuffles (outer lips at least 0.61).
+    """
+    P = np.asarray(points, dtype=np.float64)
+    k = _FACE_PARTS[layout]
+
+    def centre(part: str) -> np.ndarray:
+        return P[list(k[part])].mean(axis=0)
+
+    def width(part: str) -> float:
+        Q = P[list(k[part])]
+        return float(np.linalg.norm(Q[:, None] - Q[None], axis=2).max())
+
+    mouth, eyes = centre("inner"), 0.5 * (centre("eye_r") + centre("eye_l"))
+    up = eyes - mouth
+    h = float(np.linalg.norm(up))
+    if not h > 0:
+        return ["the eyes and the inner lips are at one point"]
+    up /= h
+
+    def height(part: str) -> float:
+        return float((centre(part) - mouth) @ up)
+
+    apart = float(np.linalg.norm(centre("eye_r") - centre("eye_l")))
+    extent = float(np.linalg.norm(P[:, None] - P[None], axis=2).max())
+    tests = {
+        # a shuffled list's parts all centre near the middle and each spans the whole face
+        "the outer lips span more than half the face": width("outer") < 0.58 * extent,
+        "the mouth is not apart from the eyes": h > 0.25 * extent,
+        "the inner lips are not centred in the outer lips":
+            np.linalg.norm(mouth - centre("outer")) < 0.3 * apart,
+        "the inner lips are wider than the outer lips": width("inner") < 1.05 * width("outer"),
+        "the nose is not between the mouth and the eyes": 0.1 * h < height("nose") < 0.9 * h,
+        "the brows are not above the eyes": height("brows") > 1.05 * h,
+        "the eyes are not apart": apart > 0.5 * h,
+    }
+    if "chin" in k:
+        tests["the chin is not below the mouth"] = height("chin") < 0.0
+    return [what for what, ok in tests.items() if not ok]
+
+
+def mouth_layout(path: str | os.PathLike[str], mesh: TriMesh, name: str, *,
+                 check: bool = True) -> str | None:
+    """The mouth layout of `name`'s ordered landmark list: the one whose point count it has
+    (51 or 68) when its points read as a face in that order, else None when no layout has
+    its count (also when the file holds no ordered list for `name`).
+
+    With ``check=False`` the layout is taken from the count alone (the caller checks
+    `face_layout_failures` itself).
+
+    Raises
+    ------
+    LandmarkError
+        The count is a layout's but the points do not read as a face in its order
+        (`face_layout_failures`): a list in another order would cut the wrong contour.
+    """
     from bemap.errors import BemapError
 
     try:
@@ -236,7 +309,17 @@ def mouth_layout(path: str | os.PathLike[str], mesh: TriMesh, name: str) -> str 
     except (BemapError, ValueError):
         return None
     sizes = {v: k for k, v in MOUTH_LIST_SIZES.items()}
-    return sizes.get(int(ordered.size))
+    layout = sizes.get(int(ordered.size))
+    if layout is None or not check:
+        return layout
+    failures = face_layout_failures(mesh.vertices[ordered], layout)
+    if failures:
+        raise LandmarkError(
+            f"{name}'s landmark list has the {ordered.size} points of the {layout} layout but "
+            f"they do not read as a face in its order ({failures[0]}); name the layout "
+            f"yourself if it is one (--mouth {layout}), or keep the surface closed "
+            "(--mouth none)")
+    return layout
 
 
 def inner_lips(path: str | os.PathLike[str], mesh: TriMesh, name: str,

@@ -53,7 +53,8 @@ def add_args(p: argparse.ArgumentParser) -> None:
                    help="make the mouth a real opening: the first surface's landmark list is in "
                         "this layout (ibug51: the 68-point layout without the jaw, as the chy "
                         "scans; ibug68), whose inner-lip points trace the closed lips to cut; "
-                        "auto (the default): the layout whose point count the list has exactly, "
+                        "auto (the default): the layout whose point count the list has exactly "
+                        "(a usage error when its points do not read as a face in that order), "
                         "else none; none: the surface stays closed over the mouth")
     p.add_argument("--vertices", type=int_arg("vertices"), default=None,
                    help="vertices of the common remesh (default: the first surface's)")
@@ -97,7 +98,10 @@ def run(args: argparse.Namespace) -> int:
     mouth = None
     layout = None if args.mouth in ("none", "auto") else args.mouth
     if args.mouth == "auto":
-        layout = mouth_layout(args.landmarks, meshes[0], stems[0])
+        try:
+            layout = mouth_layout(args.landmarks, meshes[0], stems[0])
+        except LandmarkError as exc:   # a layout's count in another order: say --mouth
+            raise UsageError(str(exc)) from None
         if layout is not None:
             log(f"mouth: {stems[0]}'s landmark list has the {MOUTH_LIST_SIZES[layout]} points "
                 f"of the {layout} layout: its inner lips are cut as the opening (--mouth none "

@@ -155,7 +155,13 @@ def manifest_surfaces(manifest: FaceManifest, *, n_vertices: int | None = None,
     or 68 points (the ibug layouts), its lips are split along their contact line and the
     open shapes get a real opening (`build_morph`'s `mouth`).
     """
-    from bemap.applications.landmarks import MOUTH_LIST_SIZES, inner_lips, mouth_layout
+    from bemap.applications.landmarks import (
+        MOUTH_LIST_SIZES,
+        face_layout_failures,
+        inner_lips,
+        mouth_layout,
+        read_landmark_list,
+    )
 
     key = _key(manifest, n_vertices, mouth)
     path = cache_dir() / f"faces-{key}.npz"
@@ -178,7 +184,16 @@ def manifest_surfaces(manifest: FaceManifest, *, n_vertices: int | None = None,
     lips = None
     if mouth:
         stem = manifest.neutral[0].stem
-        layout = mouth_layout(manifest.neutral[1], neutral_mesh, stem)
+        layout = mouth_layout(manifest.neutral[1], neutral_mesh, stem, check=False)
+        if layout is not None:
+            order = read_landmark_list(manifest.neutral[1], neutral_mesh, name=stem)
+            failures = face_layout_failures(neutral_mesh.vertices[order], layout)
+            if failures:
+                warnings.warn(f"{stem}'s landmark list has the {MOUTH_LIST_SIZES[layout]} points "
+                              f"of the {layout} layout but does not read as a face in its order "
+                              f"({failures[0]}): the lips are not split; put the list in the "
+                              f"{layout} order to open the mouth", UserWarning, stacklevel=2)
+                layout = None
         if layout is not None:
             lips = inner_lips(manifest.neutral[1], neutral_mesh, stem, layout)
             if progress is not None:
