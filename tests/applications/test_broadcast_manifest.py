@@ -151,3 +151,26 @@ def test_a_truncated_cache_is_rebuilt_without_leaking_its_file(tmp_path):
             _load_cache(tmp_path / "cut.npz")
         gc.collect()
     assert not [w for w in seen if issubclass(w.category, ResourceWarning)]
+
+
+def test_a_cache_with_a_deflated_member_is_refused_before_it_is_unpacked(tmp_path, monkeypatch):
+    """The defect: a small cache holding one deflated member of zeros (a zip bomb) was
+    unpacked whole before any check. Now its headers are read first: it is invalid (so
+    rebuilt) and no member is decompressed."""
+    import zipfile
+
+    from bemap.applications.broadcast import manifest as mf
+
+    path = tmp_path / "bomb.npz"
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        with zf.open("shape_0.npy", "w") as member:   # streamed: the test stays small too
+            for _ in range(64):
+                member.write(bytes(1 << 20))           # 64 MiB of zeros
+    assert path.stat().st_size < (1 << 20)
+    monkeypatch.setattr(mf.np, "load", lambda *a, **k: pytest.fail("a member was unpacked"))
+    with pytest.raises(mf._CacheInvalidError, match="would unpack to 67,108,864 bytes"):
+        mf._load_cache(path)
+    with open(tmp_path / "ok.npz", "wb") as fh:   # bemap's own (stored) layout passes the check
+        np.savez(fh, a=np.arange(1000))
+    with open(tmp_path / "ok.npz", "rb") as fh:
+        mf._check_unpacked_sizes(fh, (tmp_path / "ok.npz").stat().st_size)

@@ -20,7 +20,7 @@ import os
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -249,6 +249,21 @@ def _cache_digest(faces: np.ndarray, names: np.ndarray, arrays: dict[str, np.nda
     return h.hexdigest()
 
 
+def _check_unpacked_sizes(fh: Any, on_disk: int) -> None:
+    """Refuse a cache whose members would unpack to more than the file holds, before any is
+    read: bemap writes its members stored, uncompressed, so a deflated member (a zip bomb of
+    zeros would take gigabytes) is not one of its files. The sizes are the zip's own
+    headers, which `zipfile` also holds each member's read to."""
+    import zipfile
+
+    with zipfile.ZipFile(fh) as zf:
+        sizes = [info.file_size for info in zf.infolist()]
+    if sum(sizes) > on_disk:
+        raise _CacheInvalidError(f"its members would unpack to {sum(sizes):,} bytes from a "
+                                 f"{on_disk:,}-byte file (bemap stores them uncompressed)")
+    fh.seek(0)
+
+
 def _load_cache(path: Path) -> tuple[IndexArray, dict[str, FloatArray], IndexArray]:
     """A verified cache file's faces, shapes and mouth opening, or `_CacheInvalidError`
     saying what is wrong.
@@ -260,8 +275,12 @@ def _load_cache(path: Path) -> tuple[IndexArray, dict[str, FloatArray], IndexArr
     """
     try:
         # our own file object: np.load leaks the one it opens when a truncated zip fails
-        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
+        with open(path, "rb") as fh:
+            _check_unpacked_sizes(fh, path.stat().st_size)
+            with np.load(fh, allow_pickle=False) as z:
+                data = {k: z[k] for k in z.files}
+    except _CacheInvalidError:
+        raise
     except Exception as exc:  # truncated zip, garbage, a folder: all mean "rebuild"
         raise _CacheInvalidError(f"unreadable: {type(exc).__name__}") from None
     try:
