@@ -174,3 +174,30 @@ def test_a_cache_with_a_deflated_member_is_refused_before_it_is_unpacked(tmp_pat
         np.savez(fh, a=np.arange(1000))
     with open(tmp_path / "ok.npz", "rb") as fh:
         mf._check_unpacked_sizes(fh, (tmp_path / "ok.npz").stat().st_size)
+
+
+def test_a_head_whose_landmarks_do_not_pair_fails_before_any_registration(face_dir,
+                                                                          monkeypatch):
+    """The defect: broadcast --faces ... --head ran every registration (24 minutes on the
+    scans) before saying the head has 20 landmarks and the face 51. Now the pairing is
+    checked first, for a manifest and for bemap's own face set."""
+    from bemap.applications.broadcast import manifest as mf
+    from bemap.applications.broadcast import pipeline
+    from bemap.errors import LandmarkError
+    from bemap.shapes import hemisphere
+
+    def no_work(*args, **kwargs):
+        pytest.fail("a registration ran before the landmark check")
+
+    monkeypatch.setattr(mf, "manifest_surfaces", no_work)
+    monkeypatch.setattr(pipeline, "viseme_surfaces", no_work)
+    head = hemisphere(8)
+    for manifest in (str(face_dir / "faces.json"), None):
+        with pytest.raises(LandmarkError, match="the head has 2 landmarks"):
+            pipeline._scanned_animation(None, 25, manifest=manifest, face_set=None,
+                                        n_vertices=None, head=head,
+                                        head_landmarks=np.array([0, 1]), progress=None)
+        with pytest.raises(LandmarkError, match="needs the head's landmarks"):
+            pipeline._scanned_animation(None, 25, manifest=manifest, face_set=None,
+                                        n_vertices=None, head=head, head_landmarks=None,
+                                        progress=None)

@@ -244,10 +244,21 @@ def _scanned_animation(timeline: Timeline, fps: int, *, manifest: Any, face_set:
     symbol_shape = None
     infos: list[dict] = []
     parts = None
+    fm: Any = None
+    faces_set: Any = None
     if manifest is not None:
-        from bemap.applications.broadcast.manifest import load_manifest, manifest_surfaces
+        from bemap.applications.broadcast.manifest import load_manifest
 
         fm = load_manifest(manifest)
+    else:
+        faces_set = builtin_face_set() if face_set is None else face_set
+    lm_points = None
+    if head is not None:   # before any registration: the head's landmarks must pair
+        lm_points = _face_landmark_points(fm, faces_set)
+        _check_head_landmarks(head_landmarks, lm_points)
+    if fm is not None:
+        from bemap.applications.broadcast.manifest import manifest_surfaces
+
         # the lips split where the face stays a face; fused into a head it must stay a disk
         F, surfaces, hit, opening = manifest_surfaces(fm, n_vertices=n_vertices,
                                                       mouth=head is None, progress=progress)
@@ -257,19 +268,12 @@ def _scanned_animation(timeline: Timeline, fps: int, *, manifest: Any, face_set:
         if opening.size:
             parts = {"skin": np.setdiff1d(np.arange(len(F)), opening), "mouth": opening}
     else:
-        faces_set = builtin_face_set() if face_set is None else face_set
         F, surfaces, infos = viseme_surfaces(faces_set, n_vertices=n_vertices,
                                              progress=progress)
     frames = broadcast_frames(timeline, F, surfaces, fps, symbol_shape=symbol_shape)
     view = None
     if head is not None:
-        if head_landmarks is None:
-            raise LandmarkError("a talking head needs the head's landmarks")
-        if manifest is not None:
-            lm_points = _manifest_landmark_points(fm)
-        else:
-            neutral = faces_set[NEUTRAL]
-            lm_points = neutral.mesh.vertices[neutral.landmarks]
+        assert head_landmarks is not None and lm_points is not None   # checked above
         F, frames, view, finfo = _fuse_head(head, head_landmarks, F, surfaces[NEUTRAL],
                                             frames, lm_points, progress)
         infos.append(finfo)
@@ -342,6 +346,24 @@ def _write_glb(glb: str | os.PathLike[str], a: _Animation, *, fps: int,
     else:
         write_glb(glb, glb_faces, frames, t_glb, parts=glb_parts, materials=MATERIALS,
                   view=a.view, camera=camera)
+
+
+def _face_landmark_points(fm: Any, face_set: Any) -> FloatArray:
+    """The neutral face's landmark positions: from the manifest `fm`, else from the face
+    set."""
+    if fm is not None:
+        return _manifest_landmark_points(fm)
+    neutral = face_set[NEUTRAL]
+    return neutral.mesh.vertices[neutral.landmarks]
+
+
+def _check_head_landmarks(head_landmarks: IndexArray | None, lm_points: FloatArray) -> None:
+    """`LandmarkError` unless the head's landmarks pair with the face's (`pair_landmarks`)."""
+    from bemap.applications.fuse import pair_landmarks
+
+    if head_landmarks is None:
+        raise LandmarkError("a talking head needs the head's landmarks")
+    pair_landmarks(np.asarray(head_landmarks), np.arange(len(lm_points)))
 
 
 def _manifest_landmark_points(fm) -> FloatArray:
