@@ -70,7 +70,7 @@ def plot_disk_maps(path: str | os.PathLike[str], maps: Sequence[DiskMap], *,
         tri = Triangulation(m.uv[:, 0], m.uv[:, 1], m.mesh.faces)
         for i, (vals, vmax, cmap, label) in enumerate(
                 [(ang[j], amax, "viridis", "angle distortion (deg)"),
-                 (lar[j], lmax, "magma", "|log area ratio|")]):
+                 (lar[j], lmax, "YlOrRd", "|log area ratio|")]):
             ax = axes[i, j]
             pc = ax.tripcolor(tri, facecolors=vals, cmap=cmap, vmin=0.0, vmax=vmax,
                               edgecolors="none", rasterized=True)
