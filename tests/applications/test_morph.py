@@ -28,6 +28,17 @@ def _family(heights, rings=(10, 11, 12)):
     return [bumpy_cap(r, height=h, rng=r) for h, r in zip(heights, rings, strict=False)]
 
 
+def _two_surfaces(tmp_path) -> list[str]:
+    """Two caps of one family as s0.ply, s1.ply in `tmp_path`, with lm.json pairing their
+    centres; the two paths."""
+    names = []
+    for i, m in enumerate(_family([0.3, 0.7])):
+        write_mesh(tmp_path / f"s{i}.ply", m)
+        names.append(str(tmp_path / f"s{i}.ply"))
+    (tmp_path / "lm.json").write_text(json.dumps({"s0": {"centre": [0]}, "s1": {"centre": [0]}}))
+    return names
+
+
 def _centre_landmarks(meshes):
     return [Landmarks(np.array([0]), np.array([0])) for _ in meshes[1:]]
 
@@ -140,12 +151,7 @@ def test_mp4_is_rendered(tmp_path):
 
 
 def test_morph_cli(tmp_path, capsys):
-    ms = _family([0.3, 0.7])
-    names = []
-    for i, m in enumerate(ms):
-        write_mesh(tmp_path / f"s{i}.ply", m)
-        names.append(str(tmp_path / f"s{i}.ply"))
-    (tmp_path / "lm.json").write_text(json.dumps({"s0": {"centre": [0]}, "s1": {"centre": [0]}}))
+    names = _two_surfaces(tmp_path)
     out = tmp_path / "out"
     assert main(["morph", *names, "--landmarks", str(tmp_path / "lm.json"), "-o", str(out),
                  "--frames", "5", "--vertices", "300", "--glb", str(out / "morph.glb"),
@@ -321,12 +327,7 @@ def test_morph_cuts_the_mouth_by_default_when_the_layout_reads_as_a_face(tmp_pat
         (tmp_path / "lm.json").write_text(json.dumps({"s0": list(range(count))}))
         assert mouth_layout(str(tmp_path / "lm.json"), fine, "s0") is None
     assert mouth_layout(str(tmp_path / "lm.json"), fine, "nobody") is None
-    ms = _family([0.3, 0.7])
-    names = []
-    for i, m in enumerate(ms):
-        write_mesh(tmp_path / f"s{i}.ply", m)
-        names.append(str(tmp_path / f"s{i}.ply"))
-    (tmp_path / "lm.json").write_text(json.dumps({"s0": {"centre": [0]}, "s1": {"centre": [0]}}))
+    names = _two_surfaces(tmp_path)
     for extra in ([], ["--mouth", "none"]):
         assert main(["morph", *names, "--landmarks", str(tmp_path / "lm.json"), "-o",
                      str(tmp_path / "out"), "--frames", "3", "--vertices", "300", "--no-frames",
@@ -374,12 +375,7 @@ def test_the_face_test_holds_on_every_scan_and_ict_shape_and_fails_out_of_order(
 def test_a_morph_folder_holds_one_run_only(tmp_path, capsys):
     """--frames 6 then --frames 3 into one folder: the second run leaves frames 0-2 of its
     own, none of the first's 3-5, and nothing else in the folder is touched."""
-    ms = _family([0.3, 0.7])
-    names = []
-    for i, m in enumerate(ms):
-        write_mesh(tmp_path / f"s{i}.ply", m)
-        names.append(str(tmp_path / f"s{i}.ply"))
-    (tmp_path / "lm.json").write_text(json.dumps({"s0": {"centre": [0]}, "s1": {"centre": [0]}}))
+    names = _two_surfaces(tmp_path)
     out = tmp_path / "out"
     base = ["morph", *names, "--landmarks", str(tmp_path / "lm.json"), "-o", str(out),
             "--vertices", "300", "--json"]
