@@ -19,8 +19,8 @@ from bemap.io import read_json
 from bemap.mesh.core import TriMesh
 
 __all__ = ["MAX_LANDMARKS", "MOUTH_LAYOUTS", "MOUTH_LIST_SIZES", "SNAP_LIMIT",
-           "face_layout_failures", "inner_lips", "landmark_vertices", "mouth_layout",
-           "read_landmark_list", "read_landmark_sets"]
+           "face_layout_failures", "inner_lips", "landmark_vertices", "list_layout",
+           "mouth_layout", "read_landmark_list", "read_landmark_sets"]
 
 #: the most landmarks one list may hold
 MAX_LANDMARKS = 100_000
@@ -287,14 +287,21 @@ def face_layout_failures(points: FloatArray, layout: str) -> list[str]:
     return [what for what, ok in tests.items() if not ok]
 
 
-def mouth_layout(path: str | os.PathLike[str], mesh: TriMesh, name: str, *,
-                 check: bool = True) -> str | None:
+def list_layout(ordered: IndexArray, mesh: TriMesh) -> tuple[str | None, list[str]]:
+    """The layout whose point count the ordered landmark list `ordered` (of `mesh`'s
+    vertices) has, None when no layout has it, and what fails when its points are read in
+    that order (`face_layout_failures`; empty when they read as a face)."""
+    sizes = {v: k for k, v in MOUTH_LIST_SIZES.items()}
+    layout = sizes.get(int(np.asarray(ordered).size))
+    if layout is None:
+        return None, []
+    return layout, face_layout_failures(mesh.vertices[ordered], layout)
+
+
+def mouth_layout(path: str | os.PathLike[str], mesh: TriMesh, name: str) -> str | None:
     """The mouth layout of `name`'s ordered landmark list: the one whose point count it has
     (51 or 68) when its points read as a face in that order, else None when no layout has
     its count (also when the file holds no ordered list for `name`).
-
-    With ``check=False`` the layout is taken from the count alone (the caller checks
-    `face_layout_failures` itself).
 
     Raises
     ------
@@ -308,11 +315,7 @@ def mouth_layout(path: str | os.PathLike[str], mesh: TriMesh, name: str, *,
         ordered = read_landmark_list(path, mesh, name=name)
     except (BemapError, ValueError):
         return None
-    sizes = {v: k for k, v in MOUTH_LIST_SIZES.items()}
-    layout = sizes.get(int(ordered.size))
-    if layout is None or not check:
-        return layout
-    failures = face_layout_failures(mesh.vertices[ordered], layout)
+    layout, failures = list_layout(ordered, mesh)
     if failures:
         raise LandmarkError(
             f"{name}'s landmark list has the {ordered.size} points of the {layout} layout but "

@@ -102,11 +102,11 @@ def _projected_hessian(j: np.ndarray, D: np.ndarray, psi_i: np.ndarray, psi_d: n
     q, r = np.hypot(E, Hh), np.hypot(F, G)
     s1, s2 = q + r, q - r
     a1, a2 = np.arctan2(G, F), np.arctan2(Hh, E)
-    phi, chi = 0.5 * (a2 + a1), -0.5 * (a2 - a1)   # U = rot(phi), V = rot(chi)
+    phi, nu = 0.5 * (a2 + a1), -0.5 * (a2 - a1)   # U = rot(phi), V = rot(nu)
     u = np.stack([np.cos(phi), np.sin(phi)], axis=1), np.stack([-np.sin(phi), np.cos(phi)],
                                                               axis=1)
-    v = np.stack([np.cos(chi), np.sin(chi)], axis=1), np.stack([-np.sin(chi), np.cos(chi)],
-                                                              axis=1)
+    v = np.stack([np.cos(nu), np.sin(nu)], axis=1), np.stack([-np.sin(nu), np.cos(nu)],
+                                                            axis=1)
 
     def vec(x: np.ndarray, y: np.ndarray) -> np.ndarray:   # vec(x y^T), row-major
         return (x[:, :, None] * y[:, None, :]).reshape(-1, 4)

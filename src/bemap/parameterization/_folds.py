@@ -174,7 +174,6 @@ def _untangle_region(mesh: TriMesh, uv: np.ndarray, free: np.ndarray, theta: flo
     The region's Newton systems share one pattern, analysed once (`NewtonSystem`, as
     the Newton finishers').
     """
-
     F = mesh.faces
     faces = np.flatnonzero(free[F].any(axis=1))
     Ff = F[faces]
@@ -258,6 +257,7 @@ def _newton_at(evaluate: Any, system: NewtonSystem, x: np.ndarray, eps: float,
         if done:
             break
     return x, E, dmin
+
 
 def near_folds(mesh: TriMesh, uv: np.ndarray, rings: int) -> np.ndarray:
     """(n,) bool: the vertices of the folded faces of `uv` and those within `rings` rings

@@ -28,7 +28,7 @@ from bemap._typing import FloatArray, IndexArray
 from bemap.applications.broadcast.text import NEUTRAL, SYMBOLS, VISEMES
 from bemap.applications.morph import build_morph
 from bemap.applications.register import read_landmarks
-from bemap.errors import MeshIOError
+from bemap.errors import BemapError, MeshIOError
 from bemap.io import atomic_path, read_json, read_mesh
 
 __all__ = ["FaceManifest", "FaceSetSurfaces", "cache_dir", "load_manifest", "manifest_surfaces"]
@@ -156,10 +156,9 @@ def manifest_surfaces(manifest: FaceManifest, *, n_vertices: int | None = None,
     open shapes get a real opening (`build_morph`'s `mouth`).
     """
     from bemap.applications.landmarks import (
+        MOUTH_LAYOUTS,
         MOUTH_LIST_SIZES,
-        face_layout_failures,
-        inner_lips,
-        mouth_layout,
+        list_layout,
         read_landmark_list,
     )
 
@@ -184,18 +183,19 @@ def manifest_surfaces(manifest: FaceManifest, *, n_vertices: int | None = None,
     lips = None
     if mouth:
         stem = manifest.neutral[0].stem
-        layout = mouth_layout(manifest.neutral[1], neutral_mesh, stem, check=False)
-        if layout is not None:
+        try:   # the list is read once: its layout, its check and its inner lips
             order = read_landmark_list(manifest.neutral[1], neutral_mesh, name=stem)
-            failures = face_layout_failures(neutral_mesh.vertices[order], layout)
-            if failures:
-                warnings.warn(f"{stem}'s landmark list has the {MOUTH_LIST_SIZES[layout]} points "
-                              f"of the {layout} layout but does not read as a face in its order "
-                              f"({failures[0]}): the lips are not split; put the list in the "
-                              f"{layout} order to open the mouth", UserWarning, stacklevel=2)
-                layout = None
+        except (BemapError, ValueError):   # no ordered list: the lips stay closed
+            order = np.zeros(0, dtype=np.int64)
+        layout, failures = list_layout(order, neutral_mesh)
+        if failures:
+            warnings.warn(f"{stem}'s landmark list has the {MOUTH_LIST_SIZES[str(layout)]} "
+                          f"points of the {layout} layout but does not read as a face in its "
+                          f"order ({failures[0]}): the lips are not split; put the list in the "
+                          f"{layout} order to open the mouth", UserWarning, stacklevel=2)
+            layout = None
         if layout is not None:
-            lips = inner_lips(manifest.neutral[1], neutral_mesh, stem, layout)
+            lips = np.asarray(order, dtype=np.int64)[MOUTH_LAYOUTS[layout]]
             if progress is not None:
                 progress(f"mouth: {stem}'s landmark list has the {MOUTH_LIST_SIZES[layout]} "
                          f"points of the {layout} layout: the lips are split")
