@@ -10,17 +10,20 @@ from hypothesis import strategies as st
 from bemap.parameterization._barrier import barrier_terms
 
 
-def _fd_projected(J: np.ndarray, theta: float, eps: float, h: float = 1e-6) -> np.ndarray:
+def _fd_projected(J: np.ndarray, theta: float, eps: float, rel: float = 1e-3) -> np.ndarray:
     """(f, 4, 4) eigen-projection (clamped at 0) of the central-difference Jacobian of the
-    analytic gradient: an oracle that shares nothing with the closed form."""
+    analytic gradient: an oracle that shares nothing with the closed form. Each face's step is
+    ``rel`` times its smallest singular value (at most ``rel``): near a degenerate Jacobian the
+    barrier's third derivative grows like 1/sigma_min^3, so a fixed step loses the oracle."""
     f = J.shape[0]
+    h = rel * np.minimum(np.linalg.svd(J, compute_uv=False)[:, -1], 1.0)
     H = np.zeros((f, 4, 4))
     for k in range(4):
         dJ = np.zeros((f, 4))
         dJ[:, k] = h
         gp = barrier_terms(J + dJ.reshape(-1, 2, 2), theta, eps, False)[1]
         gm = barrier_terms(J - dJ.reshape(-1, 2, 2), theta, eps, False)[1]
-        H[:, :, k] = (gp - gm) / (2 * h)
+        H[:, :, k] = (gp - gm) / (2 * h[:, None])
     H = 0.5 * (H + np.transpose(H, (0, 2, 1)))
     lam, Q = np.linalg.eigh(H)
     return (Q * np.maximum(lam, 0.0)[:, None, :]) @ np.transpose(Q, (0, 2, 1))
