@@ -4,6 +4,8 @@ the morph's lips, the time.
 Prints, for the built-in talking head:
 - per line, the inner-lip distance per frame: the longest run of equal frames inside a voiced
   syllable, the largest frame-to-frame step, and the widest lip gap on each b/p/m;
+- per line spoken by espeak-ng: the frames sealed while the sound is above half its peak,
+  the longest closure, the largest step;
 - the 啊 / 木 pixel measure at both framings;
 - the poem's glb size;
 - the 20-character line's wall time (warm).
@@ -51,8 +53,48 @@ def lip_measures(line: str) -> tuple[int, float, float]:
             1000 * max(closures) if closures else float("nan"))
 
 
+def seal_measures(line: str) -> tuple[int, int, float] | None:
+    """Spoken by espeak-ng (None without it): (frames with the lips sealed, inner lips under
+    1.5 mm, while the sound is above half its peak; the longest sealed run in a syllable or
+    its closure, frames; the largest step, mm)."""
+    from bemap.applications.broadcast.audio import (
+        find_synthesizer,
+        loudness,
+        sound_onsets,
+        speak_syllables,
+        syllable_durations,
+    )
+    from bemap.applications.broadcast.head import (
+        animate_head,
+        load_talking_head,
+        talking_head_animation,
+    )
+    from bemap.applications.broadcast.text import Syllable, make_timeline, text_to_units
+
+    synth = find_synthesizer()
+    if synth is None:
+        return None
+    head = load_talking_head()
+    units = text_to_units(line)
+    clips, rate = speak_syllables([u.char for u in units if isinstance(u, Syllable)],
+                                  synthesizer=synth)
+    tl = make_timeline(units, durations=syllable_durations(clips, rate),
+                       releases=sound_onsets(clips, rate))
+    t = np.arange(int(np.ceil(tl.duration * 25))) / 25
+    loud = loudness(clips, rate, tl, t)
+    X = animate_head(head, talking_head_animation(tl, 25, head=head, idle=False, loudness=loud))
+    gap = np.linalg.norm(X[:, head.landmarks[62]] - X[:, head.landmarks[66]], axis=1)
+    sealed = gap < 0.0015
+    inside = np.zeros(len(t), dtype=bool)   # in a syllable or its closure before it
+    for a, b in [c[:2] for c in tl.cues] + [k.seal for k in tl.keyframes if k.seal]:
+        inside |= (t >= a) & (t <= b)
+    runs = np.diff(np.flatnonzero(np.diff(np.r_[0, (sealed & inside).astype(int), 0])))[::2]
+    return (int((sealed & (loud > 0.5)).sum()), int(runs.max(initial=0)),
+            1000 * float(np.abs(np.diff(gap)).max()))
+
+
 def open_close_pixels(framing: str, tmp: Path) -> float:
-    """Share of pixels that change between the middle frames of 啊 and 木."""
+    """Share of pixels that change between the middle of 啊 and the closure of 木."""
     import imageio_ffmpeg
 
     from bemap.applications.broadcast import broadcast
@@ -61,7 +103,9 @@ def open_close_pixels(framing: str, tmp: Path) -> float:
     reader = imageio_ffmpeg.read_frames(str(tmp / f"a_{framing}.mp4"))
     w, h = next(reader)["size"]
     frames = [np.frombuffer(f, np.uint8).reshape(h, w, 3).astype(int) for f in reader]
-    a, m = (frames[round((s + e) / 2 * b.fps)] for s, e, _ in b.timeline.cues)
+    (a0, a1, _), _ = b.timeline.cues
+    seal = next(k.seal for k in b.timeline.keyframes if k.seal is not None)
+    a, m = (frames[round(t * b.fps)] for t in ((a0 + a1) / 2, (seal[0] + seal[1]) / 2))
     return float((np.abs(a - m).max(axis=-1) > 30).mean())
 
 
@@ -126,6 +170,13 @@ def main() -> int:
         for line in LINES:
             run, step, closure = lip_measures(line)
             print(f"| {line} | {run} | {step:.1f} | {closure:.2f} |")
+        print()
+        print("spoken by espeak-ng:\n| line | frames sealed above half the peak (0) | longest "
+              "closure, frames (<= 3) | largest step, mm |\n|---|---:|---:|---:|")
+        for line in LINES:
+            m = seal_measures(line)
+            print(f"| {line} | " + ("no espeak-ng | | |" if m is None else
+                                    f"{m[0]} | {m[1]} | {m[2]:.1f} |"))
         print()
         for framing, least in (("face", 0.05), ("head", 0.02)):
             print(f"啊 / 木 changed pixels, {framing} framing: "

@@ -112,25 +112,28 @@ def test_the_mouth_moves_like_speech_not_from_pose_to_pose(head, line):
             assert np.abs(X[mid] - rest).max() < 1e-6
 
 
-def _middle_frames(path, timeline, fps):
+def _frames_at(path, times, fps):
     import imageio_ffmpeg
 
     reader = imageio_ffmpeg.read_frames(str(path))
     meta = next(reader)
     w, h = meta["size"]
     frames = [np.frombuffer(f, np.uint8).reshape(h, w, 3) for f in reader]
-    return [frames[round((a + b) / 2 * fps)].astype(int) for a, b, _ in timeline.cues]
+    return [frames[round(t * fps)].astype(int) for t in times]
 
 
 @pytest.mark.parametrize("framing, least", [("face", 0.05), ("head", 0.02)])
 def test_the_mouth_visibly_opens_between_a_and_mu(tmp_path, framing, least):
-    """The issue's measure: the middle frames of 啊 and 木 at the default size and framing."""
+    """The issue's measure at the default size and framing: the middle frame of 啊 against
+    木's closure (the middle of its seal; its vowel is a rounded, part-open u)."""
     pytest.importorskip("pyvista", reason="pip install 'bemap[broadcast]'")
     pytest.importorskip("pypinyin", reason="pip install 'bemap[broadcast]'")
     from bemap.applications.broadcast import broadcast
 
     b = broadcast("啊木", tmp_path / "a.mp4", framing=framing, subtitles="none")
-    a, m = _middle_frames(tmp_path / "a.mp4", b.timeline, b.fps)
+    (a0, a1, _), _ = b.timeline.cues
+    seal = next(k.seal for k in b.timeline.keyframes if k.seal is not None)
+    a, m = _frames_at(tmp_path / "a.mp4", [(a0 + a1) / 2, (seal[0] + seal[1]) / 2], b.fps)
     changed = (np.abs(a - m).max(axis=-1) > 30).mean()
     assert changed >= least, changed
 
@@ -354,3 +357,95 @@ def test_the_eyes_have_soft_irises_and_whole_pupils(head):
         if edge.any():   # blended: between the iris's colour and the sclera's
             lum = col[eye][edge].mean(axis=1)
             assert ((lum > 0.5 * iris.mean()) & (lum < sclera.mean())).all()
+
+
+#: the inner-lip distance under which the lips read as sealed, m (the closed shape's own is
+#: 0.9 mm: the landmarks sit a little inside the lips' contact)
+SEALED = 0.0015
+
+
+def _seal_measures(head, tl, clips, rate, fps=25):
+    """(frames sealed while the sound is above half its peak, the longest sealed run inside
+    the speech, each syllable's widest opening (m))."""
+    from bemap.applications.broadcast.audio import loudness
+    from bemap.applications.broadcast.head import animate_head, talking_head_animation
+
+    t = np.arange(int(np.ceil(tl.duration * fps))) / fps
+    loud = loudness(clips, rate, tl, t)
+    X = animate_head(head, talking_head_animation(tl, fps, head=head, idle=False, loudness=loud))
+    gap = np.linalg.norm(X[:, head.landmarks[62]] - X[:, head.landmarks[66]], axis=1)
+    sealed = gap < SEALED
+    inside = np.zeros(len(t), dtype=bool)   # in a syllable or its closure before it
+    for a, b in [c[:2] for c in tl.cues] + [k.seal for k in tl.keyframes if k.seal]:
+        inside |= (t >= a) & (t <= b)
+    runs = np.diff(np.flatnonzero(np.diff(np.r_[0, (sealed & inside).astype(int), 0])))[::2]
+    peaks = [gap[(t >= a) & (t < b)].max() for a, b, _ in tl.cues]
+    return int((sealed & (loud > 0.5)).sum()), int(runs.max(initial=0)), peaks
+
+
+def test_a_bilabial_closure_is_silent_short_and_does_not_damp_its_vowel(head):
+    """The issue's measure on synthetic speech (each syllable a burst, then a loud vowel):
+    the lips were shut on loud frames and for 4-6 frames (the closure's dominance), and 百
+    opened to 40 % of 八. Now each closure has silence of its own before its syllable, no
+    frame is sealed while the sound is above half its peak, a closure is sealed for at most
+    3 frames at 25 fps, and two equal syllables open equally."""
+    from bemap.applications.broadcast.audio import sound_onsets, speech_signal
+
+    rate = 16000
+    n = int(0.2 * rate)
+    vowel = np.sin(np.arange(n) / 4) * np.minimum(1.0, np.arange(n) / (0.03 * rate))
+    burst = np.r_[np.full(int(0.03 * rate), 0.05), np.ones(n - int(0.03 * rate))]
+    clip = (12000 * vowel * burst).astype(np.int16)
+    units = text_to_units("八八八，八八。")
+    clips = [clip] * 5
+    onsets = sound_onsets(clips, rate)
+    assert all(0.02 <= o <= 0.05 for o in onsets), onsets
+    tl = make_timeline(units, durations=[n / rate] * 5, releases=onsets)
+    seals = [k.seal for k in tl.keyframes if k.seal is not None]
+    assert len(seals) == 5
+    signal = speech_signal(clips, rate, tl)
+    for a, b in seals:    # the lips are shut on silence
+        assert np.abs(signal[round(a * rate):round(b * rate)]).max() < 0.06 * 12000, (a, b)
+    loud_sealed, longest, peaks = _seal_measures(head, tl, clips, rate)
+    assert loud_sealed == 0 and 1 <= longest <= 3, (loud_sealed, longest)
+    assert min(peaks) > 0.8 * max(peaks), peaks
+
+
+def test_the_broadcast_speaks_mandarin_not_english_digits():
+    """espeak-ng 1.51's cmn voice turns 八 into the pinyin 'ba1' and reads that as English:
+    'ba one' (every syllable twice as long, a second vowel the mouth never made). The voice
+    bemap picks reads it as one Mandarin syllable."""
+    from bemap.applications.broadcast.audio import find_synthesizer, mandarin_voice
+
+    synth = find_synthesizer()
+    if synth is None:
+        pytest.skip("no espeak-ng here (.ci/run installs it)")
+    voice = mandarin_voice(synth)
+    phonemes = subprocess.run([synth, "-v", voice, "-q", "-x", "八百"], capture_output=True,
+                              text=True, check=True, timeout=60).stdout
+    assert "(en)" not in phonemes, (voice, phonemes)
+
+
+def test_the_bilabial_line_spoken_by_espeak_is_sealed_only_in_its_silences(head):
+    """The issue's line 八百标兵奔北坡，炮兵并排北边跑。 spoken by the synthesizer: 20 frames were
+    sealed above half the audio peak; now none, closures of at most 3 frames."""
+    pytest.importorskip("pypinyin", reason="pip install 'bemap[broadcast]'")
+    from bemap.applications.broadcast.audio import (
+        find_synthesizer,
+        sound_onsets,
+        speak_syllables,
+        syllable_durations,
+    )
+    from bemap.applications.broadcast.text import Syllable
+
+    synth = find_synthesizer()
+    if synth is None:
+        pytest.skip("no espeak-ng here (.ci/run installs it)")
+    units = text_to_units("八百标兵奔北坡，炮兵并排北边跑。")
+    clips, rate = speak_syllables([u.char for u in units if isinstance(u, Syllable)],
+                                  synthesizer=synth)
+    tl = make_timeline(units, durations=syllable_durations(clips, rate),
+                       releases=sound_onsets(clips, rate))
+    loud_sealed, longest, peaks = _seal_measures(head, tl, clips, rate)
+    assert loud_sealed == 0 and 1 <= longest <= 3, (loud_sealed, longest)
+    assert peaks[1] > 0.8 * peaks[0], peaks             # 百 opens as far as 八

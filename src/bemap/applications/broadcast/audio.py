@@ -1,7 +1,8 @@
-"""Speech for the broadcast: Mandarin from espeak-ng's ``cmn`` voice, muxed into the MP4."""
+"""Speech for the broadcast: Mandarin from espeak-ng (`mandarin_voice`), muxed into the MP4."""
 
 from __future__ import annotations
 
+import functools
 import os
 import shutil
 import subprocess
@@ -14,13 +15,30 @@ from bemap.applications.broadcast.text import Timeline
 from bemap.errors import BemapError
 from bemap.io import atomic_path
 
-__all__ = ["find_synthesizer", "loudness", "mux", "speak", "speak_syllables", "speech_signal",
-           "syllable_durations", "write_speech"]
+__all__ = ["find_synthesizer", "loudness", "mandarin_voice", "mux", "sound_onsets", "speak",
+           "speak_syllables", "speech_signal", "syllable_durations", "write_speech"]
 
 
 def find_synthesizer() -> str | None:
     """Path of espeak-ng (or espeak) where installed, else None."""
     return shutil.which("espeak-ng") or shutil.which("espeak")
+
+
+@functools.cache
+def mandarin_voice(synthesizer: str) -> str:
+    """The synthesizer's Mandarin voice that reads its own pinyin as pinyin.
+
+    espeak-ng 1.51 turns each character into pinyin with a tone digit (八 -> ``ba1``) and
+    its ``cmn`` voice then reads that Latin text as *English* ("ba one"); its
+    ``cmn-latn-pinyin`` voice reads it as Mandarin. Older versions have ``cmn`` alone,
+    which reads pinyin as pinyin.
+    """
+    try:
+        listed = subprocess.run([synthesizer, "--voices=cmn"], capture_output=True, text=True,
+                                timeout=30, check=False).stdout
+    except (subprocess.SubprocessError, OSError):
+        return "cmn"
+    return "cmn-latn-pinyin" if "cmn-latn-pinyin" in listed.split() else "cmn"
 
 
 def speak(text: str, wav: str | os.PathLike[str], *, synthesizer: str) -> float:
@@ -32,8 +50,8 @@ def speak(text: str, wav: str | os.PathLike[str], *, synthesizer: str) -> float:
         If the synthesizer fails.
     """
     try:
-        subprocess.run([synthesizer, "-v", "cmn", "-w", os.fspath(wav), text], check=True,
-                       capture_output=True, timeout=120)
+        subprocess.run([synthesizer, "-v", mandarin_voice(synthesizer), "-w", os.fspath(wav),
+                        text], check=True, capture_output=True, timeout=120)
         with wave.open(os.fspath(wav)) as w:
             return w.getnframes() / w.getframerate()
     except (subprocess.SubprocessError, OSError, wave.Error) as exc:
@@ -72,6 +90,22 @@ def speak_syllables(chars: list[str], *, synthesizer: str) -> tuple[list[np.ndar
             loud = np.flatnonzero(np.abs(x.astype(np.int32)) > 0.04 * max(int(np.abs(x).max()), 1))
             clips.append(x[loud[0]:loud[-1] + 1].copy() if loud.size else x[:0].copy())
     return clips, rate
+
+
+def sound_onsets(clips: list[np.ndarray], rate: int, *, level: float = 0.25) -> list[float]:
+    """Seconds into each clip where its sound becomes loud: the first 10 ms whose RMS reaches
+    `level` times the clip's loudest 10 ms (a stop's burst is quiet; its vowel is not)."""
+    out = []
+    w = max(1, rate // 100)
+    for c in clips:
+        x = c.astype(np.float64)
+        n = len(x) // w
+        if n == 0:
+            out.append(0.0)
+            continue
+        rms = np.sqrt((x[: n * w].reshape(n, w) ** 2).mean(axis=1))
+        out.append(float(np.argmax(rms >= level * rms.max())) * w / rate)
+    return out
 
 
 def syllable_durations(clips: list[np.ndarray], rate: int, *, shortest: float = 0.12

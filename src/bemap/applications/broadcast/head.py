@@ -37,7 +37,7 @@ VISEME_WEIGHTS: dict[str, dict[str, float]] = {
                "mouthRollUpper": 0.1},
     "labiodental": {"jawOpen": 0.08, "mouthRollLower": 0.7, "mouthUpperUp_L": 0.35,
                     "mouthUpperUp_R": 0.35, "mouthShrugLower": 0.2},
-    "rounded": {"jawOpen": 0.15, "mouthPucker": 0.75, "mouthFunnel": 0.45},
+    "rounded": {"jawOpen": 0.12, "mouthPucker": 0.85, "mouthFunnel": 0.3},
     "spread": {"jawOpen": 0.08, "mouthStretch_L": 0.45, "mouthStretch_R": 0.45,
                "mouthSmile_L": 0.25, "mouthSmile_R": 0.25, "mouthUpperUp_L": 0.15,
                "mouthUpperUp_R": 0.15},

@@ -13,9 +13,14 @@ at time :math:`t` is the dominance-weighted mean of all the targets,
 :math:`w(t) = \sum_s D_s(t)\, T_s / \sum_s D_s(t)`: neighbours overlap, so the shapes of a
 syllable flow into each other and into the next syllable's, rising and falling with no
 held plateau and no jump; a rounded vowel reaches far back (its rounding already shapes
-the consonant before it, as in 黄's h); bilabials (ㄅㄆㄇ) and ㄈ dominate strongly and
-briefly, so the lips still close on them; the other consonants dominate weakly and take
-on their vowel's shape.
+the consonant before it, as in 黄's h); ㄈ dominates strongly and briefly, so the lower lip
+still meets the teeth; the other consonants dominate weakly and take on their vowel's shape.
+
+Bilabials (ㄅㄆㄇ) are closures, not shapes passed through: each seals the lips over its
+keyframe's `seal` interval (silent, before its release into the vowel) with ramps of
+`SEAL_RAMP` seconds in and out, a seal envelope :math:`c(t)` that mixes the closed shape over
+the flowing trajectory, :math:`(1 - c)\, w(t) + c\, T_{closed}`; so the lips meet for the
+closure alone and the vowel after it opens as far as it would after any consonant.
 
 Pauses (and the time before the first and after the last syllable) rest the mouth: a
 voicing envelope :math:`v(t)`, 0 at rest and 1 while speaking, with smooth ramps of
@@ -31,19 +36,19 @@ The weights are convex (non-negative, summing to one), so they blend blendshape 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from bemap._typing import FloatArray
 from bemap.applications.broadcast.text import NEUTRAL, Keyframe, Timeline
 
-__all__ = ["DOMINANCE", "Segment", "mouth_weights", "speech_segments"]
+__all__ = ["DOMINANCE", "SEAL_RAMP", "Segment", "mouth_weights", "speech_segments"]
 
 #: per viseme class: dominance strength alpha, reach before and after the centre (seconds,
 #: at the default 0.3 s syllable; scaled with the syllable's length)
 DOMINANCE: dict[str, tuple[float, float, float]] = {
-    "closed": (30.0, 0.040, 0.035),       # ㄅㄆㄇ: the lips must meet
+    "closed": (30.0, 0.040, 0.035),       # ㄅㄆㄇ without a seal (a timeline made by hand)
     "labiodental": (8.0, 0.045, 0.040),   # ㄈ: lower lip to upper teeth
     "rounded": (2.0, 0.130, 0.080),       # ㄨㄩㄛ...: rounding is anticipated
     "open": (1.6, 0.075, 0.075),
@@ -56,6 +61,10 @@ DOMINANCE: dict[str, tuple[float, float, float]] = {
 
 #: seconds the mouth takes to leave a rest for speech, or to come back to it
 RAMP = 0.14
+
+#: seconds the lips take to close onto a bilabial's seal, and to open from it into the
+#: vowel (lips part at about 0.3 m/s: a full opening takes about 0.1 s)
+SEAL_RAMP = (0.12, 0.13)
 
 #: the shortest and longest scale of the reaches, relative to the 0.3 s syllable
 _SCALE = (0.6, 1.6)
@@ -77,6 +86,12 @@ class Segment:
         The Zhuyin symbol ("" for a rest).
     alpha, before, after : float
         Dominance strength and reaches (seconds).
+    seal : (float, float) or None
+        A bilabial's sealed seconds (`bemap.applications.broadcast.text.Keyframe.seal`):
+        it is mixed in by its seal envelope, not by dominance.
+    ramps : (float, float)
+        A seal's closing and opening seconds: `SEAL_RAMP`, or longer, up to the centres of
+        the shapes before and after it (a long vowel is left and reached gradually).
     """
 
     centre: float
@@ -86,13 +101,15 @@ class Segment:
     alpha: float
     before: float
     after: float
+    seal: tuple[float, float] | None = None
+    ramps: tuple[float, float] = SEAL_RAMP
 
 
 def _segment(t0: float, t1: float, k: Keyframe, scale: float) -> Segment:
     a, b, c = DOMINANCE[k.viseme]
     s = float(np.clip(scale, *_SCALE))
     half = (t1 - t0) / 2 if k.viseme == NEUTRAL else 0.0
-    return Segment((t0 + t1) / 2, half, k.viseme, k.symbol, a, b * s, c * s)
+    return Segment((t0 + t1) / 2, half, k.viseme, k.symbol, a, b * s, c * s, k.seal)
 
 
 def speech_segments(timeline: Timeline) -> list[Segment]:
@@ -122,6 +139,15 @@ def speech_segments(timeline: Timeline) -> list[Segment]:
             t1 = timeline.duration + 1.0            # and after the last
         out.append(_segment(t0, t1, k, length / 0.3))
         i = j + 1
+    for n, seg in enumerate(out):   # a seal's ramps reach the shapes on either side
+        if seg.seal is None:
+            continue
+        before, after = SEAL_RAMP
+        if n > 0 and out[n - 1].viseme != NEUTRAL:
+            before = max(before, seg.seal[0] - out[n - 1].centre)
+        if n + 1 < len(out) and out[n + 1].viseme != NEUTRAL:
+            after = max(after, out[n + 1].centre - seg.seal[1])
+        out[n] = replace(seg, ramps=(before, after))
     return out
 
 
@@ -158,25 +184,58 @@ def mouth_weights(timeline: Timeline, times: FloatArray, *,
     t = np.asarray(times, dtype=np.float64)
     rests = [s for s in segs if s.viseme == NEUTRAL]
     speech = [s for s in segs if s.viseme != NEUTRAL]
+    flow = [s for s in speech if s.seal is None]
+    seals = [s for s in speech if s.seal is not None]
     names = [key(s) for s in segs]
     shapes = list(dict.fromkeys(names))
     out = np.zeros((len(t), len(shapes)))
     v = _voicing(t, rests, np.array([s.centre for s in speech]))
     if rests:
         out[:, shapes.index(key(rests[0]))] += 1.0 - v
-    if speech:
+    voiced = v if rests else np.ones_like(t)
+    spoken = np.zeros_like(out)
+    if flow:
         T = t[:, None]
-        c = np.array([s.centre for s in speech])[None, :]
-        reach = np.where(T < c, np.array([s.before for s in speech])[None, :],
-                         np.array([s.after for s in speech])[None, :])
+        c = np.array([s.centre for s in flow])[None, :]
+        reach = np.where(T < c, np.array([s.before for s in flow])[None, :],
+                         np.array([s.after for s in flow])[None, :])
         # log-domain: far from every centre the raw dominances underflow, their ratios do not
-        logd = np.log(np.array([s.alpha for s in speech]))[None, :] - np.abs(T - c) / reach
+        logd = np.log(np.array([s.alpha for s in flow]))[None, :] - np.abs(T - c) / reach
         d = np.exp(logd - logd.max(axis=1, keepdims=True))
         d /= d.sum(axis=1, keepdims=True)
-        A = np.zeros((len(speech), len(shapes)))
-        A[np.arange(len(speech)), [shapes.index(key(s)) for s in speech]] = 1.0
-        out += (v if rests else np.ones_like(t))[:, None] * (d @ A)
+        A = np.zeros((len(flow), len(shapes)))
+        A[np.arange(len(flow)), [shapes.index(key(s)) for s in flow]] = 1.0
+        spoken = d @ A
+    elif rests:
+        spoken[:, shapes.index(key(rests[0]))] = 1.0
+    if seals:
+        C = _seal_envelopes(t, seals)                       # (k, closures)
+        total = C.max(axis=1)
+        share = C * (total / np.maximum(C.sum(axis=1), 1e-12))[:, None]
+        B = np.zeros((len(seals), len(shapes)))
+        B[np.arange(len(seals)), [shapes.index(key(s)) for s in seals]] = 1.0
+        spoken = (1.0 - total)[:, None] * spoken + share @ B
+    out += voiced[:, None] * spoken
     return shapes, out
+
+
+def _seal_envelopes(t: FloatArray, seals: list[Segment]) -> FloatArray:
+    """(k, j) each closure's seal envelope: 1 over its seal, 0 elsewhere but on its ramps
+    (`Segment.ramps`) before it (closing) and after it (opening).
+
+    A ramp moves the lips at a constant speed once under way (a soft start over its first
+    quarter, from the shape it leaves; linear into the contact): for a given length it is
+    the ramp with the lowest top speed short of a kink at both ends (1.14 / length, where
+    a smoothstep's is 1.5 / length).
+    """
+    a = np.array([s.seal[0] for s in seals if s.seal is not None])[None, :]
+    b = np.array([s.seal[1] for s in seals if s.seal is not None])[None, :]
+    close, open_ = (np.array(r)[None, :] for r in zip(*(s.ramps for s in seals), strict=True))
+    T = np.asarray(t)[:, None]
+    x = np.clip(np.minimum((T - (a - close)) / close, ((b + open_) - T) / open_), 0.0, 1.0)
+    soft = 0.25
+    top = 1.0 / (1.0 - soft / 2)
+    return np.where(x < soft, top * x * x / (2 * soft), top * (x - soft / 2))
 
 
 def _voicing(t: FloatArray, rests: list[Segment], centres: FloatArray) -> FloatArray:

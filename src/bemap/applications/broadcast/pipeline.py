@@ -134,7 +134,7 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
     units = text_to_units(text, latin=latin)
     speech = _speech(units) if audio else _Speech()
     timeline = make_timeline(units, syllable_seconds=syllable_seconds,
-                             durations=speech.durations)
+                             durations=speech.durations, releases=speech.releases)
     if speech.clips is not None and progress is not None:
         progress(f"speech: {timeline.duration:.1f} s, every syllable timed by the synthesizer")
     if manifest is None and face_set is None and head is None:
@@ -157,13 +157,15 @@ def broadcast(text: str, output: str | os.PathLike[str], *, fps: int = 25,
 
 @dataclass(frozen=True)
 class _Speech:
-    """The spoken text: one clip per syllable at `rate`, and their durations (all None
-    without speech; `note` says why when it was asked for)."""
+    """The spoken text: one clip per syllable at `rate`, their durations and the seconds into
+    each where its sound becomes loud (all None without speech; `note` says why when it was
+    asked for)."""
 
     clips: list | None = None
     rate: int = 0
     durations: list[float] | None = None
     note: str | None = None
+    releases: list[float] | None = None
 
 
 def _speech(units: list) -> _Speech:
@@ -171,6 +173,7 @@ def _speech(units: list) -> _Speech:
     a note (and a warning) where none is installed."""
     from bemap.applications.broadcast.audio import (
         find_synthesizer,
+        sound_onsets,
         speak_syllables,
         syllable_durations,
     )
@@ -184,7 +187,8 @@ def _speech(units: list) -> _Speech:
         return _Speech(note=note)
     chars = [u.char for u in units if isinstance(u, Syllable)]
     clips, rate = speak_syllables(chars, synthesizer=synth)
-    return _Speech(clips, rate, syllable_durations(clips, rate))
+    return _Speech(clips, rate, syllable_durations(clips, rate),
+                   releases=sound_onsets(clips, rate))
 
 
 @dataclass

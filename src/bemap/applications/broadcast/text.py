@@ -152,11 +152,17 @@ def text_to_units(text: str, *, latin: str = "refuse") -> list[Syllable | Pause]
 
 @dataclass(frozen=True)
 class Keyframe:
-    """A mouth shape reached at a time."""
+    """A mouth shape reached at a time.
+
+    A bilabial (ㄅㄆㄇ) is a closure rather than a shape passed through: its `time` is the
+    release (the burst, where its syllable's sound starts) and `seal` the seconds
+    ``(start, end)`` the lips are sealed, ending at the release.
+    """
 
     time: float
     viseme: str
     symbol: str
+    seal: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -189,11 +195,21 @@ class Timeline:
 #: seconds after a syllable's onset at which its first mouth shape is reached
 ONSET_LEAD = 0.03
 
+#: a bilabial's release, seconds after its syllable's onset (the burst), and how long the
+#: lips are sealed before it: a closure is silent and lasts about 60-100 ms
+RELEASE, SEAL_SECONDS = 0.015, 0.06
+
+#: the silence a bilabial's closure puts before its syllable after another syllable
+#: (`make_timeline`): the lips shut 20 ms after the sound before stops (half the loudness
+#: window, `bemap.applications.broadcast.audio.LOUDNESS_WINDOW`) and stay shut until the
+#: release; this much silence after that sound, counting the release's own
+CLOSURE_GAP = SEAL_SECONDS + 0.02
 
 def make_timeline(units: list[Syllable | Pause], *, syllable_seconds: float = 0.3,
                   pause_seconds: float = 0.25, long_pause_seconds: float = 0.5,
                   lengthen_before_pause: float = 1.4,
-                  durations: list[float] | None = None) -> Timeline:
+                  durations: list[float] | None = None,
+                  releases: list[float] | None = None) -> Timeline:
     """Give each syllable a duration and its symbols keyframes inside it.
 
     A syllable of k symbols starting at t with duration d reaches its first symbol's
@@ -201,6 +217,11 @@ def make_timeline(units: list[Syllable | Pause], *, syllable_seconds: float = 0.
     t + 0.6 d and holds the last until t + 0.75 d; a syllable right before a pause lasts
     `lengthen_before_pause` times longer; pauses hold the neutral mouth (a keyframe at
     each end of the pause).
+
+    A bilabial initial (ㄅㄆㄇ) is a silent closure: after another syllable it puts
+    silence before its syllable's sound (`CLOSURE_GAP` up to its release), and its lips
+    are sealed for `SEAL_SECONDS` up to its release at t + `RELEASE` (or where `releases`
+    says its sound starts), `Keyframe.seal`.
 
     Parameters
     ----------
@@ -212,6 +233,10 @@ def make_timeline(units: list[Syllable | Pause], *, syllable_seconds: float = 0.
     lengthen_before_pause : float, optional
     durations : list of float, optional
         One duration per syllable (from the speech synthesizer): used as they are.
+    releases : list of float, optional
+        One per syllable: seconds into its sound where it becomes loud (the synthesizer's
+        burst, `bemap.applications.broadcast.audio.sound_onsets`); a bilabial is released
+        30 ms before (at most 0.05 s in, and half-way to its next shape).
 
     Raises
     ------
@@ -229,6 +254,8 @@ def make_timeline(units: list[Syllable | Pause], *, syllable_seconds: float = 0.
     n_syl = sum(isinstance(u, Syllable) for u in units)
     if durations is not None and (len(durations) != n_syl or min(durations, default=1) <= 0):
         raise ValueError(f"expected {n_syl} positive syllable durations, got {durations!r}")
+    if releases is not None and (len(releases) != n_syl or min(releases, default=0) < 0):
+        raise ValueError(f"expected {n_syl} non-negative syllable releases, got {releases!r}")
     t = 0.1
     keys = [Keyframe(0.0, NEUTRAL, "")]
     cues = []
@@ -246,11 +273,22 @@ def make_timeline(units: list[Syllable | Pause], *, syllable_seconds: float = 0.
         else:
             d = syllable_seconds * (lengthen_before_pause if nxt is None or isinstance(nxt, Pause)
                                     else 1.0)
-        syl += 1
         k = len(u.symbols)
         lead = min(ONSET_LEAD, 0.25 * d)
+        sealed = VISEMES[u.symbols[0]] == "closed"
+        # the burst comes about 30 ms before the vowel's loud onset
+        r = RELEASE if releases is None else min(max(releases[syl] - 0.03, 0.0), 0.05)
+        r = min(r, 0.5 * (0.6 * d - lead) / max(k - 1, 1) + 0.5 * lead)   # before the next
+        if sealed and i > 0 and isinstance(units[i - 1], Syllable):
+            t += max(CLOSURE_GAP - r, 0.0)       # the sound stops while the lips are shut
         for j, s in enumerate(u.symbols):
-            keys.append(Keyframe(t + lead + (0.6 * d - lead) * j / max(k - 1, 1), VISEMES[s], s))
+            at = t + lead + (0.6 * d - lead) * j / max(k - 1, 1)
+            if j == 0 and sealed:
+                at = t + r
+                keys.append(Keyframe(at, "closed", s, (at - SEAL_SECONDS, at)))
+                continue
+            keys.append(Keyframe(at, VISEMES[s], s))
+        syl += 1
         keys.append(Keyframe(t + 0.75 * d, VISEMES[u.symbols[-1]], u.symbols[-1]))
         cues.append((t, t + d, f"{u.char} {u.zhuyin}"))
         t += d
