@@ -264,8 +264,8 @@ def test_no_teeth_show_while_the_lips_are_closed(head):
     tl = make_timeline(text_to_units("妈妈，宝贝。"))
     X = talking_head_frames(tl, 25, idle=False)
     t = np.arange(len(X)) / 25
-    closed = [0, len(X) - 1] + [round(k.time * 25) for k in tl.keyframes
-                                if k.symbol and k.symbol in "ㄅㄆㄇ"]
+    closed = [0, len(X) - 1] + [round((k.seal[0] + k.seal[1]) / 2 * 25) for k in tl.keyframes
+                                if k.seal is not None]        # the middle of each closure
     for j in closed:
         assert _teeth_pixels(head, X[j]) == 0, (j, t[j])
     assert _teeth_pixels(head, head.pose(VISEME_WEIGHTS["open"])) > 500
@@ -449,3 +449,31 @@ def test_the_bilabial_line_spoken_by_espeak_is_sealed_only_in_its_silences(head)
     loud_sealed, longest, peaks = _seal_measures(head, tl, clips, rate)
     assert loud_sealed == 0 and 1 <= longest <= 3, (loud_sealed, longest)
     assert peaks[1] > 0.8 * peaks[0], peaks             # 百 opens as far as 八
+
+
+def test_the_inside_of_the_mouth_darkens_with_depth(head):
+    """The issue's flat salmon wall: the renderer has no shadows, so an open mouth showed the
+    tongue's back lit like its tip. Each inside part keeps its own colour at the lips and
+    falls to INTERIOR_DEPTH's floor deep in: the front teeth bright, the molars, the back of
+    the tongue and the throat dark."""
+    from bemap.applications.broadcast.head import INTERIOR, INTERIOR_DEPTH
+    from bemap.applications.palette import MATERIALS
+
+    C = head.interior_colors(MATERIALS)
+    depth = head.vertices[head.landmarks[[62, 66]], 2].mean() - head.vertices[:, 2]
+    near, far, floor = INTERIOR_DEPTH
+    owner = {}
+    for part in INTERIOR:        # a vertex two parts share takes the later one's colour
+        owner.update(dict.fromkeys(np.unique(head.faces[head.parts[part]]).tolist(), part))
+    for part in INTERIOR:
+        vi = np.array([v for v, p in owner.items() if p == part])
+        base = np.asarray(MATERIALS[part].color[:3])
+        ratio = C[vi].sum(axis=1) / base.sum()
+        assert np.all(ratio <= 1 + 1e-12) and np.all(ratio >= floor - 1e-12), part
+        shallow, deep = vi[depth[vi] < near], vi[depth[vi] > far]
+        assert np.allclose(C[shallow], base), part
+        assert np.allclose(C[deep], floor * base), part
+    teeth = np.unique(head.faces[head.parts["teeth"]])
+    front, back = teeth[depth[teeth] < 0.01], teeth[depth[teeth] > 0.04]
+    assert front.size > 50 and back.size > 50
+    assert C[back].mean() < 0.3 * C[front].mean()

@@ -245,6 +245,7 @@ def test_the_poem_glb_is_small_valid_and_shows_the_video(tmp_path, capsys):
     _need_node_module("gltf-validator")
     from bemap.applications.broadcast import make_timeline, text_to_units
     from bemap.applications.broadcast.head import (
+        INTERIOR,
         HeadAnimation,
         animate_head,
         load_talking_head,
@@ -271,13 +272,16 @@ def test_the_poem_glb_is_small_valid_and_shows_the_video(tmp_path, capsys):
         for m in g["materials"]:
             base = m["pbrMetallicRoughness"]["baseColorFactor"][:3]
             if "COLOR_0" in prims[m["name"]]["attributes"]:   # colour per vertex: white base
-                assert m["name"] in ("skin", "sclera", "iris", "pupil") and base == [1.0] * 3
+                assert m["name"] in ("skin", "sclera", "iris", "pupil", *INTERIOR) \
+                    and base == [1.0] * 3
                 continue
             want = srgb_to_linear(np.array(MATERIALS[m["name"]].color[:3]))
             assert base == pytest.approx(list(want))
-        # the lips and the eyes' soft edges: one colour array, stored once
+        # the lips and the eyes' soft edges: one colour array, stored once; the inside of
+        # the mouth, darker with depth, another
         assert len({prims[p]["attributes"]["COLOR_0"]
                     for p in ("skin", "sclera", "iris", "pupil")}) == 1
+        assert len({prims[p]["attributes"]["COLOR_0"] for p in INTERIOR}) == 1
         assert g["meshes"][0]["extras"]["targetNames"] == list(head.model_names)
         (cam,) = g["cameras"]
         assert cam["perspective"]["yfov"] == pytest.approx(np.radians(30))

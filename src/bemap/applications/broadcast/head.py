@@ -23,8 +23,9 @@ from bemap._typing import FloatArray, IndexArray
 from bemap.applications.broadcast.idle import GAZE_SHAPES
 from bemap.applications.broadcast.text import NEUTRAL, VISEMES, Timeline
 
-__all__ = ["VISEME_WEIGHTS", "HeadAnimation", "TalkingHead", "animate_head", "head_weights",
-           "load_talking_head", "talking_head_animation", "talking_head_frames"]
+__all__ = ["INTERIOR", "INTERIOR_DEPTH", "VISEME_WEIGHTS", "HeadAnimation", "TalkingHead",
+           "animate_head", "head_weights", "load_talking_head", "talking_head_animation",
+           "talking_head_frames"]
 
 #: blendshape weights of each mouth shape (viseme class of ``text.VISEMES``); shapes not
 #: named are 0. Bilabials close and press the lips, ㄈ rolls the lower lip under the upper
@@ -52,6 +53,12 @@ VISEME_WEIGHTS: dict[str, dict[str, float]] = {
 }
 
 
+
+#: the parts inside the mouth, drawn darker with depth (`TalkingHead.interior_colors`), and
+#: the depth (m behind the lips) where the darkening starts and where it reaches its floor
+#: (a fraction of the part's colour)
+INTERIOR = ("mouth", "throat", "gums", "teeth", "tongue")
+INTERIOR_DEPTH = (0.005, 0.035, 0.1)
 
 #: the eye's pupil and iris radii, as angles (degrees) from its gaze at the eyeball's centre,
 #: the width of their soft edges, and how much darker the iris's rim is (`eye_colors`)
@@ -129,6 +136,21 @@ class TalkingHead:
             behind = np.clip((-r[:, 2] / radius.max() - 0.2) / 0.2, 0.0, 1.0)[:, None]
             pupil = np.maximum(pupil, behind)
             out[eye] = (1 - pupil) * c + pupil * col["pupil"]
+        return out
+
+    def interior_colors(self, palette: dict) -> FloatArray:
+        """(n, 3) display colours of the mouth's inside (its ``INTERIOR`` parts): each part's
+        colour in `palette`, darkened with depth behind the lips (`INTERIOR_DEPTH`) as the
+        light that reaches into a mouth falls off, so the throat reads as deep and the back
+        teeth and tongue do not shine like the front ones (the renderer has no shadows)."""
+        out = np.zeros((len(self.vertices), 3))
+        lips_z = float(self.vertices[self.landmarks[[62, 66]], 2].mean())
+        near, far, floor = INTERIOR_DEPTH
+        x = np.clip((lips_z - self.vertices[:, 2] - near) / (far - near), 0.0, 1.0)
+        lit = 1.0 - (1.0 - floor) * x * x * (3 - 2 * x)
+        for part in INTERIOR:   # a vertex two parts share takes the later one's colour
+            vi = np.unique(self.faces[self.parts[part]])
+            out[vi] = lit[vi, None] * np.asarray(palette[part].color[:3], dtype=np.float64)
         return out
 
     def skin_colors(self, palette: dict) -> FloatArray:

@@ -13,6 +13,7 @@ import numpy as np
 from bemap._typing import FloatArray, IndexArray
 from bemap.applications.broadcast.faces import FaceShape, _distinct_nearest, builtin_face_set
 from bemap.applications.broadcast.head import (
+    INTERIOR,
     animate_head,
     load_talking_head,
     talking_head_animation,
@@ -231,11 +232,13 @@ def _builtin_animation(timeline: Timeline, fps: int, speech: _Speech, *, framing
     shade = th.skin_colors(MATERIALS)
     on_eyes = np.concatenate(th.eyeballs)
     shade[on_eyes] = th.eye_colors(MATERIALS)[on_eyes]
+    inside = th.interior_colors(MATERIALS)    # darker with depth: a throat, dim back teeth
     if progress is not None:
         progress(f"the built-in head: {len(frames)} frames, no registration needed")
     return _Animation(th.faces, frames, view=np.array([0.0, 0.0, 1.0]), parts=parts,
                       video_parts=parts, frame_vertices=th.frame_vertices(framing),
-                      colors={"skin": shade, "sclera": shade, "iris": shade, "pupil": shade},
+                      colors={"skin": shade, "sclera": shade, "iris": shade, "pupil": shade,
+                              **dict.fromkeys(INTERIOR, inside)},
                       zoom=1.3 if framing == "face" else 1.25, head=th, anim=anim)
 
 

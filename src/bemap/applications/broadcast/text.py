@@ -197,7 +197,7 @@ ONSET_LEAD = 0.03
 
 #: a bilabial's release, seconds after its syllable's onset (the burst), and how long the
 #: lips are sealed before it: a closure is silent and lasts about 60-100 ms
-RELEASE, SEAL_SECONDS = 0.015, 0.06
+RELEASE, SEAL_SECONDS = ONSET_LEAD, 0.06
 
 #: the silence a bilabial's closure puts before its syllable after another syllable
 #: (`make_timeline`): the lips shut 20 ms after the sound before stops (half the loudness
