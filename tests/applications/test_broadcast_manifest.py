@@ -201,3 +201,52 @@ def test_a_head_whose_landmarks_do_not_pair_fails_before_any_registration(face_d
             pipeline._scanned_animation(None, 25, manifest=manifest, face_set=None,
                                         n_vertices=None, head=head, head_landmarks=None,
                                         progress=None)
+
+
+def test_a_stopped_cold_run_keeps_its_finished_registrations(face_dir, monkeypatch, tmp_path):
+    """The defect: a first cold run that is killed left nothing cached (24 minutes of
+    registrations on the scans). Now each finished step is kept as it finishes: the next
+    run maps the reference once less and registers only what was left, gives the same
+    surfaces as an uninterrupted run, and clears the steps once the whole set is cached; a
+    damaged step file is registered again."""
+    import bemap.applications.morph as morph_mod
+
+    real = morph_mod.register_landmarks
+    calls = []
+
+    def stopping(*args, **kwargs):
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    m = load_manifest(face_dir)
+    monkeypatch.setattr(morph_mod, "register_landmarks", stopping)
+    with pytest.raises(KeyboardInterrupt):
+        manifest_surfaces(m, n_vertices=300)
+    (steps,) = (face_dir / "cache").glob("faces-*.steps")
+    assert sorted(p.stem for p in steps.glob("*.npz")) == [
+        "reference", "surface_1", "surface_2", "surface_3"]
+    (steps / "surface_3.npz").write_bytes(b"PK\x03\x04 a damaged step")
+    counted = []
+
+    def counting(*args, **kwargs):
+        counted.append(1)
+        return real(*args, **kwargs)
+
+    references = []
+    real_disk_map = morph_mod.disk_map_passing_warnings
+    monkeypatch.setattr(morph_mod, "register_landmarks", counting)
+    monkeypatch.setattr(morph_mod, "disk_map_passing_warnings",
+                        lambda *a, **k: references.append(1) or real_disk_map(*a, **k))
+    lines = []
+    F, surfaces, hit, _ = manifest_surfaces(m, n_vertices=300, progress=lines.append)
+    n_shapes = len(m.shapes)
+    assert not hit and len(counted) == n_shapes - 2 and not references
+    assert any("keeps 3 finished steps" in ln for ln in lines), lines
+    assert not steps.exists()
+    # the same surfaces as a run that was never stopped
+    monkeypatch.setenv("BEMAP_CACHE", str(tmp_path / "fresh"))
+    F2, surfaces2, hit2, _ = manifest_surfaces(m, n_vertices=300)
+    assert not hit2 and np.array_equal(F, F2)
+    assert all(np.array_equal(surfaces[k], surfaces2[k]) for k in surfaces)

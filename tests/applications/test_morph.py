@@ -392,3 +392,39 @@ def test_a_morph_folder_holds_one_run_only(tmp_path, capsys):
     assert main([*base, "--frames", "3", "--format", "obj"]) == 0   # another format: replaced
     assert sorted(p.name for p in out.glob("frame_0*")) == [
         "frame_0000.obj", "frame_0001.obj", "frame_0002.obj"]
+
+
+@pytest.mark.slow
+def test_a_sealed_keyframe_keeps_its_lips_closed():
+    """The issue's scanned-face b: chy_2, the bilabial scan, has its inner-lip landmarks 2.0-2.7
+    mm apart, so its split lips parted and the backdrop showed through a slit while the lips
+    should be sealed. As a `sealed` keyframe its lips stay closed like the reference's: each
+    split vertex's copy on it; not sealed, they part. The second build takes the first's
+    registration from `steps`."""
+    from bemap.applications.landmarks import read_landmark_list
+
+    lm_file = shared_mesh("faces_scans/face_scan_landmarks.json")
+    ref = read_mesh(shared_mesh("faces_scans/chy_1.ply"))
+    m = read_mesh(shared_mesh("faces_scans/chy_2.ply"))
+    lm = read_landmarks(lm_file, m, ref, source_name="chy_2", target_name="chy_1")
+    mouth = read_landmark_list(lm_file, ref, name="chy_1")[43:51]
+    steps: dict = {}
+    sealed = build_morph([ref, m], [lm], n_vertices=5000, mouth=mouth, sealed=[1], steps=steps)
+    parted = build_morph([ref, m], [lm], n_vertices=5000, mouth=mouth, steps=steps)
+    split = sealed.info[0]["mouth_split_vertices"]
+    used = np.unique(sealed.faces[sealed.surface_faces])
+    n = len(used) - split                                   # the remesh without the copies
+
+    def gap(morph):
+        X = morph.keyframes[1]
+        return float(np.linalg.norm(X[n:n + split] - X[sealed_path(morph)], axis=1).max())
+
+    def sealed_path(morph):   # each copy's original: the split path's inner vertices
+        from scipy.spatial import cKDTree
+
+        X0 = morph.keyframes[0]
+        return cKDTree(X0[:n]).query(X0[n:n + split])[1]
+
+    assert split > 20
+    assert gap(sealed) == 0.0
+    assert gap(parted) > 1.0, gap(parted)

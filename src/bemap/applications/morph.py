@@ -10,9 +10,10 @@ or more. The frames are written by `write_frames` (one mesh per frame),
 
 from __future__ import annotations
 
+import json
 import os
 import re
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, MutableMapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -389,10 +390,17 @@ def _keyframe_lips(mesh: TriMesh, lm: Landmarks | None, mouth: IndexArray, h: Fl
     return out
 
 
+def _jsonable(x: Any) -> Any:
+    """numpy scalars and arrays in a registration's info, as JSON has them."""
+    return x.tolist() if isinstance(x, np.ndarray | np.generic) else str(x)
+
+
 def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
                 n_vertices: int | None = None, times: Sequence[float] | None = None,
                 mouth: IndexArray | None = None,
-                progress: Callable[[str], None] | None = None) -> Morph:
+                progress: Callable[[str], None] | None = None,
+                steps: MutableMapping[str, dict[str, np.ndarray]] | None = None,
+                sealed: Sequence[int] = ()) -> Morph:
     """Carry one connectivity, the remesh of the first surface, onto every surface.
 
     Every other surface M_k is registered onto M_0 (`register_landmarks`, sharing
@@ -421,6 +429,17 @@ def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
         ``Morph.opening``, drawn by a video and the glb (frame files hold the surface).
     progress : callable, optional
         Called with a line per registered surface.
+    steps : mutable mapping of str to dicts of arrays, optional
+        Finished steps, kept as they finish and taken from it where there: ``reference``
+        (the first surface's disk map: ``uv``, ``boundary``) and ``surface_k`` (the k-th
+        registration: ``h``, ``boundary``, ``info`` as JSON), so a run that is stopped
+        keeps its registrations for the next (`bemap.applications.broadcast.manifest`
+        stores them on disk). The caller answers for it matching these surfaces.
+    sealed : sequence of int, optional
+        With `mouth`: the surfaces (indices into `meshes`) whose lips meet, as the
+        reference's do: their lips are not opened however far apart their inner-lip
+        landmarks lie (a bilabial closure scanned with the lips a few mm apart showed the
+        backdrop through a slit).
 
     Returns
     -------
@@ -444,38 +463,55 @@ def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
     if T.shape != (len(meshes),) or (np.diff(T) <= 0).any():
         raise ValueError("times must be increasing, one per surface")
     g: DiskMap
-    g, _ = disk_map_passing_warnings(meshes[0], "reference surface")
+    kept = steps if steps is not None else {}
+    if "reference" in kept:
+        g = DiskMap(meshes[0], kept["reference"]["uv"], kept["reference"]["boundary"],
+                    "balanced")
+    else:
+        g, _ = disk_map_passing_warnings(meshes[0], "reference surface")
+        kept["reference"] = {"uv": np.asarray(g.uv), "boundary": np.asarray(g.boundary)}
     base = remesh(g, n_vertices=n_vertices)
     frames = [np.asarray(base.mesh.vertices)]
     infos = []
     pulls = [(g.uv, g.boundary, meshes[0])]    # each keyframe's disk map and surface
     for k, (mesh, lm) in enumerate(zip(meshes[1:], landmarks, strict=True), start=1):
-        reg = register_landmarks(mesh, meshes[0], lm, g=g)
-        X, _, _ = pull_back(reg.h, mesh.faces, reg.f.boundary, mesh.vertices, base.uv)
+        if f"surface_{k}" in kept:
+            step = kept[f"surface_{k}"]
+            h, boundary, info = step["h"], step["boundary"], json.loads(str(step["info"]))
+            done = "kept from an earlier run"
+        else:
+            reg = register_landmarks(mesh, meshes[0], lm, g=g)
+            h, boundary, info = np.asarray(reg.h), np.asarray(reg.f.boundary), reg.info
+            kept[f"surface_{k}"] = {"h": h, "boundary": boundary,
+                                    "info": np.array(json.dumps(info, default=_jsonable))}
+            done = "registered"
+        X, _, _ = pull_back(h, mesh.faces, boundary, mesh.vertices, base.uv)
         frames.append(X)
-        infos.append(reg.info)
-        pulls.append((reg.h, reg.f.boundary, mesh))
+        infos.append(info)
+        pulls.append((h, boundary, mesh))
         if progress is not None:
-            progress(f"registered surface {k} of {len(meshes) - 1}: landmark residual "
-                     f"{100 * reg.info['interior_residual_max']:.3f} % of the diagonal, "
-                     f"{reg.info['folds']} folds")
+            progress(f"surface {k} of {len(meshes) - 1} {done}: landmark residual "
+                     f"{100 * info['interior_residual_max']:.3f} % of the diagonal, "
+                     f"{info['folds']} folds")
     F = np.asarray(base.mesh.faces)
     K = np.stack(frames)
     if mouth is None:
         return Morph(F, K, T, infos)
     return _with_mouth(F, K, T, infos, base.uv, base.mesh.edges, g.uv,
-                       np.asarray(mouth, dtype=np.int64), pulls, landmarks, progress)
+                       np.asarray(mouth, dtype=np.int64), pulls, landmarks, progress,
+                       frozenset(int(i) for i in sealed))
 
 
 def _with_mouth(F: IndexArray, K: FloatArray, T: FloatArray, infos: list[dict],
                 base_uv: FloatArray, plane: IndexArray, g_uv: FloatArray,
                 mouth_ix: IndexArray,
                 pulls: list[tuple[Any, IndexArray, TriMesh]],
-                landmarks: Sequence[Landmarks], progress: Callable[[str], None] | None
-                ) -> Morph:
+                landmarks: Sequence[Landmarks], progress: Callable[[str], None] | None,
+                sealed: frozenset[int] = frozenset()) -> Morph:
     """`build_morph`'s keyframes `K` with the mouth opened: the remesh (faces `F`, at
     `base_uv` in g's disk, its edges `plane`) split along the reference's lips, each
-    keyframe's lips placed on its own inner-lip curve, a backdrop behind them."""
+    keyframe's lips placed on its own inner-lip curve (but the reference's and the
+    `sealed` ones', which stay closed), a backdrop behind them."""
     # the reference's inner-lip landmarks in its disk: the closed lips' contact line
     split = split_mouth(F, base_uv, g_uv[mouth_ix])
     n = len(base_uv)
@@ -485,15 +521,19 @@ def _with_mouth(F: IndexArray, K: FloatArray, T: FloatArray, infos: list[dict],
     placed = []
     closed = np.vstack([base_uv, base_uv[split.path[1:-1]]])
     lips_uv = g_uv[mouth_ix]
-    for X, (h, edge, m), pairs in zip(K, pulls, [None, *landmarks], strict=True):
-        lips = _keyframe_lips(m, pairs, mouth_ix, h, edge, lips_uv)
+    for k, (X, (h, edge, m), pairs) in enumerate(zip(K, pulls, [None, *landmarks],
+                                                      strict=True)):
         ring = np.isin(F, split.path).any(axis=1)
         view = np.cross(X[F[ring, 1]] - X[F[ring, 0]], X[F[ring, 2]] - X[F[ring, 0]]).sum(0)
         view /= np.linalg.norm(view)
         # the reference's lips are closed: its frame is the remesh itself, each copy on its
-        # original (no gap along the lips); an open keyframe's opening is cleared
-        W = closed if pairs is None else open_lips(split.uv, split, lips_uv, h, m.vertices,
-                                                   lips, view, spacing)
+        # original (no gap along the lips), and so are a sealed keyframe's; an open
+        # keyframe's opening is cleared
+        if pairs is None or k in sealed:
+            W = closed
+        else:
+            lips = _keyframe_lips(m, pairs, mouth_ix, h, edge, lips_uv)
+            W = open_lips(split.uv, split, lips_uv, h, m.vertices, lips, view, spacing)
         moved = np.flatnonzero(np.any(W[:n] != base_uv, axis=1))
         at = pull_back(h, m.faces, edge, m.vertices, np.vstack([W[moved], W[n:]]))[0]
         Y = np.vstack([X, at[moved.size:]])

@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import hashlib
 import os
+import shutil
 import warnings
+from collections.abc import Iterator, MutableMapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -115,10 +117,16 @@ def cache_dir() -> Path:
     return (Path(xdg) if xdg else Path.home() / ".cache") / "bemap"
 
 
+def _sealed_keys(manifest: FaceManifest) -> set[str]:
+    """The shapes of the bilabials ㄅㄆㄇ: their lips meet (`build_morph`'s `sealed`)."""
+    return {manifest.symbol_shape[s] for s in "ㄅㄆㄇ"} - {NEUTRAL}
+
+
 def _key(manifest: FaceManifest, n_vertices: int | None, mouth: bool) -> str:
     from bemap._version import __version__
 
-    h = hashlib.sha256(f"bemap {__version__} n={n_vertices} mouth={mouth}".encode())
+    h = hashlib.sha256(f"bemap {__version__} n={n_vertices} mouth={mouth} "
+                       f"sealed={sorted(_sealed_keys(manifest))}".encode())
     for name, (mesh, lm) in [(NEUTRAL, manifest.neutral), *sorted(manifest.shapes.items())]:
         h.update(name.encode())
         for f in (mesh, lm):
@@ -199,22 +207,103 @@ def manifest_surfaces(manifest: FaceManifest, *, n_vertices: int | None = None,
             if progress is not None:
                 progress(f"mouth: {stem}'s landmark list has the {MOUTH_LIST_SIZES[layout]} "
                          f"points of the {layout} layout: the lips are split")
-    morph = build_morph(meshes, lms, n_vertices=n_vertices, mouth=lips, progress=progress)
+    steps = _StepStore(path.with_suffix(".steps"))
+    if steps.kept and progress is not None:
+        progress(f"the face-set cache keeps {len(steps.kept)} finished steps of an earlier "
+                 f"run: {', '.join(sorted(steps.kept))}")
+    sealed = [i for i, name in enumerate(names) if i and name in _sealed_keys(manifest)]
+    morph = build_morph(meshes, lms, n_vertices=n_vertices, mouth=lips, progress=progress,
+                        steps=steps, sealed=sealed)
     arrays = {f"shape_{i}": np.asarray(morph.keyframes[i], dtype=np.float64)
               for i in range(len(names))}
     faces = np.asarray(morph.faces, dtype=np.int64)
     opening = np.asarray(morph.opening, dtype=np.int64)
     name_arr = np.array(names)
-    _store_cache(path, faces, name_arr, arrays, opening)
+    if _store_cache(path, faces, name_arr, arrays, opening):
+        steps.clear()                 # the whole set is cached: its steps are not needed
     return FaceSetSurfaces(morph.faces, dict(zip(names, morph.keyframes, strict=True)), False,
                            opening)
 
 
+class _StepStore(MutableMapping[str, dict[str, np.ndarray]]):
+    """`build_morph`'s finished steps, one verified file each in a folder beside the face-set
+    cache (same key: same files, remesh size and mouth), so a cold run that is stopped
+    keeps its registrations. A step file that does not verify is left out (rebuilt); a
+    folder that cannot be written keeps the steps in memory, with one warning."""
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder
+        self.kept: dict[str, dict[str, np.ndarray]] = {}
+        self._writable = True
+        if folder.is_dir():
+            for f in sorted(folder.glob("*.npz")):
+                try:
+                    data = _load_step(f)
+                except _CacheInvalidError:
+                    continue
+                self.kept[f.stem] = data
+
+    def __getitem__(self, name: str) -> dict[str, np.ndarray]:
+        return self.kept[name]
+
+    def __setitem__(self, name: str, arrays: dict[str, np.ndarray]) -> None:
+        self.kept[name] = arrays
+        if not self._writable:
+            return
+        digest = _cache_digest(np.zeros((0, 3), np.int64), np.array([name]), arrays)
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            with atomic_path(self.folder / f"{name}.npz") as tmp, open(tmp, "wb") as fh:
+                np.savez(fh, format=np.array(CACHE_FORMAT), digest=np.array(digest),
+                         **arrays)  # type: ignore[arg-type]
+        except (OSError, MeshIOError) as exc:
+            self._writable = False
+            first = " ".join(str(exc).split())[:160]
+            warnings.warn(f"the face-set steps could not be written to {self.folder} "
+                          f"({first}): a run that is stopped keeps nothing", RuntimeWarning,
+                          stacklevel=2)
+
+    def __delitem__(self, name: str) -> None:
+        del self.kept[name]
+        (self.folder / f"{name}.npz").unlink(missing_ok=True)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.kept)
+
+    def __len__(self) -> int:
+        return len(self.kept)
+
+    def clear(self) -> None:
+        """Forget every step and remove the folder (what is left of it, quietly)."""
+        self.kept.clear()
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+
+def _load_step(path: Path) -> dict[str, np.ndarray]:
+    """A verified step file's arrays, or `_CacheInvalidError`."""
+    try:
+        with open(path, "rb") as fh:
+            _check_unpacked_sizes(fh, path.stat().st_size)
+            with np.load(fh, allow_pickle=False) as z:
+                data = {k: z[k] for k in z.files}
+        fmt, digest = int(data.pop("format")), str(data.pop("digest"))
+    except _CacheInvalidError:
+        raise
+    except Exception as exc:  # truncated, garbage, not ours: rebuilt
+        raise _CacheInvalidError(f"unreadable: {type(exc).__name__}") from None
+    if fmt != CACHE_FORMAT or digest != _cache_digest(np.zeros((0, 3), np.int64),
+                                                      np.array([path.stem]), data):
+        raise _CacheInvalidError("its checksum does not match its content")
+    if not all(np.isfinite(a).all() for a in data.values() if a.dtype.kind == "f"):
+        raise _CacheInvalidError("its values are not finite")
+    return data
+
+
 def _store_cache(path: Path, faces: np.ndarray, names: np.ndarray,
-                 arrays: dict[str, np.ndarray], opening: np.ndarray) -> None:
-    """Write the face-set cache; a cache that cannot be written (a read-only folder, a
-    file where the folder should be, a full disk) costs the next run its registrations,
-    not this run its result: it is a warning, never an error."""
+                 arrays: dict[str, np.ndarray], opening: np.ndarray) -> bool:
+    """Write the face-set cache, and say whether it was written; a cache that cannot be
+    written (a read-only folder, a file where the folder should be, a full disk) costs the
+    next run its registrations, not this run its result: it is a warning, never an error."""
     digest = _cache_digest(faces, names, {**arrays, "opening": opening})
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -229,6 +318,8 @@ def _store_cache(path: Path, faces: np.ndarray, names: np.ndarray,
         warnings.warn(f"the face-set cache could not be written to {path.parent} ({first}); "
                       "carrying on without it: set BEMAP_CACHE to a writable folder to keep "
                       "the registrations for the next run", RuntimeWarning, stacklevel=3)
+        return False
+    return True
 
 
 #: the layout version of the face-set cache files; a file of another version is rebuilt
