@@ -477,3 +477,23 @@ def test_the_inside_of_the_mouth_darkens_with_depth(head):
     front, back = teeth[depth[teeth] < 0.01], teeth[depth[teeth] > 0.04]
     assert front.size > 50 and back.size > 50
     assert C[back].mean() < 0.3 * C[front].mean()
+
+
+def test_a_closure_after_a_rest_goes_rest_to_closed_to_its_vowel():
+    """The issue's scanned-face b of 白: at the line's start the mouth left the rest for the
+    vowel before the closure (a slit of the backdrop before 白's b). Now until the release
+    the mouth is rest and closure alone, and it is at rest until the closure begins."""
+    from bemap.applications.broadcast.motion import mouth_weights
+
+    for durations in (None, [0.2, 0.25]):
+        tl = make_timeline(text_to_units("白，八"), durations=durations)
+        seals = [k.seal for k in tl.keyframes if k.seal is not None]
+        assert len(seals) == 2
+        t = np.linspace(0, tl.duration, 2001)
+        shapes, W = mouth_weights(tl, t)
+        others = [i for i, s in enumerate(shapes) if s not in ("neutral", "closed")]
+        for a, b in seals:
+            before = (t < b) & (t > a - 0.15)          # the rest before it, then the seal
+            assert W[np.ix_(before, others)].max() < 1e-12, (a, b)
+            resting = (t > a - 0.15) & (t < a - 0.07)
+            assert W[resting, shapes.index("closed")].max(initial=0.0) < 1e-12

@@ -19,8 +19,10 @@ still meets the teeth; the other consonants dominate weakly and take on their vo
 Bilabials (ㄅㄆㄇ) are closures, not shapes passed through: each seals the lips over its
 keyframe's `seal` interval (silent, before its release into the vowel) with ramps of
 `SEAL_RAMP` seconds in and out, a seal envelope :math:`c(t)` that mixes the closed shape over
-the flowing trajectory, :math:`(1 - c)\, w(t) + c\, T_{closed}`; so the lips meet for the
-closure alone and the vowel after it opens as far as it would after any consonant.
+the mouth (rest and flowing trajectory alike), :math:`(1 - c)\, m(t) + c\, T_{closed}`; so
+the lips meet for the closure alone and the vowel after it opens as far as it would after
+any consonant. After a pause the mouth leaves the rest while the lips are sealed: rest,
+closure, vowel.
 
 Pauses (and the time before the first and after the last syllable) rest the mouth: a
 voicing envelope :math:`v(t)`, 0 at rest and 1 while speaking, with smooth ramps of
@@ -91,7 +93,8 @@ class Segment:
         it is mixed in by its seal envelope, not by dominance.
     ramps : (float, float)
         A seal's closing and opening seconds: `SEAL_RAMP`, or longer, up to the centres of
-        the shapes before and after it (a long vowel is left and reached gradually).
+        the shapes before and after it (a long vowel is left and reached gradually); half
+        the closing one after a rest (the lips are together already).
     """
 
     centre: float
@@ -145,6 +148,8 @@ def speech_segments(timeline: Timeline) -> list[Segment]:
         before, after = SEAL_RAMP
         if n > 0 and out[n - 1].viseme != NEUTRAL:
             before = max(before, seg.seal[0] - out[n - 1].centre)
+        elif n > 0:           # from a rest: the lips are together already, they only press
+            before = 0.5 * before
         if n + 1 < len(out) and out[n + 1].viseme != NEUTRAL:
             after = max(after, out[n + 1].centre - seg.seal[1])
         out[n] = replace(seg, ramps=(before, after))
@@ -189,11 +194,10 @@ def mouth_weights(timeline: Timeline, times: FloatArray, *,
     names = [key(s) for s in segs]
     shapes = list(dict.fromkeys(names))
     out = np.zeros((len(t), len(shapes)))
-    v = _voicing(t, rests, np.array([s.centre for s in speech]))
+    v = _voicing(t, rests, speech)
     if rests:
         out[:, shapes.index(key(rests[0]))] += 1.0 - v
     voiced = v if rests else np.ones_like(t)
-    spoken = np.zeros_like(out)
     if flow:
         T = t[:, None]
         c = np.array([s.centre for s in flow])[None, :]
@@ -205,17 +209,16 @@ def mouth_weights(timeline: Timeline, times: FloatArray, *,
         d /= d.sum(axis=1, keepdims=True)
         A = np.zeros((len(flow), len(shapes)))
         A[np.arange(len(flow)), [shapes.index(key(s)) for s in flow]] = 1.0
-        spoken = d @ A
+        out += voiced[:, None] * (d @ A)
     elif rests:
-        spoken[:, shapes.index(key(rests[0]))] = 1.0
-    if seals:
+        out[:, shapes.index(key(rests[0]))] += voiced
+    if seals:   # a seal holds the lips shut over the rest and the flow alike
         C = _seal_envelopes(t, seals)                       # (k, closures)
         total = C.max(axis=1)
         share = C * (total / np.maximum(C.sum(axis=1), 1e-12))[:, None]
         B = np.zeros((len(seals), len(shapes)))
         B[np.arange(len(seals)), [shapes.index(key(s)) for s in seals]] = 1.0
-        spoken = (1.0 - total)[:, None] * spoken + share @ B
-    out += voiced[:, None] * spoken
+        out = (1.0 - total)[:, None] * out + share @ B
     return shapes, out
 
 
@@ -238,21 +241,27 @@ def _seal_envelopes(t: FloatArray, seals: list[Segment]) -> FloatArray:
     return np.where(x < soft, top * x * x / (2 * soft), top * (x - soft / 2))
 
 
-def _voicing(t: FloatArray, rests: list[Segment], centres: FloatArray) -> FloatArray:
+def _voicing(t: FloatArray, rests: list[Segment], speech: list[Segment]) -> FloatArray:
     """(k,) 0 at rest, 1 while speaking.
 
     A rest spans its pause's neutral keyframes; the mouth leaves it `RAMP` seconds
-    before the next syllable's first shape (so at most from the pause's start) and
-    reaches it at the pause's start, leaving the last shape before at most `RAMP`
-    earlier; smoothstep ramps.
+    before the next syllable's first shape (so at most from the pause's start), or while
+    the lips are sealed when that shape is a closure (hidden by it: the mouth goes from
+    rest to closed to the vowel), and reaches it at the pause's start, leaving the last
+    shape before at most `RAMP` earlier; smoothstep ramps.
     """
     v = np.ones_like(t)
+    centres = np.array([s.centre for s in speech])
     for r in rests:   # over pauses (a handful per line)
         a, b = max(r.centre - r.half, 0.0), r.centre + r.half   # the line starts at 0
-        after = centres[centres > b]
+        later = [s for s in speech if s.centre > b]
         before = centres[centres < a]
-        up1 = after.min() if after.size else np.inf            # the next shape, fully there
-        up0 = max(up1 - RAMP, a)
+        nxt = min(later, key=lambda s: s.centre) if later else None
+        if nxt is not None and nxt.seal is not None:
+            up0, up1 = max(nxt.seal[0], a), nxt.seal[1]
+        else:
+            up1 = nxt.centre if nxt is not None else np.inf     # the next shape, fully there
+            up0 = max(up1 - RAMP, a)
         down1 = a                                                # at rest from the pause on
         down0 = max(a - RAMP, before.max()) if before.size else -np.inf
         ramp_up = np.clip((t - up0) / max(up1 - up0, 1e-9), 0.0, 1.0)
