@@ -428,3 +428,25 @@ def test_a_sealed_keyframe_keeps_its_lips_closed():
     assert split > 20
     assert gap(sealed) == 0.0
     assert gap(parted) > 1.0, gap(parted)
+
+
+def test_an_open_rim_is_smoothed_along_itself_with_its_corners_fixed():
+    """The issue's saw-toothed rims: the lips' chain zigzags across the contact line (remesh
+    edges), and an open keyframe showed the zigzag. The rim smoothing keeps a straight,
+    even chain as it is and the corners where they are, and takes out a zigzag."""
+    from bemap.applications.morph import _smooth_chain
+
+    x = np.linspace(-0.5, 0.5, 21)
+    straight = np.column_stack([x, 0.2 * x, np.zeros_like(x)])
+    assert np.allclose(_smooth_chain(straight), straight)
+    zigzag = straight + np.column_stack([np.zeros_like(x), 0.01 * (-1) ** np.arange(21),
+                                         np.zeros_like(x)])
+    zigzag[[0, -1]] = straight[[0, -1]]
+    out = _smooth_chain(zigzag)
+    assert np.array_equal(out[[0, -1]], zigzag[[0, -1]])
+
+    def roughness(P):
+        return np.linalg.norm(P[:-2] - 2 * P[1:-1] + P[2:], axis=1).mean()
+
+    assert roughness(out) < 0.1 * roughness(zigzag)
+    assert np.abs(out - straight).max() < 0.01        # nearer the line than the zigzag was

@@ -175,6 +175,25 @@ def test_the_morph_glb_validates_with_normals_and_materials(lion):
     assert [m["name"] for m in g["materials"]] == ["surface"]
 
 
+def test_a_mouth_backdrop_is_unlit_in_the_glb_and_validates(tmp_path):
+    """The issue's streaked backdrop: the strip behind a morph's lips was lit like skin. Its
+    material is unlit now (KHR_materials_unlit, declared as used); the validator is clean."""
+    from bemap.applications.palette import MATERIALS
+    from bemap.io import write_glb
+    from bemap.shapes import bumpy_cap
+
+    cap = bumpy_cap(8, rng=1)
+    frames = np.stack([cap.vertices, cap.vertices * 1.1])
+    m = cap.n_faces
+    write_glb(tmp_path / "m.glb", cap.faces, frames, np.array([0.0, 1.0]),
+              parts={"skin": np.arange(m - 6), "backdrop": np.arange(m - 6, m)},
+              materials=MATERIALS)
+    g = _check_glb(tmp_path / "m.glb", 2)
+    mats = {mat["name"]: mat for mat in g["materials"]}
+    assert mats["backdrop"]["extensions"] == {"KHR_materials_unlit": {}}
+    assert "extensions" not in mats["skin"] and g["extensionsUsed"] == ["KHR_materials_unlit"]
+
+
 def test_the_broadcast_glbs_validate_face_and_head(tmp_path, capsys):
     pytest.importorskip("pypinyin", reason="pip install 'bemap[broadcast]'")
     pytest.importorskip("pyvista", reason="pip install 'bemap[broadcast]'")

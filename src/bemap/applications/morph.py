@@ -353,8 +353,8 @@ def place_backdrop(X: FloatArray, split: MouthSplit, normal: FloatArray, *, dept
     The backdrop is set `depth` behind the lips (against `normal`, the surface's unit
     normal at the mouth, turned outwards: the side the surface's area-weighted normals
     point to, away from its centroid), `margin` wider than the opening along the lips,
-    and `depth` beyond each lip across them, so that it fills the view through even a
-    hairline opening."""
+    `depth` beyond each lip across them and beyond each corner along them, so that it
+    fills the view through even a hairline opening and the folds at the corners."""
     Xb = X[split.backdrop]
     F = split.faces[(split.faces < len(X)).all(axis=1)]
     A = np.cross(X[F[:, 1]] - X[F[:, 0]], X[F[:, 2]] - X[F[:, 0]])
@@ -370,7 +370,26 @@ def place_backdrop(X: FloatArray, split: MouthSplit, normal: FloatArray, *, dept
         up = -up
     widen = np.zeros(len(Xb))
     widen[1:k - 1], widen[k:] = 1.0, -1.0               # upper lip up, lower lip down
-    return np.vstack([X, Xb + margin * flat + depth * (N + widen[:, None] * up)])
+    B = Xb + margin * flat + depth * (N + widen[:, None] * up)
+    side = along / max(float(np.linalg.norm(along)), 1e-300)
+    B[0] -= depth * side                                # and past each corner, where the
+    B[k - 1] += depth * side                            # lips fold as the mouth opens
+    return np.vstack([X, B])
+
+
+#: passes of the rim smoothing (`_smooth_chain`) on each keyframe's lips
+RIM_SMOOTHING = 4
+
+
+def _smooth_chain(P: FloatArray, passes: int = RIM_SMOOTHING) -> FloatArray:
+    """(k, 3) a lip's rim, corner to corner, smoothed along itself with its corners fixed:
+    `passes` of ``p_i <- p_i / 2 + (p_{i-1} + p_{i+1}) / 4``. The rim runs along remesh
+    edges that zigzag across the lips' contact line; pulled back onto an open mouth the
+    zigzag reads as a saw-toothed edge."""
+    P = np.array(P, dtype=np.float64)
+    for _ in range(passes):
+        P[1:-1] = 0.5 * P[1:-1] + 0.25 * (P[:-2] + P[2:])
+    return P
 
 
 def _keyframe_lips(mesh: TriMesh, lm: Landmarks | None, mouth: IndexArray, h: FloatArray,
@@ -538,6 +557,10 @@ def _with_mouth(F: IndexArray, K: FloatArray, T: FloatArray, infos: list[dict],
         at = pull_back(h, m.faces, edge, m.vertices, np.vstack([W[moved], W[n:]]))[0]
         Y = np.vstack([X, at[moved.size:]])
         Y[moved] = at[:moved.size]
+        # the rims smooth, not saw-toothed; a closed keyframe's two rims alike, so they stay
+        # together (and a blend towards an open one opens smoothly)
+        for chain in (split.upper, split.lower):
+            Y[chain] = _smooth_chain(Y[chain])
         placed.append(place_backdrop(Y, split, view, depth=depth))
     m_faces = len(F)
     opening = np.arange(m_faces, len(split.faces))

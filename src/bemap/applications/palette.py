@@ -20,6 +20,9 @@ MATERIALS: dict[str, Material] = {
     "tongue": Material((0.66, 0.34, 0.35, 1.0), 0.45),
     "mouth": Material((0.22, 0.07, 0.07, 1.0), 0.9),
     "throat": Material((0.06, 0.02, 0.02, 1.0), 0.95),
+    # a morph's mouth opening (`bemap.applications.morph.Morph.opening`): unlit, so the strip
+    # behind the lips reads as a dark inside, not as a lit, streaked wall
+    "backdrop": Material((0.10, 0.03, 0.03, 1.0), 0.95, unlit=True),
     "sclera": Material((0.95, 0.94, 0.92, 1.0), 0.3),
     # the FaceKit's pupil and iris are flat discs facing the camera: shiny, they light up
     # whole, which reads as a hole in the eye

@@ -118,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     written = []
     surface = morph.surface_faces
     # the face surface and, with --mouth, the opening as a part of its own
-    parts = ({"skin": surface, "mouth": morph.opening} if morph.opening.size
+    parts = ({"skin": surface, "backdrop": morph.opening} if morph.opening.size
              else {"skin": np.arange(len(morph.faces))})
     frame_files: list[Path] = []
     if not args.no_frames:   # frame files hold the face surface only

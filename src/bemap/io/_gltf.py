@@ -222,6 +222,8 @@ def _write(path: str | os.PathLike[str], faces: IndexArray, base: np.ndarray,
         "scene": 0, "scenes": [{"nodes": [0]}], "nodes": nodes, "meshes": [mesh],
         "materials": gltf_materials,
     }
+    if any("extensions" in m for m in gltf_materials):
+        gltf["extensionsUsed"] = ["KHR_materials_unlit"]
     if camera is not None:   # on +z of the facing frame, looking down -z: glTF's default
         gltf["cameras"] = [{"type": "perspective", "name": "bemap video", "perspective": {
             "yfov": float(camera.yfov), "aspectRatio": float(camera.aspect),
@@ -265,6 +267,8 @@ def _primitives(buf: GlbBuffer, F: np.ndarray, parts: Mapping[str, IndexArray],
                 "metallicFactor": 0.0, "roughnessFactor": float(m.roughness)}}
         if m.color[3] < 1.0:
             material["alphaMode"] = "BLEND"
+        if m.unlit:
+            material["extensions"] = {"KHR_materials_unlit": {}}
         gltf_materials.append(material)
         prim: dict[str, Any] = {"attributes": attrs, "indices": i_idx, "mode": 4,
                                 "material": len(gltf_materials) - 1}

@@ -22,10 +22,14 @@ class Material:
         Linear RGBA in [0, 1]; alpha < 1 is blended (glTF ``alphaMode`` BLEND).
     roughness : float
         In [0, 1].
+    unlit : bool
+        Drawn in its flat colour, without lighting (glTF ``KHR_materials_unlit``): a
+        backdrop that should read as depth, not as a lit surface.
     """
 
     color: tuple[float, float, float, float]
     roughness: float
+    unlit: bool = False
 
     def __post_init__(self) -> None:
         c = np.asarray(self.color, dtype=np.float64)

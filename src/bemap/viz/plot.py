@@ -58,6 +58,7 @@ def plot_disk_maps(path: str | os.PathLike[str], maps: Sequence[DiskMap], *,
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle
     from matplotlib.tri import Triangulation
 
     k = len(maps)
@@ -74,6 +75,9 @@ def plot_disk_maps(path: str | os.PathLike[str], maps: Sequence[DiskMap], *,
             ax = axes[i, j]
             pc = ax.tripcolor(tri, facecolors=vals, cmap=cmap, vmin=0.0, vmax=vmax,
                               edgecolors="none", rasterized=True)
+            # the unit circle, where every boundary vertex lies: a clean rim over the
+            # boundary's slivers, which rasterize as a comb of single pixels
+            ax.add_patch(Circle((0.0, 0.0), 1.0, fill=False, lw=0.8, ec="0.35"))
             ax.set_aspect("equal")
             ax.set_axis_off()
             ax.set_title(f"{m.method}, beta = {m.beta:.4f}\n{label}: mean {vals.mean():.3f}",

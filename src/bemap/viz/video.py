@@ -92,6 +92,7 @@ def _add_parts(plotter: Any, pv: Any, F: np.ndarray, frames: FloatArray,
             surf.point_data["rgb"] = np.clip(rgb * 255 + 0.5, 0, 255).astype(np.uint8)
             paint = {"scalars": "rgb", "rgb": True}
         plotter.add_mesh(surf, smooth_shading=True, specular=0.5 * (1.0 - m.roughness),
+                         lighting=not m.unlit,
                          specular_power=20.0, culling="back" if cull_back else None,
                          opacity=float(m.color[3]), **paint)
         # a part that never moves (the eyeballs while the mouth speaks) is uploaded once

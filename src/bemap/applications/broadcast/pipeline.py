@@ -273,7 +273,7 @@ def _scanned_animation(timeline: Timeline, fps: int, *, manifest: Any, face_set:
             progress("face set from the cache" if hit else "face set registered and cached")
         symbol_shape = fm.symbol_shape
         if opening.size:
-            parts = {"skin": np.setdiff1d(np.arange(len(F)), opening), "mouth": opening}
+            parts = {"skin": np.setdiff1d(np.arange(len(F)), opening), "backdrop": opening}
     else:
         F, surfaces, infos = viseme_surfaces(faces_set, n_vertices=n_vertices,
                                              progress=progress)
