@@ -58,7 +58,7 @@ VISEME_WEIGHTS: dict[str, dict[str, float]] = {
 #: the depth (m behind the lips) where the darkening starts and where it reaches its floor
 #: (a fraction of the part's colour)
 INTERIOR = ("mouth", "throat", "gums", "teeth", "tongue")
-INTERIOR_DEPTH = (0.005, 0.035, 0.1)
+INTERIOR_DEPTH = (0.002, 0.03, 0.1)
 
 #: the eye's pupil and iris radii, as angles (degrees) from its gaze at the eyeball's centre,
 #: the width of their soft edges, and how much darker the iris's rim is (`eye_colors`)
