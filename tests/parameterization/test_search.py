@@ -64,3 +64,37 @@ def test_returns_an_evaluated_point():
     x, _ = maximise_scalar(f, xatol=2e-3)
     assert x in f.calls
     assert abs(x - 0.5549) < 5e-3  # 3 cos(3b) + 0.9 b^2 = 0
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_a_monotone_function_is_settled_by_one_probe_at_the_bound(sign):
+    """The issue's cowboy hat (23 evaluations, beta* at 0): four points rising towards a
+    bound, then one probe `bound_probe` from it that is no worse: the search stops there."""
+    f = _Counted(lambda b: sign * b)
+    x, n = maximise_scalar(f, xatol=1e-4, bound_probe=5e-4)
+    assert x == pytest.approx(1.0 - 5e-4 if sign > 0 else 5e-4, abs=1e-15)
+    # the golden start and its next step, the probe, checks at 17, 4.1, 2.0 and 1.4 probes
+    assert n == 9 == len(f.calls)
+    _, walked = maximise_scalar(lambda b: sign * b, xatol=1e-4)
+    assert walked > 12
+
+
+@settings(max_examples=40, deadline=None)
+@given(c=st.floats(0.002, 0.3), skew=st.floats(-2.0, 2.0))
+def test_a_probe_that_is_worse_leaves_the_search_as_it_was(c, skew):
+    """A maximum near the bound looks monotone to the first points. Where the probe beyond
+    it is worse, it is left out: the same points are evaluated (but for the probe) and the
+    same point is returned as without a probe. Where the probe is better but the maximum
+    lies between it and the best point, the check half-way finds that and the search goes
+    on: as good a point as without the probe."""
+    def g(b):
+        d = b - c
+        return -d * d * (1.0 + 0.2 * skew * np.tanh(d))
+
+    plain, probed = _Counted(g), _Counted(g)
+    x0, _ = maximise_scalar(plain, xatol=1e-4)
+    x1, _ = maximise_scalar(probed, xatol=1e-4, bound_probe=5e-4)
+    if g(5e-4) < max(g(x) for x in probed.calls[:4]):      # a worse probe: left out
+        assert [x for x in probed.calls if x != 5e-4] == plain.calls and x1 == x0
+    else:
+        assert g(x1) >= g(x0) - 1e-9 or abs(x1 - c) <= 2e-3, (x0, x1)

@@ -43,3 +43,19 @@ def test_the_slit_grid_is_repaired_locally_in_one_round_and_few_evaluations():
     # the repair keeps the map: better than the folded BEM map on both measures
     assert repair["measures_after"]["angle_mean"] < repair["measures_before"]["angle_mean"]
     assert repair["measures_after"]["area_sd"] < repair["measures_before"]["area_sd"]
+
+
+def test_a_monotone_g_is_settled_near_the_bound_in_few_evaluations():
+    """The shared cowboy hat (4,604 faces): g(beta) falls all the way from 0 to 1, and the
+    default search walked to the bound in 23 evaluations (2.1 s), then gave the conformal
+    end's own map. The probe near the bound settles it in 8, with the same map."""
+    from bemap.io import read_mesh
+    from tests.conftest import shared_mesh
+
+    mesh = read_mesh(shared_mesh("disk/cowboy_hat.ply"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")      # beta* at the bound
+        result = balanced_disk_map(mesh)
+    assert result.info["beta_at_bound"] and result.beta == 0.0
+    assert len(result.bem.evaluations) <= 9
+    assert result.info["folds"] == 0

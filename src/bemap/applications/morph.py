@@ -414,6 +414,39 @@ def _jsonable(x: Any) -> Any:
     return x.tolist() if isinstance(x, np.ndarray | np.generic) else str(x)
 
 
+def _register_keyframes(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], g: DiskMap,
+                        base_uv: FloatArray, kept: MutableMapping[str, dict[str, np.ndarray]],
+                        progress: Callable[[str], None] | None
+                        ) -> tuple[list[FloatArray], list[dict], list[tuple[Any, Any, TriMesh]]]:
+    """`build_morph`'s keyframes after the first: every other surface registered onto the
+    first (or its registration taken from `kept`, where a run before kept it) and the
+    remesh's vertices (at `base_uv` in g's disk) pulled back onto it; each one's
+    registration info; and every keyframe's (disk map, boundary, surface), the first's too."""
+    frames = []
+    infos = []
+    pulls = [(g.uv, g.boundary, meshes[0])]    # each keyframe's disk map and surface
+    for k, (mesh, lm) in enumerate(zip(meshes[1:], landmarks, strict=True), start=1):
+        if f"surface_{k}" in kept:
+            step = kept[f"surface_{k}"]
+            h, boundary, info = step["h"], step["boundary"], json.loads(str(step["info"]))
+            done = "kept from an earlier run"
+        else:
+            reg = register_landmarks(mesh, meshes[0], lm, g=g)
+            h, boundary, info = np.asarray(reg.h), np.asarray(reg.f.boundary), reg.info
+            kept[f"surface_{k}"] = {"h": h, "boundary": boundary,
+                                    "info": np.array(json.dumps(info, default=_jsonable))}
+            done = "registered"
+        X, _, _ = pull_back(h, mesh.faces, boundary, mesh.vertices, base_uv)
+        frames.append(X)
+        infos.append(info)
+        pulls.append((h, boundary, mesh))
+        if progress is not None:
+            progress(f"surface {k} of {len(meshes) - 1} {done}: landmark residual "
+                     f"{100 * info['interior_residual_max']:.3f} % of the diagonal, "
+                     f"{info['folds']} folds")
+    return frames, infos, pulls
+
+
 def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
                 n_vertices: int | None = None, times: Sequence[float] | None = None,
                 mouth: IndexArray | None = None,
@@ -490,28 +523,8 @@ def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
         g, _ = disk_map_passing_warnings(meshes[0], "reference surface")
         kept["reference"] = {"uv": np.asarray(g.uv), "boundary": np.asarray(g.boundary)}
     base = remesh(g, n_vertices=n_vertices)
-    frames = [np.asarray(base.mesh.vertices)]
-    infos = []
-    pulls = [(g.uv, g.boundary, meshes[0])]    # each keyframe's disk map and surface
-    for k, (mesh, lm) in enumerate(zip(meshes[1:], landmarks, strict=True), start=1):
-        if f"surface_{k}" in kept:
-            step = kept[f"surface_{k}"]
-            h, boundary, info = step["h"], step["boundary"], json.loads(str(step["info"]))
-            done = "kept from an earlier run"
-        else:
-            reg = register_landmarks(mesh, meshes[0], lm, g=g)
-            h, boundary, info = np.asarray(reg.h), np.asarray(reg.f.boundary), reg.info
-            kept[f"surface_{k}"] = {"h": h, "boundary": boundary,
-                                    "info": np.array(json.dumps(info, default=_jsonable))}
-            done = "registered"
-        X, _, _ = pull_back(h, mesh.faces, boundary, mesh.vertices, base.uv)
-        frames.append(X)
-        infos.append(info)
-        pulls.append((h, boundary, mesh))
-        if progress is not None:
-            progress(f"surface {k} of {len(meshes) - 1} {done}: landmark residual "
-                     f"{100 * info['interior_residual_max']:.3f} % of the diagonal, "
-                     f"{info['folds']} folds")
+    others, infos, pulls = _register_keyframes(meshes, landmarks, g, base.uv, kept, progress)
+    frames = [np.asarray(base.mesh.vertices), *others]
     F = np.asarray(base.mesh.faces)
     K = np.stack(frames)
     if mouth is None:

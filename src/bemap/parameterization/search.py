@@ -6,8 +6,10 @@ g (the engine's `run`):
 * ``paper=True``: bounded Brent search, MATLAB's ``fminbnd`` (SciPy's ``bounded``
   method) with TolX = 1e-4, as published;
 * default: `maximise_scalar`, successive parabolic interpolation from fminbnd's
-  first points that stops once the parabola's vertex is the best evaluated point,
-  followed, when g looks monotone, by fminbnd's walk to the bound.
+  first points that stops once the parabola's vertex is the best evaluated point; where
+  g looks monotone (four points rising towards a bound) one probe half `near_bound` from
+  that bound settles it, and where the search still ends near a bound, fminbnd's walk to
+  the bound.
 
 This module knows nothing of meshes.
 """
@@ -15,6 +17,7 @@ This module knows nothing of meshes.
 from __future__ import annotations
 
 from collections.abc import Callable
+from itertools import pairwise
 
 import numpy as np
 
@@ -80,34 +83,76 @@ def _golden_step(best: float, left: float, right: float) -> float:
             else best - _GOLD * (best - left))
 
 
+#: how many evaluated points, nearest a bound, rising towards it make `fun` look monotone
+#: (`maximise_scalar`'s `bound_probe`): the golden steps have then moved towards it thrice
+MONOTONE_POINTS = 4
+
+
+def _rises(y: list[float]) -> bool:
+    """Whether `y`, the values nearest a bound first, has `MONOTONE_POINTS` values falling
+    away from it (`fun` rising towards the bound)."""
+    return len(y) >= MONOTONE_POINTS and all(a > b for a, b in pairwise(y))
+
+
+def _probe_bound(fun: Callable[[float], float], ev: Callable[[float], None], xs: list[float],
+                 ys: list[float], best: float, y_best: float, bound: float, probe: float
+                 ) -> bool:
+    """`maximise_scalar`'s `bound_probe` where `fun` looks monotone towards `bound`: whether
+    it rises to the probe (then the probe is the last point of `xs`, `ys`).
+
+    The probe, `probe` from the bound, must be no worse than the best point; then points
+    half-way in the logarithm of the distance to the bound, again and again towards the
+    probe until within 2 probes of the bound, must each be no worse than the last and no
+    better than the probe (evaluated with `ev`, so they join the search where the rise
+    breaks). A probe worse than the best is left out: the search goes on exactly as it
+    would have without it.
+    """
+    sign = 1.0 if bound < best else -1.0
+    yp = float(fun(bound + sign * probe))
+    if yp < y_best:
+        return False
+    xs.append(bound + sign * probe)
+    ys.append(yp)
+    far, y_far = abs(best - bound), y_best
+    while far > 2.0 * probe:
+        far = (probe * far) ** 0.5
+        ev(bound + sign * far)
+        if not yp >= ys[-1] >= y_far:
+            return False
+        y_far = ys[-1]
+    return True
+
+
 def maximise_scalar(fun: Callable[[float], float], lo: float = 0.0, hi: float = 1.0, *,
-                    xatol: float = 1e-2, max_evals: int = 30) -> tuple[float, int]:
+                    xatol: float = 1e-2, max_evals: int = 30,
+                    bound_probe: float | None = None) -> tuple[float, int]:
     """Maximise a smooth unimodal `fun` on [lo, hi] with few evaluations.
 
     Successive parabolic interpolation through the best point and its two neighbours,
     with golden-section steps where the parabola is not concave, points outside the
-    bracket, or converges slowly (Brent's rule: a parabolic step must be shorter than
-    half the step before last). It stops when the next parabolic vertex lies within
-    `xatol` of the best evaluated point and the maximum of the cubic through it, its
-    neighbours and the next nearest point within `CUBIC_AGREEMENT` `xatol` (a parabola
-    through a wide bracket of a skewed function misplaces its vertex; fminbnd would
-    still evaluate points until its bracket has shrunk to about 2 `xatol`), when the
-    bracket is narrower than 2 `xatol`, or when the best point is within `xatol` of a
-    bound; when the best point is an end of the evaluated set it never stops on the
-    vertex alone (an extrapolation). The starting points are fminbnd's (``lo + 0.382
-    (hi - lo)``, then the golden step into the better side), so on a monotone `fun` it
-    walks to the bound as fminbnd does.
+    bracket, or converges slowly (Brent's rule: a parabolic step must be shorter than half
+    the step before last). It stops when the next parabolic vertex lies within `xatol` of
+    the best evaluated point and the maximum of the cubic through it, its neighbours and
+    the next nearest point within `CUBIC_AGREEMENT` `xatol` (a parabola through a wide
+    bracket of a skewed function misplaces its vertex), when the bracket is narrower than
+    2 `xatol`, or when the best point is within `xatol` of a bound; never on an
+    extrapolated vertex. It starts from fminbnd's points (``lo + 0.382 (hi - lo)``, then
+    the golden step into the better side).
 
     Parameters
     ----------
     fun : callable
-        float -> float, the function to maximise (it is called at most `max_evals` times).
+        float -> float, the function to maximise (called at most `max_evals` times).
     lo, hi : float
-        Bounds; they are never evaluated.
+        Bounds, never evaluated.
     xatol : float
         Absolute tolerance on the argument.
     max_evals : int
         Evaluation limit.
+    bound_probe : float, optional
+        Where `fun` looks monotone (the `MONOTONE_POINTS` points nearest a bound rise
+        towards it), probe it this far from that bound (`_probe_bound`) and stop there if
+        `fun` rises to it: golden steps would take a dozen evaluations to get there.
 
     Returns
     -------
@@ -124,25 +169,27 @@ def maximise_scalar(fun: Callable[[float], float], lo: float = 0.0, hi: float = 
     xs: list[float] = []
     ys: list[float] = []
     steps: list[float] = []  # distance of each new point from the best point before it
-    cubic_taken = False
+    cubic_taken = probed = False
 
     def ev(x: float) -> None:
         xs.append(float(x))
         ys.append(float(fun(float(x))))
 
-    for x in _golden_start(lo, hi, ev, ys):
-        ev(x)
+    ev(_golden_start(lo, hi, ev, ys)[0])
     while len(xs) < max_evals:
-        order = np.argsort(xs)
-        X = [xs[i] for i in order]
-        Y = [ys[i] for i in order]
+        X, Y = (list(a) for a in zip(*sorted(zip(xs, ys, strict=True)), strict=True))
         k = int(np.argmax(Y))
         best = X[k]
-        at_end = k in (0, len(X) - 1)
-        if at_end:  # the maximum lies between the best point and the bound
+        if k in (0, len(X) - 1):  # the maximum lies between the best point and the bound
             bound = lo if k == 0 else hi
             if abs(best - bound) <= xatol:
                 break
+            if (bound_probe is not None and not probed and abs(best - bound) > 2 * bound_probe
+                    and _rises(Y[:MONOTONE_POINTS] if k == 0 else Y[::-1][:MONOTONE_POINTS])):
+                probed = True
+                if _probe_bound(fun, ev, xs, ys, best, Y[k], bound, bound_probe):
+                    break
+                continue
             idx = [0, 1, 2] if k == 0 else [-3, -2, -1]
             v = _vertex((X[idx[0]], X[idx[1]], X[idx[2]]), (Y[idx[0]], Y[idx[1]], Y[idx[2]]))
             left, right = (bound, X[1]) if k == 0 else (X[-2], bound)
@@ -152,11 +199,8 @@ def maximise_scalar(fun: Callable[[float], float], lo: float = 0.0, hi: float = 
                 break
             v = _vertex((left, best, right), (Y[k - 1], Y[k], Y[k + 1]))
             if v is not None and abs(v - best) <= xatol and len(X) >= 4:
-                # the parabola's vertex is the best point, to xatol; on a wide bracket a
-                # skewed function biases that vertex, so the cubic through four points
-                # must agree to CUBIC_AGREEMENT xatol, or its maximum is evaluated next,
-                # once; where that is no better (a flat maximum, which the cubic fits no
-                # better than the parabola) the best point stands
+                # the vertex is the best point: the cubic must agree (CUBIC_AGREEMENT) or
+                # its maximum is tried, once; where no better, the best point stands
                 c = None if cubic_taken else _cubic_vertex(X, Y, k, left, right)
                 if (c is None or abs(c - best) <= CUBIC_AGREEMENT * xatol
                         or min(abs(c - x) for x in xs) < 0.5 * xatol):
@@ -167,8 +211,7 @@ def maximise_scalar(fun: Callable[[float], float], lo: float = 0.0, hi: float = 
                 if ys[-1] <= Y[k]:
                     break
                 continue
-            # with three points there is no cubic to confirm the vertex: the golden step
-            # below adds a fourth
+            # with three points there is no cubic: the golden step below adds a fourth
         # Brent's safeguard: a parabolic step must be under half the step before last
         slow = v is not None and len(steps) >= 2 and abs(v - best) >= 0.5 * steps[-2]
         if (v is None or slow or not left + xatol < v < right - xatol
@@ -213,8 +256,10 @@ def search_beta(g: Callable[[float], float], *, paper: bool, xatol: float) -> fl
     """
     if paper:  # MATLAB's fminbnd, as published
         return _fminbnd(g, 0.0, 1.0, xatol)[0]
-    beta, _ = maximise_scalar(g, xatol=xatol)
     near = near_bound(xatol)
+    beta, _ = maximise_scalar(g, xatol=xatol, bound_probe=0.5 * near)
+    if beta in (0.5 * near, 1.0 - 0.5 * near):
+        return beta   # the probe: monotone up to it, at the bound (`maximise_scalar`)
     if beta < near or beta > 1.0 - near:
         # g looks monotone: walk on towards the bound with fminbnd's tolerance, as
         # --paper does (a few more evaluations, only in this case)

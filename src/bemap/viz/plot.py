@@ -75,8 +75,7 @@ def plot_disk_maps(path: str | os.PathLike[str], maps: Sequence[DiskMap], *,
             ax = axes[i, j]
             pc = ax.tripcolor(tri, facecolors=vals, cmap=cmap, vmin=0.0, vmax=vmax,
                               edgecolors="none", rasterized=True)
-            # the unit circle, where every boundary vertex lies: a clean rim over the
-            # boundary's slivers, which rasterize as a comb of single pixels
+            # the unit circle over the rim's slivers (they rasterize as a comb of pixels)
             ax.add_patch(Circle((0.0, 0.0), 1.0, fill=False, lw=0.8, ec="0.35"))
             ax.set_aspect("equal")
             ax.set_axis_off()
