@@ -419,3 +419,22 @@ def test_talking_head_frames_show_the_whole_head_and_move_the_mouth():
     back = np.flatnonzero(h.mesh.vertices[:, 2] < -0.5)      # the back of the head stays
     assert motion > 0.02 and np.abs(out[:, back] - out[0, back]).max() < 1e-3 * motion
     assert info["fusion"]["seam_gap"] == 0.0
+
+
+def test_the_built_in_heads_eyeballs_sit_in_its_eyes_and_follow_the_fused_ones():
+    """The issue's empty eye holes: the fused built-in head is its skin alone. Its eyeballs
+    (the talking head's) are drawn in them: each sits behind its own eye's landmarks, and
+    moves by their mean move (a translated head carries them exactly)."""
+    from bemap.applications.fuse import builtin_eyes, builtin_pair, follow_eyes
+
+    e, pair = builtin_eyes(), builtin_pair()
+    for ball, lm in zip(e.eyes, e.landmarks, strict=True):
+        gap = np.linalg.norm(e.vertices[ball].mean(axis=0) - pair.head.vertices[lm].mean(axis=0))
+        assert gap < 0.02, gap                               # within 2 cm: its own eye
+    assert not set(e.eyes[0].tolist()) & set(e.eyes[1].tolist())
+    shift = np.array([0.01, -0.02, 0.005])
+    after = pair.head.vertices.copy()
+    after[e.landmarks[0]] += shift                           # only the first eye's corners
+    moved = follow_eyes(e, pair.head.vertices, after)
+    assert np.allclose(moved[e.eyes[0]] - e.vertices[e.eyes[0]], shift)
+    assert np.array_equal(moved[e.eyes[1]], e.vertices[e.eyes[1]])

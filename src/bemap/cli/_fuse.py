@@ -87,8 +87,15 @@ def run(args: argparse.Namespace) -> int:
         from bemap.applications.fuse import face_direction
         from bemap.viz import plot_fusion
 
+        eyes = None
+        if args.head is None:   # the built-in head's eyeballs, moved with its fused eyes
+            from bemap.applications.fuse import builtin_eyes, follow_eyes
+
+            e = builtin_eyes()
+            eyes = (e.faces, e.vertices, follow_eyes(e, head.vertices, fu.mesh.vertices),
+                    e.colors)
         plot_fusion(args.plot, head.faces, head.vertices, fu.mesh.vertices, fu.region.vertices,
-                    fu.weights, view=face_direction(head, fu.region))
+                    fu.weights, view=face_direction(head, fu.region), eyes=eyes)
     write_mesh(args.output, fu.mesh, double=args.double)
     r = fu.report
     report = {"head": args.head or "builtin", "face": args.face or "builtin",

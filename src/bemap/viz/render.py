@@ -123,7 +123,9 @@ def plot_checkerboard(path: str | os.PathLike[str], vertices: FloatArray, faces:
 
 def plot_fusion(path: str | os.PathLike[str], faces: IndexArray, before: FloatArray,
                 after: FloatArray, region: IndexArray, weights: FloatArray, *,
-                view: FloatArray, size: tuple[int, int] = (1500, 520)) -> None:
+                view: FloatArray, size: tuple[int, int] = (1500, 520),
+                eyes: tuple[IndexArray, FloatArray, FloatArray, FloatArray] | None = None
+                ) -> None:
     """Three panels: the head before, the fused head, and the blend weight w on S.
 
     Parameters
@@ -140,6 +142,10 @@ def plot_fusion(path: str | os.PathLike[str], faces: IndexArray, before: FloatAr
         w on them.
     view : (3,) float array
         The direction the face looks (the camera sits there).
+    eyes : (faces, before, after, colours), optional
+        Eyeballs to draw in the head's eye holes in the first two panels: their (q, 3)
+        faces, (p, 3) vertices with the head and with the fused head, and (p, 3) display
+        colours (`bemap.applications.fuse.builtin_eyes`).
 
     Raises
     ------
@@ -164,6 +170,13 @@ def plot_fusion(path: str | os.PathLike[str], faces: IndexArray, before: FloatAr
         surf = pv.PolyData(np.asarray(X, dtype=np.float64), cells)
         if j < 2:
             plotter.add_mesh(surf, color="#d9b38c", smooth_shading=True, specular=0.3)
+            if eyes is not None:
+                ef, ev = eyes[0], eyes[1 + j]
+                ball = pv.PolyData(np.asarray(ev, dtype=np.float64),
+                                   np.hstack([np.full((len(ef), 1), 3), ef]).astype(np.int64))
+                ball.point_data["rgb"] = np.clip(np.asarray(eyes[3]) * 255 + 0.5, 0,
+                                                 255).astype(np.uint8)
+                plotter.add_mesh(ball, scalars="rgb", rgb=True, smooth_shading=True)
         else:
             surf.point_data["w"] = wfull
             plotter.add_mesh(surf, scalars="w", cmap="viridis", nan_color="#dddddd",

@@ -26,7 +26,13 @@ mouth) are filled for the disk maps only.
 from __future__ import annotations
 
 from bemap.applications.fuse.align import Similarity, pair_landmarks, similarity_transform
-from bemap.applications.fuse.builtin import FusionPair, builtin_pair
+from bemap.applications.fuse.builtin import (
+    FusionPair,
+    HeadEyes,
+    builtin_eyes,
+    builtin_pair,
+    follow_eyes,
+)
 from bemap.applications.fuse.deform import (
     DEFAULT_LAMBDA2,
     Deformation,
@@ -42,7 +48,26 @@ from bemap.applications.fuse.region import (
     face_region,
 )
 
-__all__ = ["DEFAULT_LAMBDA2", "Deformation", "FaceRegion", "Fusion", "FusionPair",
-           "LandmarkDeformer", "Similarity", "blend_weights", "builtin_pair",
-           "deform_to_landmarks", "face_direction", "face_margin", "face_region", "fuse",
-           "fuse_frames", "pair_landmarks", "seam_report", "similarity_transform"]
+__all__ = [
+    "DEFAULT_LAMBDA2",
+    "Deformation",
+    "FaceRegion",
+    "Fusion",
+    "FusionPair",
+    "HeadEyes",
+    "LandmarkDeformer",
+    "Similarity",
+    "blend_weights",
+    "builtin_eyes",
+    "builtin_pair",
+    "deform_to_landmarks",
+    "face_direction",
+    "face_margin",
+    "face_region",
+    "follow_eyes",
+    "fuse",
+    "fuse_frames",
+    "pair_landmarks",
+    "seam_report",
+    "similarity_transform",
+]

@@ -14,10 +14,10 @@ from importlib import resources
 
 import numpy as np
 
-from bemap._typing import IndexArray
+from bemap._typing import FloatArray, IndexArray
 from bemap.mesh.core import TriMesh
 
-__all__ = ["FusionPair", "builtin_pair"]
+__all__ = ["FusionPair", "HeadEyes", "builtin_eyes", "builtin_pair", "follow_eyes"]
 
 
 @dataclass(frozen=True)
@@ -65,3 +65,66 @@ def builtin_pair() -> FusionPair:
     trimmed = remove_ears(fill_holes(face).mesh)
     face_lm = np.searchsorted(trimmed.kept_vertices, face_lm)
     return FusionPair(head.mesh, trimmed.mesh, head_lm, face_lm)
+
+
+@dataclass(frozen=True)
+class HeadEyes:
+    """The built-in head's eyeballs, to draw in its eye holes (a head's skin has none).
+
+    Attributes
+    ----------
+    vertices : (p, 3) float array
+    faces : (q, 3) int array
+    colors : (p, 3) float array
+        Display colours: sclera, iris with its darker rim, pupil
+        (`bemap.applications.broadcast.head.TalkingHead.eye_colors`).
+    eyes : tuple of two (p_i,) int arrays
+        Each eyeball's vertices (into `vertices`).
+    landmarks : tuple of two (6,) int arrays
+        The head's landmark vertices around each of them (Multi-PIE 36-41 and 42-47,
+        into `builtin_pair`'s head).
+    """
+
+    vertices: FloatArray
+    faces: IndexArray
+    colors: FloatArray
+    eyes: tuple[IndexArray, IndexArray]
+    landmarks: tuple[IndexArray, IndexArray]
+
+
+@functools.lru_cache(maxsize=1)
+def builtin_eyes() -> HeadEyes:
+    """The built-in head's eyeballs, each with the head landmarks around it.
+
+    Examples
+    --------
+    >>> e = builtin_eyes()
+    >>> [len(lm) for lm in e.landmarks], e.colors.shape == e.vertices.shape
+    ([6, 6], True)
+    """
+    from bemap.applications.broadcast.head import load_talking_head
+    from bemap.applications.palette import MATERIALS
+
+    th = load_talking_head()
+    faces = np.concatenate([th.faces[th.parts[p]] for p in ("sclera", "iris", "pupil")])
+    used = np.unique(faces)
+    local = np.searchsorted(used, faces)
+    pair = builtin_pair()
+    groups = [pair.head_landmarks[36:42], pair.head_landmarks[42:48]]
+    eyes = []
+    for ball in th.eyeballs:   # each eyeball with the eye whose landmarks are nearest
+        eyes.append(np.searchsorted(used, np.intersect1d(ball, used)))
+    centre = [th.vertices[used[e]].mean(axis=0) for e in eyes]
+    near = [int(np.argmin([np.linalg.norm(pair.head.vertices[g].mean(axis=0) - c)
+                           for c in centre])) for g in groups]
+    return HeadEyes(th.vertices[used], local, th.eye_colors(MATERIALS)[used],
+                    (eyes[near[0]], eyes[near[1]]), (groups[0], groups[1]))
+
+
+def follow_eyes(eyes: HeadEyes, before: FloatArray, after: FloatArray) -> FloatArray:
+    """(p, 3) the eyeballs moved with the fused head: each by the mean move of the head's
+    landmarks around it, from `before` (the head's vertices) to `after` (the fused head's)."""
+    out = np.array(eyes.vertices, dtype=np.float64)
+    for ball, lm in zip(eyes.eyes, eyes.landmarks, strict=True):
+        out[ball] += (np.asarray(after)[lm] - np.asarray(before)[lm]).mean(axis=0)
+    return out
