@@ -168,8 +168,9 @@ def plot_fusion(path: str | os.PathLike[str], faces: IndexArray, before: FloatAr
         plotter.subplot(0, j)
         plotter.set_background("white")
         surf = pv.PolyData(np.asarray(X, dtype=np.float64), cells)
-        if j < 2:
-            plotter.add_mesh(surf, color="#d9b38c", smooth_shading=True, specular=0.3)
+        if j < 2:   # the inside seen through a hole (nostrils, empty eye holes) reads dark
+            plotter.add_mesh(surf, color="#d9b38c", smooth_shading=True, specular=0.3,
+                             backface_params={"color": "#3a2820"})
             if eyes is not None:
                 ef, ev = eyes[0], eyes[1 + j]
                 ball = pv.PolyData(np.asarray(ev, dtype=np.float64),
