@@ -12,6 +12,10 @@ from bemap.errors import require_extra
 from bemap.io import atomic_path
 from bemap.operators.geometry import facing_rotation
 
+#: the colour of a back face in a render that does not cull them: the dark inside of a head
+#: or face seen through its holes (eye holes, nostrils, the mouth) or past its rim
+BACKFACE_COLOR = "#3a2820"
+
 __all__ = ["checkerboard", "plot_checkerboard", "plot_fusion"]
 
 
@@ -170,7 +174,7 @@ def plot_fusion(path: str | os.PathLike[str], faces: IndexArray, before: FloatAr
         surf = pv.PolyData(np.asarray(X, dtype=np.float64), cells)
         if j < 2:   # the inside seen through a hole (nostrils, empty eye holes) reads dark
             plotter.add_mesh(surf, color="#d9b38c", smooth_shading=True, specular=0.3,
-                             backface_params={"color": "#3a2820"})
+                             backface_params={"color": BACKFACE_COLOR})
             if eyes is not None:
                 ef, ev = eyes[0], eyes[1 + j]
                 ball = pv.PolyData(np.asarray(ev, dtype=np.float64),

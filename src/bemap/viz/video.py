@@ -13,7 +13,7 @@ from bemap._typing import FloatArray, IndexArray
 from bemap.errors import require_extra
 from bemap.io import Material, atomic_path, resolve_parts
 from bemap.operators.geometry import facing_rotation, vertex_normals
-from bemap.viz.render import load_pyvista
+from bemap.viz.render import BACKFACE_COLOR, load_pyvista
 
 __all__ = ["VIEW_ANGLE", "render_mp4", "smooth_stair_steps", "video_framing"]
 
@@ -91,10 +91,13 @@ def _add_parts(plotter: Any, pv: Any, F: np.ndarray, frames: FloatArray,
             rgb = np.asarray(vertex_colors[name], dtype=np.float64)[vi]
             surf.point_data["rgb"] = np.clip(rgb * 255 + 0.5, 0, 255).astype(np.uint8)
             paint = {"scalars": "rgb", "rgb": True}
+        # not culled (an open surface: a face scan, a fused head), a back face is the inside
+        # seen through a hole or past the rim, and is drawn dark
+        back = {} if cull_back else {"backface_params": {"color": BACKFACE_COLOR}}
         plotter.add_mesh(surf, smooth_shading=True, specular=0.5 * (1.0 - m.roughness),
                          lighting=not m.unlit,
                          specular_power=20.0, culling="back" if cull_back else None,
-                         opacity=float(m.color[3]), **paint)
+                         opacity=float(m.color[3]), **paint, **back)
         # a part that never moves (the eyeballs while the mouth speaks) is uploaded once
         moves = bool(np.ptp(frames[:, vi], axis=0).max() > 0) if len(frames) > 1 else False
         if moves:
