@@ -16,6 +16,17 @@ from bemap.operators.geometry import facing_rotation
 #: or face seen through its holes (eye holes, nostrils, the mouth) or past its rim
 BACKFACE_COLOR = "#3a2820"
 
+
+def triangle_cells(faces: IndexArray) -> np.ndarray:
+    """(4 m,) int64: (m, 3) triangles as VTK's flat cell array (``3, a, b, c`` each)."""
+    F = np.asarray(faces, dtype=np.int64)
+    return np.hstack([np.full((len(F), 1), 3), F]).astype(np.int64).ravel()
+
+
+def rgb_bytes(colors: FloatArray) -> np.ndarray:
+    """(n, 3) uint8: display colours in [0, 1], rounded, as VTK's ``rgb`` scalars."""
+    return np.clip(np.asarray(colors, dtype=np.float64) * 255 + 0.5, 0, 255).astype(np.uint8)
+
 __all__ = ["checkerboard", "plot_checkerboard", "plot_fusion"]
 
 
@@ -91,7 +102,7 @@ def plot_checkerboard(path: str | os.PathLike[str], vertices: FloatArray, faces:
     pv = load_pyvista()
     V = np.asarray(vertices, dtype=np.float64)
     F = np.asarray(faces, dtype=np.int64)
-    cells = np.hstack([np.full((len(F), 1), 3), F]).astype(np.int64).ravel()
+    cells = triangle_cells(F)
     texture = pv.Texture(checkerboard(squares))
     k = len(maps)
     shape = (1, 2) if k == 1 else (2, k)
@@ -157,7 +168,7 @@ def plot_fusion(path: str | os.PathLike[str], faces: IndexArray, before: FloatAr
         Without pyvista (``pip install 'bemap[morph]'``).
     """
     pv = load_pyvista()
-    cells = np.hstack([np.full((len(faces), 1), 3), faces]).astype(np.int64).ravel()
+    cells = triangle_cells(faces)
     wfull = np.full(len(after), np.nan)
     wfull[region] = weights
     plotter = pv.Plotter(off_screen=True, shape=(1, 3), window_size=list(size), border=False)
@@ -176,11 +187,9 @@ def plot_fusion(path: str | os.PathLike[str], faces: IndexArray, before: FloatAr
             plotter.add_mesh(surf, color="#d9b38c", smooth_shading=True, specular=0.3,
                              backface_params={"color": BACKFACE_COLOR})
             if eyes is not None:
-                ef, ev = eyes[0], eyes[1 + j]
-                ball = pv.PolyData(np.asarray(ev, dtype=np.float64),
-                                   np.hstack([np.full((len(ef), 1), 3), ef]).astype(np.int64))
-                ball.point_data["rgb"] = np.clip(np.asarray(eyes[3]) * 255 + 0.5, 0,
-                                                 255).astype(np.uint8)
+                ball = pv.PolyData(np.asarray(eyes[1 + j], dtype=np.float64),
+                                   triangle_cells(eyes[0]))
+                ball.point_data["rgb"] = rgb_bytes(eyes[3])
                 plotter.add_mesh(ball, scalars="rgb", rgb=True, smooth_shading=True)
         else:
             surf.point_data["w"] = wfull

@@ -13,7 +13,7 @@ from bemap._typing import FloatArray, IndexArray
 from bemap.errors import require_extra
 from bemap.io import Material, atomic_path, resolve_parts
 from bemap.operators.geometry import facing_rotation, vertex_normals
-from bemap.viz.render import BACKFACE_COLOR, load_pyvista
+from bemap.viz.render import BACKFACE_COLOR, load_pyvista, rgb_bytes, triangle_cells
 
 __all__ = ["VIEW_ANGLE", "render_mp4", "smooth_stair_steps", "video_framing"]
 
@@ -81,15 +81,13 @@ def _add_parts(plotter: Any, pv: Any, F: np.ndarray, frames: FloatArray,
         Fi = F[idx]
         vi = np.unique(Fi)
         local = np.searchsorted(vi, Fi)
-        cells = np.hstack([np.full((len(local), 1), 3), local]).astype(np.int64).ravel()
-        surf = pv.PolyData(np.asarray(frames[0][vi], dtype=np.float64), cells)
+        surf = pv.PolyData(np.asarray(frames[0][vi], dtype=np.float64), triangle_cells(local))
         surf.point_data.set_array(vertex_normals(frames[0][vi], local), "Normals")
         surf.point_data.active_normals_name = "Normals"   # VTK uses ours, computes none
         m = mats[name]
         paint: dict = {"color": m.color[:3]}
         if vertex_colors is not None and name in vertex_colors:   # colour per vertex
-            rgb = np.asarray(vertex_colors[name], dtype=np.float64)[vi]
-            surf.point_data["rgb"] = np.clip(rgb * 255 + 0.5, 0, 255).astype(np.uint8)
+            surf.point_data["rgb"] = rgb_bytes(np.asarray(vertex_colors[name])[vi])
             paint = {"scalars": "rgb", "rgb": True}
         # not culled (an open surface: a face scan, a fused head), a back face is the inside
         # seen through a hole or past the rim, and is drawn dark
