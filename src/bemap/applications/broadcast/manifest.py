@@ -250,7 +250,7 @@ class _StepStore(MutableMapping[str, dict[str, np.ndarray]]):
         self.kept[name] = arrays
         if not self._writable:
             return
-        digest = _cache_digest(np.zeros((0, 3), np.int64), np.array([name]), arrays)
+        digest = _step_digest(name, arrays)
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
             with atomic_path(self.folder / f"{name}.npz") as tmp, open(tmp, "wb") as fh:
@@ -279,20 +279,35 @@ class _StepStore(MutableMapping[str, dict[str, np.ndarray]]):
         shutil.rmtree(self.folder, ignore_errors=True)
 
 
-def _load_step(path: Path) -> dict[str, np.ndarray]:
-    """A verified step file's arrays, or `_CacheInvalidError`."""
+def _step_digest(name: str, arrays: dict[str, np.ndarray]) -> str:
+    """A step file's checksum: `_cache_digest` over its name and arrays."""
+    return _cache_digest(np.zeros((0, 3), np.int64), np.array([name]), arrays)
+
+
+def _read_npz(path: Path) -> dict[str, np.ndarray]:
+    """Every member of a cache or step file, read with bounded memory
+    (`_check_unpacked_sizes`), or `_CacheInvalidError`: a truncated zip, garbage or a folder
+    all mean "rebuild"."""
     try:
+        # our own file object: np.load leaks the one it opens when a truncated zip fails
         with open(path, "rb") as fh:
             _check_unpacked_sizes(fh, path.stat().st_size)
             with np.load(fh, allow_pickle=False) as z:
-                data = {k: z[k] for k in z.files}
-        fmt, digest = int(data.pop("format")), str(data.pop("digest"))
+                return {k: z[k] for k in z.files}
     except _CacheInvalidError:
         raise
-    except Exception as exc:  # truncated, garbage, not ours: rebuilt
+    except Exception as exc:
         raise _CacheInvalidError(f"unreadable: {type(exc).__name__}") from None
-    if fmt != CACHE_FORMAT or digest != _cache_digest(np.zeros((0, 3), np.int64),
-                                                      np.array([path.stem]), data):
+
+
+def _load_step(path: Path) -> dict[str, np.ndarray]:
+    """A verified step file's arrays, or `_CacheInvalidError`."""
+    data = _read_npz(path)
+    try:
+        fmt, digest = int(data.pop("format")), str(data.pop("digest"))
+    except (KeyError, TypeError, ValueError):
+        raise _CacheInvalidError("not a bemap face-set step") from None
+    if fmt != CACHE_FORMAT or digest != _step_digest(path.stem, data):
         raise _CacheInvalidError("its checksum does not match its content")
     if not all(np.isfinite(a).all() for a in data.values() if a.dtype.kind == "f"):
         raise _CacheInvalidError("its values are not finite")
@@ -364,16 +379,7 @@ def _load_cache(path: Path) -> tuple[IndexArray, dict[str, FloatArray], IndexArr
     before anything is used, so a truncated, garbage or tampered file is rebuilt
     instead of crashing a run (or the renderer).
     """
-    try:
-        # our own file object: np.load leaks the one it opens when a truncated zip fails
-        with open(path, "rb") as fh:
-            _check_unpacked_sizes(fh, path.stat().st_size)
-            with np.load(fh, allow_pickle=False) as z:
-                data = {k: z[k] for k in z.files}
-    except _CacheInvalidError:
-        raise
-    except Exception as exc:  # truncated zip, garbage, a folder: all mean "rebuild"
-        raise _CacheInvalidError(f"unreadable: {type(exc).__name__}") from None
+    data = _read_npz(path)
     try:
         fmt = int(data.pop("format"))
         digest = str(data.pop("digest"))
