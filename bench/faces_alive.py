@@ -57,31 +57,23 @@ def seal_measures(line: str) -> tuple[int, int, float] | None:
     """Spoken by espeak-ng (None without it): (frames with the lips sealed, inner lips under
     1.5 mm, while the sound is above half its peak; the longest sealed run in a syllable or
     its closure, frames; the largest step, mm)."""
-    from bemap.applications.broadcast.audio import (
-        find_synthesizer,
-        loudness,
-        sound_onsets,
-        speak_syllables,
-        syllable_durations,
-    )
+    from bemap.applications.broadcast.audio import find_synthesizer, loudness
     from bemap.applications.broadcast.head import (
         animate_head,
         load_talking_head,
         talking_head_animation,
     )
-    from bemap.applications.broadcast.text import Syllable, make_timeline, text_to_units
+    from bemap.applications.broadcast.pipeline import _speech
+    from bemap.applications.broadcast.text import make_timeline, text_to_units
 
-    synth = find_synthesizer()
-    if synth is None:
+    if find_synthesizer() is None:
         return None
     head = load_talking_head()
     units = text_to_units(line)
-    clips, rate = speak_syllables([u.char for u in units if isinstance(u, Syllable)],
-                                  synthesizer=synth)
-    tl = make_timeline(units, durations=syllable_durations(clips, rate),
-                       releases=sound_onsets(clips, rate))
+    speech = _speech(units)           # the broadcast's own: clips, durations, releases
+    tl = make_timeline(units, durations=speech.durations, releases=speech.releases)
     t = np.arange(int(np.ceil(tl.duration * 25))) / 25
-    loud = loudness(clips, rate, tl, t)
+    loud = loudness(speech.clips, speech.rate, tl, t)
     X = animate_head(head, talking_head_animation(tl, 25, head=head, idle=False, loudness=loud))
     gap = np.linalg.norm(X[:, head.landmarks[62]] - X[:, head.landmarks[66]], axis=1)
     sealed = gap < 0.0015

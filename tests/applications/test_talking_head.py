@@ -430,23 +430,15 @@ def test_the_bilabial_line_spoken_by_espeak_is_sealed_only_in_its_silences(head)
     """The issue's line 八百标兵奔北坡，炮兵并排北边跑。 spoken by the synthesizer: 20 frames were
     sealed above half the audio peak; now none, closures of at most 3 frames."""
     pytest.importorskip("pypinyin", reason="pip install 'bemap[broadcast]'")
-    from bemap.applications.broadcast.audio import (
-        find_synthesizer,
-        sound_onsets,
-        speak_syllables,
-        syllable_durations,
-    )
-    from bemap.applications.broadcast.text import Syllable
+    from bemap.applications.broadcast.audio import find_synthesizer
+    from bemap.applications.broadcast.pipeline import _speech
 
-    synth = find_synthesizer()
-    if synth is None:
+    if find_synthesizer() is None:
         pytest.skip("no espeak-ng here (.ci/run installs it)")
     units = text_to_units("八百标兵奔北坡，炮兵并排北边跑。")
-    clips, rate = speak_syllables([u.char for u in units if isinstance(u, Syllable)],
-                                  synthesizer=synth)
-    tl = make_timeline(units, durations=syllable_durations(clips, rate),
-                       releases=sound_onsets(clips, rate))
-    loud_sealed, longest, peaks = _seal_measures(head, tl, clips, rate)
+    speech = _speech(units)           # the broadcast's own: clips, durations, releases
+    tl = make_timeline(units, durations=speech.durations, releases=speech.releases)
+    loud_sealed, longest, peaks = _seal_measures(head, tl, speech.clips, speech.rate)
     assert loud_sealed == 0 and 1 <= longest <= 3, (loud_sealed, longest)
     assert peaks[1] > 0.8 * peaks[0], peaks             # 百 opens as far as 八
 
