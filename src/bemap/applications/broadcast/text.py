@@ -205,6 +205,7 @@ RELEASE, SEAL_SECONDS = ONSET_LEAD, 0.06
 #: release; this much silence after that sound, counting the release's own
 CLOSURE_GAP = SEAL_SECONDS + 0.02
 
+
 def make_timeline(units: list[Syllable | Pause], *, syllable_seconds: float = 0.3,
                   pause_seconds: float = 0.25, long_pause_seconds: float = 0.5,
                   lengthen_before_pause: float = 1.4,
@@ -276,11 +277,11 @@ def make_timeline(units: list[Syllable | Pause], *, syllable_seconds: float = 0.
         k = len(u.symbols)
         lead = min(ONSET_LEAD, 0.25 * d)
         sealed = VISEMES[u.symbols[0]] == "closed"
-        # the burst comes about 30 ms before the vowel's loud onset
-        r = RELEASE if releases is None else min(max(releases[syl] - 0.03, 0.0), 0.05)
-        r = min(r, 0.5 * (0.6 * d - lead) / max(k - 1, 1) + 0.5 * lead)   # before the next
-        if sealed and i > 0 and isinstance(units[i - 1], Syllable):
-            t += max(CLOSURE_GAP - r, 0.0)       # the sound stops while the lips are shut
+        if sealed:   # released at the burst, about 30 ms before the vowel's loud onset,
+            r = RELEASE if releases is None else min(max(releases[syl] - 0.03, 0.0), 0.05)
+            r = min(r, 0.5 * (0.6 * d - lead) / max(k - 1, 1) + 0.5 * lead)  # half-way to the next
+            if i > 0 and isinstance(units[i - 1], Syllable):
+                t += max(CLOSURE_GAP - r, 0.0)   # the sound stops while the lips are shut
         for j, s in enumerate(u.symbols):
             at = t + lead + (0.6 * d - lead) * j / max(k - 1, 1)
             if j == 0 and sealed:
