@@ -242,6 +242,22 @@ def test_the_grid_prefilter_never_misses_a_pair_the_kd_tree_finds(seed, n, d, ne
         assert not found
 
 
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(2, 40), d=st.integers(1, 3),
+       spread=st.sampled_from([3, 1 << 20, 1 << 40]), dup=st.booleans())
+def test_shared_cells_packed_or_not_agree_with_unique_rows(seed, n, d, spread, dup):
+    """The cell test (one sort of packed keys where they fit in 62 bits, a lexsort
+    where they do not: spans of 2^40 per axis) finds equal rows exactly when there are."""
+    from bemap.mesh.weld import _shares_a_cell
+
+    rng = np.random.default_rng(seed)
+    keys = rng.integers(-spread, spread, size=(n, d), dtype=np.int64)
+    if dup:
+        keys[rng.integers(n)] = keys[0] if n > 1 and rng.random() < 0.9 else keys[-1]
+    expected = len(np.unique(keys, axis=0)) < n
+    assert _shares_a_cell(keys) == expected
+
+
 def test_weld_candidates_on_a_clean_mesh_needs_no_kd_tree():
     """The CutSurfaceWarning check every map runs skips SciPy's spatial module on a mesh
     with no coincident vertices (it costs about 0.1-0.3 s to import)."""

@@ -17,7 +17,13 @@ from bemap.io._atomic import atomic_path
 from bemap.io._glb_map import write_glb_map
 from bemap.io._gltf_in import read_gltf
 from bemap.io._obj import _read_obj_uv, _write_obj, corner_uv_of, per_vertex_uv, read_obj
-from bemap.io._ply import PLY_UV_NAMES, _write_ply, check_header, require_float32
+from bemap.io._ply import (
+    PLY_UV_NAMES,
+    _write_ply,
+    check_header,
+    read_binary_triangles,
+    require_float32,
+)
 from bemap.io._polygons import polygon_file_triangles
 from bemap.io._uvspace import (
     UV_SPACES,
@@ -73,12 +79,37 @@ def _read_gltf_file(p: Path, polygons: str) -> tuple[FloatArray, np.ndarray, Flo
     return d.vertices, d.faces, None if d.uv is None else d.uv[d.faces]
 
 
+def _require_indices(p: Path, faces: np.ndarray, n: int) -> None:
+    bad = np.flatnonzero(((faces < 0) | (faces >= n)).any(axis=1))
+    if bad.size:
+        raise MeshIOError(f"cannot read {p.name}: face indices must name one of its "
+                          f"{n} vertices; {bad.size} faces do not, first: "
+                          f"{faces[bad[0]].tolist()}")
+
+
+def _ply_corner_uv(point_data: dict, points: FloatArray, faces: np.ndarray
+                   ) -> FloatArray | None:
+    """(m, 3, 2) corner UVs from a PLY's s, t (u, v / texture_u, texture_v) properties."""
+    names = [pair for pair in PLY_UV_NAMES if all(n in point_data for n in pair)]
+    if not names:
+        return None
+    U = np.column_stack([np.asarray(point_data[n], dtype=np.float64) for n in names[0]])
+    if len(U) == len(points) and (faces.size == 0 or faces.max() < len(U)):
+        return U[faces]
+    return None
+
+
 def _read_meshio_file(p: Path, polygons: str
                       ) -> tuple[FloatArray, np.ndarray, FloatArray | None]:
     import importlib
 
     suffix = p.suffix.lower()
     check_header(p)
+    fast = read_binary_triangles(p) if suffix == ".ply" else None
+    if fast is not None and len(fast[1]):
+        points, faces, point_data = fast
+        _require_indices(p, faces, len(points))
+        return points, faces, _ply_corner_uv(point_data, points, faces)
     reader = importlib.import_module(f"meshio.{suffix[1:]}").read  # raises, never exits
     try:
         with contextlib.redirect_stdout(None), warnings.catch_warnings():
@@ -113,11 +144,7 @@ def _read_meshio_file(p: Path, polygons: str
         if data.ndim != 2 or data.shape[1] < 3:
             raise MeshIOError(f"cannot read {p.name}: malformed {suffix[1:].upper()} file (faces "
                               f"of fewer than three corners in its {c.type} cells)")
-        bad = np.flatnonzero(((data < 0) | (data >= len(points))).any(axis=1))
-        if bad.size:
-            raise MeshIOError(f"cannot read {p.name}: face indices must name one of its "
-                              f"{len(points)} vertices; {bad.size} faces do not, first: "
-                              f"{data[bad[0]].tolist()}")
+        _require_indices(p, data, len(points))
         parts.append(data)
     if other:
         V3 = points if points.shape[1] == 3 else np.column_stack([points, np.zeros(len(points))])
@@ -134,14 +161,7 @@ def _read_meshio_file(p: Path, polygons: str
                        np.arange(3 * len(faces)).reshape(-1, 3))
         w = weld(soup, tolerance=0.0)
         return w.mesh.vertices, w.mesh.faces, None
-    corner = None
-    if suffix == ".ply":
-        names = [pair for pair in PLY_UV_NAMES if all(n in m.point_data for n in pair)]
-        if names:
-            U = np.column_stack([np.asarray(m.point_data[n], dtype=np.float64)
-                                 for n in names[0]])
-            if len(U) == len(points) and (faces.size == 0 or faces.max() < len(U)):
-                corner = U[faces]
+    corner = _ply_corner_uv(m.point_data, points, faces) if suffix == ".ply" else None
     return points, faces, corner
 
 

@@ -12,7 +12,7 @@ from bemap._typing import FloatArray
 from bemap.errors import MeshIOError
 from bemap.io._uvspace import _uv_comment
 
-__all__ = ["PLY_UV_NAMES", "check_header"]
+__all__ = ["PLY_UV_NAMES", "check_header", "read_binary_triangles"]
 
 #: the longest PLY header read (comments and obj_info lines included); longer is refused
 PLY_HEADER_MAX = 16 * 2**20
@@ -144,6 +144,84 @@ def check_header(path: str | os.PathLike[str]) -> tuple[int, int] | None:
     return None
 
 
+
+
+#: PLY scalar types as NumPy codes (byte order added per file)
+_PLY_NUMPY = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2",
+              "int16": "i2", "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4",
+              "uint": "u4", "uint32": "u4", "float": "f4", "float32": "f4", "double": "f8",
+              "float64": "f8"}
+
+
+def _binary_triangle_layout(head: bytes) -> tuple[str, int, list[tuple[str, str]], int,
+                                                  tuple[str, str], int] | None:
+    """(byte order, vertex count, vertex properties, face count, face list types, header
+    bytes) of a binary PLY holding only a vertex element of scalars with x, y, z and a
+    face element of one vertex-index list; None for any other layout."""
+    end = head.find(b"end_header")
+    nl = head.find(b"\n", end) if end >= 0 else -1
+    if not head.startswith(b"ply") or nl < 0:
+        return None
+    lines = [ln.split() for ln in head[:end].decode("latin-1").splitlines()]
+    lines = [w for w in lines if w and w[0] not in ("comment", "obj_info", "ply")]
+    order = {"binary_little_endian": "<", "binary_big_endian": ">"}
+    if not lines or lines[0][:1] != ["format"] or len(lines[0]) < 2 \
+            or lines[0][1] not in order:
+        return None
+    elements: list[tuple[str, int, list[list[str]]]] = []
+    for w in lines[1:]:
+        if w[0] == "element" and len(w) == 3 and w[2].isdigit():
+            elements.append((w[1], int(w[2]), []))
+        elif w[0] == "property" and elements:
+            elements[-1][2].append(w[1:])
+        else:
+            return None
+    if [e[0] for e in elements] != ["vertex", "face"]:
+        return None
+    (_, nv, vprops), (_, nf, fprops) = elements
+    scalars = [(w[1], _PLY_NUMPY[w[0]]) for w in vprops if len(w) == 2 and w[0] in _PLY_NUMPY]
+    names = [n for n, _ in scalars]
+    if len(scalars) != len(vprops) or len(set(names)) != len(names) \
+            or not {"x", "y", "z"} <= set(names):
+        return None
+    if len(fprops) != 1 or len(fprops[0]) != 4 or fprops[0][0] != "list" \
+            or fprops[0][3] not in ("vertex_indices", "vertex_index"):
+        return None
+    count, index = (_PLY_NUMPY.get(t, "") for t in fprops[0][1:3])
+    if count[:1] not in ("i", "u") or index[:1] not in ("i", "u"):
+        return None
+    return order[lines[0][1]], nv, scalars, nf, (count, index), nl + 1
+
+
+def read_binary_triangles(path: str | os.PathLike[str]
+                          ) -> tuple[FloatArray, np.ndarray, dict[str, np.ndarray]] | None:
+    """The points (n, 3), faces (m, 3) int64 and other vertex properties of a binary PLY
+    of triangles, read as whole arrays; None where the file is laid out otherwise
+    (other elements or face properties, polygons, trailing bytes), for meshio to read.
+
+    meshio parses a binary face list one face at a time (1.7 s at 1.7 M faces); here it
+    is one structured array, checked to hold 3 corners per face. Call `check_header`
+    first: the counts are trusted to fit the file.
+    """
+    p = Path(path)
+    with open(p, "rb") as fh:
+        head = fh.read(65536)
+        layout = _binary_triangle_layout(head)
+        if layout is None:
+            return None
+        bo, nv, scalars, nf, (count, index), hsize = layout
+        vtype = np.dtype([(n, bo + t) for n, t in scalars])
+        ftype = np.dtype([("n", bo + count), ("i", bo + index, (3,))])
+        if p.stat().st_size != hsize + nv * vtype.itemsize + nf * ftype.itemsize:
+            return None   # not all triangles, or bytes beyond the elements
+        fh.seek(hsize)
+        verts = np.fromfile(fh, dtype=vtype, count=nv)
+        faces = np.fromfile(fh, dtype=ftype, count=nf)
+    if len(verts) != nv or len(faces) != nf or (faces["n"] != 3).any():
+        return None
+    points = np.column_stack([verts["x"], verts["y"], verts["z"]]).astype(np.float64)
+    data = {n: verts[n] for n, _ in scalars if n not in ("x", "y", "z")}
+    return points, faces["i"].astype(np.int64), data
 
 
 def require_float32(V: FloatArray, path: Path | str) -> None:
