@@ -186,7 +186,8 @@ def test_register_refuses_landmarks_in_other_units(tmp_path, capsys):
 @given(rows=st.integers(0, 70), seed=st.integers(0, 2**31 - 1))
 def test_obj_rows_are_what_savetxt_writes_byte_for_byte(rows, seed):
     """The block formatter writes exactly np.savetxt's text, across block boundaries, for
-    floats of every kind (signed zeros, subnormals, inf, nan, 17 digits) and indices."""
+    floats of every kind (signed zeros, subnormals, inf, nan, 17 digits) and indices of
+    every length, 0 and negatives included."""
     import io
 
     from bemap.io import _obj
@@ -196,8 +197,10 @@ def test_obj_rows_are_what_savetxt_writes_byte_for_byte(rows, seed):
     specials = np.array([0.0, -0.0, np.inf, -np.inf, np.nan, 5e-324, 1.0 / 3.0])
     V.ravel()[rng.integers(0, V.size, size=min(V.size, 5))] = rng.choice(specials,
                                                                         min(V.size, 5))
-    F = rng.integers(0, 2**40, size=(rows, 6))
-    for fmt, A in (("v %.17g %.17g %.17g", V), ("f %d/%d %d/%d %d/%d", F)):
+    F = rng.integers(0, 2**40, size=(rows, 6)) // 10 ** rng.integers(0, 13, size=(rows, 6))
+    G = F[:, :3] - rng.integers(0, 2, size=(rows, 3)) * 2**41   # negatives: formatted by Python
+    for fmt, A in (("v %.17g %.17g %.17g", V), ("f %d/%d %d/%d %d/%d", F),
+                   ("f %d %d %d", F[:, :3].astype(np.int32) // 512), ("f %d %d %d", G)):
         mine, theirs = io.StringIO(), io.StringIO()
         _obj.write_rows(mine, fmt, A, block=16)   # several blocks in a small test
         np.savetxt(theirs, A, fmt=fmt)

@@ -9,7 +9,7 @@ import numpy as np
 
 from bemap._typing import FloatArray, IndexArray
 from bemap.errors import InvalidMeshArrayError
-from bemap.mesh.core import TriMesh, extreme_exponent, unit_scaled
+from bemap.mesh.core import TriMesh, corner_coordinates, extreme_exponent, unit_scaled
 from bemap.operators.geometry import (
     angle_differences,
     fold_faces,
@@ -94,11 +94,18 @@ def triangle_quality(vertices: FloatArray, faces: IndexArray) -> tuple[FloatArra
     Qrel : (m,) float array
         Scale-free.
     """
-    P = np.asarray(vertices, dtype=np.float64)[np.asarray(faces)]
-    L = np.linalg.norm(np.roll(P, -1, axis=1) - P, axis=2)
-    mean = L.mean(axis=1, keepdims=True)
-    Q = np.linalg.norm(L - mean, axis=1)
-    return Q, Q / mean[:, 0]
+    P = corner_coordinates(vertices, faces)
+    L = []
+    for c in range(3):   # edge c runs from corner c to corner c + 1
+        d = [qd - pd for qd, pd in zip(P[(c + 1) % 3], P[c], strict=True)]
+        sq = d[0] * d[0]
+        for x in d[1:]:
+            sq += x * x
+        L.append(np.sqrt(sq))
+    mean = (L[0] + L[1] + L[2]) / 3.0
+    r = [x - mean for x in L]
+    Q = np.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+    return Q, Q / mean
 
 
 def distortion_summary(mesh: TriMesh, uv: FloatArray, *, boundary: IndexArray | None = None
