@@ -25,6 +25,64 @@ def _save(fig: Any, path: str | os.PathLike[str], *, dpi: int) -> None:
         fig.savefig(tmp, dpi=dpi, format="png")
     plt.close(fig)
 
+#: pixels across each disk panel's raster (the panels are about 300 px wide at 110 dpi)
+PANEL_PIXELS = 600
+
+
+def face_raster(uv: np.ndarray, faces: np.ndarray, *, pixels: int = PANEL_PIXELS
+                ) -> tuple[np.ndarray, tuple[float, float, float, float]]:
+    """(pixels, pixels) index of the face under each pixel's centre of a 2D map (-1 where
+    none), and the image's extent (left, right, bottom, top) for ``imshow``.
+
+    Every face is tested against the pixel centres of its own bounding box, all faces at
+    once: the cost is the faces plus the pixels they cover, where matplotlib's
+    ``tripcolor`` builds one path object per face (1.8 s for the six panels of the Lion's
+    34k faces; minutes at a million). Where faces overlap (a folded map), the later wins.
+
+    Parameters
+    ----------
+    uv : (n, 2) float array
+    faces : (m, 3) int array
+    pixels : int, optional
+
+    Returns
+    -------
+    index : (pixels, pixels) int array
+        Row 0 at the bottom (``origin="lower"``); ``values[index]`` colours it.
+    extent : tuple of 4 floats
+    """
+    U = np.asarray(uv, dtype=np.float64)
+    lo, hi = U.min(axis=0), U.max(axis=0)
+    side = float((hi - lo).max()) or 1.0
+    step = side / pixels
+    x0, y0 = 0.5 * (lo + hi) - 0.5 * side
+    F = np.asarray(faces)
+    fx = (U[:, 0][F] - x0) / step - 0.5   # pixel (i, j) has its centre at (j, i) here
+    fy = (U[:, 1][F] - y0) / step - 0.5
+    j0 = np.clip(np.ceil(fx.min(axis=1)), 0, pixels).astype(np.int64)
+    j1 = np.clip(np.floor(fx.max(axis=1)), -1, pixels - 1).astype(np.int64)
+    i0 = np.clip(np.ceil(fy.min(axis=1)), 0, pixels).astype(np.int64)
+    i1 = np.clip(np.floor(fy.max(axis=1)), -1, pixels - 1).astype(np.int64)
+    w = np.maximum(j1 - j0 + 1, 0)
+    count = w * np.maximum(i1 - i0 + 1, 0)
+    face = np.repeat(np.arange(len(F)), count)
+    k = np.arange(face.size) - np.repeat(np.cumsum(count) - count, count)
+    wf = np.take(w, face)
+    px = np.take(j0, face) + k % np.maximum(wf, 1)
+    py = np.take(i0, face) + k // np.maximum(wf, 1)
+    ax, ay = np.take(fx, face, axis=0).T, np.take(fy, face, axis=0).T
+    twice = (ax[1] - ax[0]) * (ay[2] - ay[0]) - (ax[2] - ax[0]) * (ay[1] - ay[0])
+    sign = np.where(twice < 0, -1.0, 1.0)
+    inside = np.ones(face.size, dtype=bool)
+    for c in range(3):   # the pixel centre on the inner side of every edge (or on it)
+        a, b = c, (c + 1) % 3
+        edge = (ax[b] - ax[a]) * (py - ay[a]) - (ay[b] - ay[a]) * (px - ax[a])
+        inside &= sign * edge >= -1e-9 * np.abs(twice)
+    index = np.full((pixels, pixels), -1, dtype=np.int64)
+    index[py[inside], px[inside]] = face[inside]
+    return index, (x0, x0 + side, y0, y0 + side)
+
+
 def _face_log_area(result: DiskMap) -> np.ndarray:
     ar = area_ratios(result.mesh, result.uv)
     return np.abs(np.log(np.maximum(ar, 1e-12)))[result.mesh.faces].mean(axis=1)
@@ -59,7 +117,6 @@ def plot_disk_maps(path: str | os.PathLike[str], maps: Sequence[DiskMap], *,
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle
-    from matplotlib.tri import Triangulation
 
     k = len(maps)
     fig, axes = plt.subplots(3, max(k, 2), figsize=(4.2 * max(k, 2), 12.0), squeeze=False)
@@ -68,13 +125,14 @@ def plot_disk_maps(path: str | os.PathLike[str], maps: Sequence[DiskMap], *,
     amax = max(float(np.percentile(a, 99)) for a in ang) or 1.0
     lmax = max(float(np.percentile(a, 99)) for a in lar) or 1.0
     for j, m in enumerate(maps):
-        tri = Triangulation(m.uv[:, 0], m.uv[:, 1], m.mesh.faces)
+        index, extent = face_raster(m.uv, m.mesh.faces)
         for i, (vals, vmax, cmap, label) in enumerate(
                 [(ang[j], amax, "viridis", "angle distortion (deg)"),
                  (lar[j], lmax, "YlOrRd", "|log area ratio|")]):
             ax = axes[i, j]
-            pc = ax.tripcolor(tri, facecolors=vals, cmap=cmap, vmin=0.0, vmax=vmax,
-                              edgecolors="none", rasterized=True)
+            img = np.ma.masked_array(vals[np.maximum(index, 0)], mask=index < 0)
+            pc = ax.imshow(img, extent=extent, origin="lower", cmap=cmap, vmin=0.0,
+                           vmax=vmax, interpolation="antialiased")
             # the unit circle over the rim's slivers (they rasterize as a comb of pixels)
             ax.add_patch(Circle((0.0, 0.0), 1.0, fill=False, lw=0.8, ec="0.35"))
             ax.set_aspect("equal")
