@@ -17,6 +17,7 @@ the Install button pressed; a grid unwrapped with the bemap it installed).
 import json
 import os
 import sys
+import time
 
 import bpy
 
@@ -178,7 +179,15 @@ if case in ("lion", "quads", "render"):
     polys = [list(p[p >= 0]) for p in F]
     obj = make_object(V, polys)
     before = state(obj.data)
+    cpu, wall = time.process_time(), time.perf_counter()
     report["result"] = run_op(method=os.environ.get("BEMAP_METHOD", "BALANCED"))
+    report["first_call"] = {"cpu_s": time.process_time() - cpu,
+                            "wall_s": time.perf_counter() - wall}
+    if os.environ.get("BEMAP_TIME_AGAIN"):   # bench/blender_first_call.py: the same call again
+        cpu, wall = time.process_time(), time.perf_counter()
+        run_op(method=os.environ.get("BEMAP_METHOD", "BALANCED"))
+        report["second_call"] = {"cpu_s": time.process_time() - cpu,
+                                 "wall_s": time.perf_counter() - wall}
     after = state(obj.data)
     report["unchanged"] = bool(np.array_equal(before[0], after[0]) and
                                np.array_equal(before[1], after[1]))
