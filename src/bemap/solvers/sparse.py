@@ -231,6 +231,8 @@ class SPDPattern:
         iparm[9] = 8    # pivot perturbation 1e-8
         iparm[23] = 10  # improved two-level parallel factorization (measured on 2 cores:
         #                 13-17 % faster than the classic two-level 1, 30 % than 0)
+        iparm[24] = 2   # parallel forward and backward substitution (2 cores: 94 against
+        #                 130 ms per two-column solve at 847k unknowns; 0 and 1 the same)
         iparm[34] = 1   # zero-based indices
         self._iparm = iparm
         self._pardiso_call(11, np.zeros((self.size, 1)))
