@@ -438,3 +438,42 @@ def test_the_built_in_heads_eyeballs_sit_in_its_eyes_and_follow_the_fused_ones()
     moved = follow_eyes(e, pair.head.vertices, after)
     assert np.allclose(moved[e.eyes[0]] - e.vertices[e.eyes[0]], shift)
     assert np.array_equal(moved[e.eyes[1]], e.vertices[e.eyes[1]])
+
+
+def test_an_opening_jaw_leaves_the_heads_upper_lip_where_it_is():
+    """The tear of `broadcast --faces DIR --head HEAD`: a face scanned with closed lips
+    stretches its lip line across every opening, and the head's upper lip rim, registered
+    onto that line, was dragged down with the lower lip (shreds in the video). The head's own
+    mouth now follows the landmarks on the head, whose lips meet only at the corners."""
+    from bemap.applications.fuse import builtin_pair
+    from bemap.mesh.topology import boundary_loops
+
+    pair = builtin_pair()
+    fu = fuse(pair.head, pair.face, pair.head_landmarks, pair.face_landmarks)
+    V, Q, P = pair.face.vertices, pair.face_landmarks, pair.head_landmarks
+    # the jaw drops below the closed lip line (ibug 68: inner lips 60-67), the skin on the
+    # line stretched across the opening as on a scan
+    line = 0.5 * (V[Q[62], 1] + V[Q[66], 1])
+    width = abs(V[Q[64], 0] - V[Q[60], 0])
+    drop = 0.6 * width
+    below = np.clip((line - V[:, 1]) / (0.02 * width), 0, 1)
+    side = np.clip(1 - np.abs(V[:, 0] - 0.5 * (V[Q[60], 0] + V[Q[64], 0])) / (1.6 * width), 0, 1)
+    opened = V.copy()
+    opened[:, 1] -= drop * below * side
+    # the inner-lip points on a closed face cross (62, upper, lies 0.6 mm below 66): each
+    # moves with its own lip
+    opened[Q[61:64]] = V[Q[61:64]]
+    opened[Q[65:68], 1] = V[Q[65:68], 1] - drop
+    out = fuse_frames(fu, np.stack([V, opened]))
+    np.testing.assert_allclose(out[0], fu.mesh.vertices, atol=1e-12)   # the neutral as fused
+    # the head's mouth hole: its rim from corner to corner, the upper lip's arc higher
+    H = fu.mesh.vertices
+    rim = min(boundary_loops(pair.head),
+              key=lambda loop: np.linalg.norm(H[loop] - H[P[62]], axis=1).min())
+    a, b = sorted(int(np.argmin(np.linalg.norm(H[rim] - H[P[k]], axis=1))) for k in (60, 64))
+    arcs = [rim[a:b + 1], np.concatenate([rim[b:], rim[:a + 1]])]
+    upper = max(arcs, key=lambda arc: H[arc, 1].mean())   # the head's lips cross too
+    fall = float(-(out[1][upper, 1] - H[upper, 1]).min())
+    assert fall < 0.05 * drop, fall / drop   # 1 % (14.5 % when it followed the face)
+    lower = np.setdiff1d(rim, upper)
+    assert float(-(out[1][lower, 1] - H[lower, 1]).min()) > 0.3 * drop   # the jaw opened

@@ -11,7 +11,13 @@ import numpy as np
 from bemap._typing import FloatArray, IndexArray
 from bemap.applications.fuse.align import Similarity, _check_indices, similarity_transform
 from bemap.applications.fuse.deform import DEFAULT_LAMBDA2, Deformation, LandmarkDeformer
-from bemap.applications.fuse.region import FaceRegion, blend_weights, face_margin, face_region
+from bemap.applications.fuse.region import (
+    FaceRegion,
+    blend_weights,
+    face_margin,
+    face_region,
+    mouth_weights,
+)
 from bemap.applications.register import Landmarks, Registration, register_landmarks
 from bemap.errors import LandmarkError
 from bemap.mesh.checks import require_disk, require_manifold
@@ -234,7 +240,11 @@ def fuse_frames(fusion: Fusion, frames: FloatArray, *, redeform: bool = True) ->
     are reused. With `redeform`, S is also bent (5.4) by each frame's landmark
     motion relative to the fused face, with its seam held fixed (one factorization
     for all frames): a jaw that opens moves the head's chin inside S, the mouth's
-    motion is not damped by the weights, and nothing outside S moves.
+    motion is not damped by the weights, and nothing outside S moves. Around the head's
+    own mouth opening (`mouth_weights`) the fused face is moved by that bending of S with
+    the mouth open, not placed on the frame's face: a face scanned with closed lips
+    stretches its lip line across every opening, and the head's lips, registered onto
+    that line, tore along it.
 
     Raises
     ------
@@ -265,6 +275,19 @@ def fuse_frames(fusion: Fusion, frames: FloatArray, *, redeform: bool = True) ->
     q0 = fusion.face.vertices[fusion.face_landmarks]
     out = np.broadcast_to(fusion.deformed, (len(Fr), *fusion.deformed.shape)).copy()
     T = fusion.transform
+    mouth = None
+    if redeform and len(Fr):
+        # the head's own mouth follows the landmarks, not the face's surface: a face scanned
+        # with closed lips stretches its lip line across every opening, and the head's
+        # upper and lower lip rims, registered onto that line, would tear along it
+        motion = np.linalg.norm(np.stack([T.apply(f[fusion.face_landmarks]) for f in Fr])
+                                - q0, axis=2).max(axis=0)
+        if motion.max() > 0:
+            mouth = mouth_weights(region, fusion.deformed[S], int(PS[np.argmax(motion)]))
+        if mouth is not None:   # on S itself, mouth open: the lips meet only at the corners
+            lips = LandmarkDeformer(TriMesh(fusion.deformed[S], region.mesh.faces), PS,
+                                    lam2=fusion.lam2, fixed=region.seam, backend=fusion.backend)
+    fused = fusion.mesh.vertices[S]
     for i in range(len(Fr)):  # over frames
         X = T.apply(Fr[i])
         VS = fusion.deformed[S]
@@ -274,4 +297,10 @@ def fuse_frames(fusion: Fusion, frames: FloatArray, *, redeform: bool = True) ->
                 VS = deformer.deform(fusion.deformed[fusion.head_landmarks] + moved,
                                      iterations=fusion.iterations).vertices[:k]
         out[i, S] = w * VS + (1.0 - w) * np.einsum("kc,kcd->kd", bary, X[corners])
+        if mouth is not None and np.abs(moved).max() > 0:
+            # the fused face moved as the landmarks move the head's own mouth
+            VM = lips.deform(fusion.deformed[fusion.head_landmarks] + moved,
+                             iterations=fusion.iterations).vertices
+            m = mouth[:, None]
+            out[i, S] = (1.0 - m) * out[i, S] + m * (fused + VM - fusion.deformed[S])
     return out

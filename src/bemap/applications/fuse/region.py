@@ -18,7 +18,8 @@ from bemap.mesh.topology import boundary_loops, edge_graph, face_adjacency, subm
 from bemap.operators.geodesic import geodesic_distance
 from bemap.operators.geometry import face_normals
 
-__all__ = ["FaceRegion", "blend_weights", "face_direction", "face_margin", "face_region"]
+__all__ = ["MOUTH_FOLLOW", "FaceRegion", "blend_weights", "face_direction", "face_margin",
+           "face_region", "mouth_weights"]
 
 
 @dataclass(frozen=True)
@@ -271,3 +272,44 @@ def face_direction(head: TriMesh, region: FaceRegion) -> FloatArray:
     """(3,) unit vector: the area-weighted mean normal of S, the way the face looks."""
     n = face_normals(head.vertices, head.faces[region.faces], unit=False).sum(0)
     return n / max(float(np.linalg.norm(n)), 1e-300)
+
+
+#: the mouth's own motion (`mouth_weights`): whole within this share of the mouth's width
+#: of its rim, none beyond this share
+MOUTH_FOLLOW = (0.25, 0.9)
+
+
+def mouth_weights(region: FaceRegion, vertices: FloatArray, moving: int) -> FloatArray | None:
+    r"""(k,) weights on S, 1 at the head's mouth opening and 0 from most of its width away,
+    or None where S has no hole but the seam near the landmark that moves most.
+
+    The opening is the hole of S (a boundary loop other than the seam) nearest to the
+    local vertex `moving` (the landmark that moves most across a broadcast's frames: a
+    lip). Within ``MOUTH_FOLLOW[0]`` of the hole's width of its rim (shortest edge paths
+    on S, whose upper and lower lips meet only at the corners) the weight is 1; it falls
+    as a smoothstep to 0 at ``MOUTH_FOLLOW[1]`` widths, and never reaches the seam.
+
+    Parameters
+    ----------
+    region : FaceRegion
+    vertices : (k, 3) float array
+        S's positions (the deformed head's).
+    moving : int
+        Local index in S of the landmark that moves most.
+    """
+    mesh = TriMesh(np.asarray(vertices, dtype=np.float64), region.mesh.faces)
+    seam = set(np.asarray(region.seam).tolist())
+    holes = [loop for loop in boundary_loops(mesh) if not seam.issuperset(loop.tolist())]
+    if not holes:
+        return None
+    V = mesh.vertices
+    near = [float(np.linalg.norm(V[loop] - V[moving], axis=1).min()) for loop in holes]
+    rim = holes[int(np.argmin(near))]
+    R = V[rim]
+    width = float(np.sqrt(((R[:, None, :] - R[None, :, :]) ** 2).sum(-1).max()))
+    d = csgraph.dijkstra(edge_graph(mesh), indices=rim, min_only=True)
+    lo, hi = MOUTH_FOLLOW[0] * width, MOUTH_FOLLOW[1] * width
+    hi = min(hi, 0.8 * float(d[region.seam].min()))   # the seam stays the head's
+    lo = min(lo, 0.5 * hi)
+    t = np.clip((hi - d) / max(hi - lo, 1e-300), 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
