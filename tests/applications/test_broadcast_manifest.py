@@ -250,3 +250,36 @@ def test_a_stopped_cold_run_keeps_its_finished_registrations(face_dir, monkeypat
     F2, surfaces2, hit2, _ = manifest_surfaces(m, n_vertices=300)
     assert not hit2 and np.array_equal(F, F2)
     assert all(np.array_equal(surfaces[k], surfaces2[k]) for k in surfaces)
+
+
+def test_a_fused_heads_landmarks_move_as_the_shapes_own_lists(tmp_path):
+    """With --head, the landmarks that bend the head follow each shape's own ordered list
+    (registered surfaces can lose an inner-lip point of an open scan); a shape whose
+    landmarks are pairs, not a list, gives its registered surface at the neutral's points."""
+    from bemap.applications.broadcast.faces import FaceShape
+    from bemap.applications.broadcast.pipeline import _shape_landmarks
+    from bemap.mesh import TriMesh
+
+    rng = np.random.default_rng(4)
+    V = rng.normal(size=(30, 3))
+    mesh = TriMesh(V, [[0, 1, 2]])
+    own = FaceShape("open", TriMesh(V + 1.0, [[0, 1, 2]]), np.array([3, 4, 5]))
+    short = FaceShape("spread", mesh, np.array([3, 4]))
+    Q = np.array([7, 8, 9])
+    surfaces = {"neutral": V, "open": V * 2.0, "spread": V * 3.0}
+    got = _shape_landmarks(None, {"neutral": FaceShape("neutral", mesh, Q), "open": own,
+                                  "spread": short}, surfaces, Q)
+    np.testing.assert_array_equal(got["neutral"], V[Q])
+    np.testing.assert_array_equal(got["open"], V[[3, 4, 5]] + 1.0)   # its own
+    np.testing.assert_array_equal(got["spread"], 3.0 * V[Q])          # two points: registered
+    # a manifest: the shapes' ordered lists of the landmarks file
+    from bemap import write_mesh
+    from bemap.applications.broadcast.manifest import FaceManifest
+
+    cap = TriMesh(V, [[0, 1, 2], [3, 4, 5], [6, 7, 8], [9, 10, 11]])
+    write_mesh(tmp_path / "a.ply", cap)
+    (tmp_path / "lm.json").write_text(json.dumps({"a": [9, 10, 11]}))
+    fm = FaceManifest((tmp_path / "a.ply", tmp_path / "lm.json"),
+                      {"open": (tmp_path / "a.ply", tmp_path / "lm.json")}, {})
+    got = _shape_landmarks(fm, None, {"neutral": V, "open": V * 2.0}, Q)
+    np.testing.assert_allclose(got["open"], V[[9, 10, 11]].astype(np.float32), rtol=1e-6)

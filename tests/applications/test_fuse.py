@@ -399,6 +399,7 @@ def test_the_ict_head_and_a_scanned_face_fuse_without_a_gap(scan):
 
 def test_talking_head_frames_show_the_whole_head_and_move_the_mouth():
     from bemap.applications.broadcast import broadcast_frames, viseme_surfaces
+    from bemap.applications.broadcast.faces import _distinct_nearest
     from bemap.applications.broadcast.pipeline import _fuse_head
     from bemap.applications.broadcast.text import make_timeline, text_to_units
 
@@ -410,8 +411,9 @@ def test_talking_head_frames_show_the_whole_head_and_move_the_mouth():
     frames = broadcast_frames(tl, F, surf, 25)
     h = head_surface(points=2500)
     neutral = fs["neutral"]
-    HF, out, _, info = _fuse_head(h.mesh, h.landmarks, F, surf["neutral"], frames,
-                                     neutral.mesh.vertices[neutral.landmarks], None)
+    Q = _distinct_nearest(surf["neutral"], neutral.mesh.vertices[neutral.landmarks])
+    HF, out, _, info = _fuse_head(h.mesh, h.landmarks, F, surf["neutral"], frames, Q,
+                                  frames[:, Q] - surf["neutral"][Q], None)
     assert out.shape == (len(frames), h.mesh.n_vertices, 3)
     np.testing.assert_array_equal(HF, h.mesh.faces)
     lip = h.landmarks[11]                                    # the lower lip's centre
@@ -440,19 +442,21 @@ def test_the_built_in_heads_eyeballs_sit_in_its_eyes_and_follow_the_fused_ones()
     assert np.array_equal(moved[e.eyes[1]], e.vertices[e.eyes[1]])
 
 
-def test_an_opening_jaw_leaves_the_heads_upper_lip_where_it_is():
-    """The tear of `broadcast --faces DIR --head HEAD`: a face scanned with closed lips
-    stretches its lip line across every opening, and the head's upper lip rim, registered
-    onto that line, was dragged down with the lower lip (shreds in the video). The head's own
-    mouth now follows the landmarks on the head, whose lips meet only at the corners."""
+@pytest.fixture(scope="module")
+def builtin_fusion():
     from bemap.applications.fuse import builtin_pair
-    from bemap.mesh.topology import boundary_loops
 
     pair = builtin_pair()
-    fu = fuse(pair.head, pair.face, pair.head_landmarks, pair.face_landmarks)
-    V, Q, P = pair.face.vertices, pair.face_landmarks, pair.head_landmarks
-    # the jaw drops below the closed lip line (ibug 68: inner lips 60-67), the skin on the
-    # line stretched across the opening as on a scan
+    return pair, fuse(pair.head, pair.face, pair.head_landmarks, pair.face_landmarks)
+
+
+def _dropped_jaw(face, Q, *, upper_follows: bool = True):
+    """The built-in face with its jaw dropped below the closed lip line (ibug 68: inner lips
+    60-67), the skin on the line stretched across the opening as on a scan; the inner-lip
+    points on a closed face cross (62, upper, lies 0.6 mm below 66): each moves with its
+    own lip, or (`upper_follows` False) the upper ones are dragged with the lower lip, as
+    a registration of an open scan left chy_6's."""
+    V = face.vertices
     line = 0.5 * (V[Q[62], 1] + V[Q[66], 1])
     width = abs(V[Q[64], 0] - V[Q[60], 0])
     drop = 0.6 * width
@@ -460,20 +464,55 @@ def test_an_opening_jaw_leaves_the_heads_upper_lip_where_it_is():
     side = np.clip(1 - np.abs(V[:, 0] - 0.5 * (V[Q[60], 0] + V[Q[64], 0])) / (1.6 * width), 0, 1)
     opened = V.copy()
     opened[:, 1] -= drop * below * side
-    # the inner-lip points on a closed face cross (62, upper, lies 0.6 mm below 66): each
-    # moves with its own lip
-    opened[Q[61:64]] = V[Q[61:64]]
     opened[Q[65:68], 1] = V[Q[65:68], 1] - drop
-    out = fuse_frames(fu, np.stack([V, opened]))
-    np.testing.assert_allclose(out[0], fu.mesh.vertices, atol=1e-12)   # the neutral as fused
-    # the head's mouth hole: its rim from corner to corner, the upper lip's arc higher
-    H = fu.mesh.vertices
+    opened[Q[61:64]] = V[Q[61:64]]
+    if not upper_follows:
+        opened[Q[61:64], 1] -= drop
+    return opened, drop
+
+
+def _rim_moves(pair, fu, frame):
+    """The largest fall of the head's upper mouth rim and of its lower one in `frame`."""
+    from bemap.mesh.topology import boundary_loops
+
+    H, P = fu.mesh.vertices, pair.head_landmarks
     rim = min(boundary_loops(pair.head),
               key=lambda loop: np.linalg.norm(H[loop] - H[P[62]], axis=1).min())
     a, b = sorted(int(np.argmin(np.linalg.norm(H[rim] - H[P[k]], axis=1))) for k in (60, 64))
     arcs = [rim[a:b + 1], np.concatenate([rim[b:], rim[:a + 1]])]
     upper = max(arcs, key=lambda arc: H[arc, 1].mean())   # the head's lips cross too
-    fall = float(-(out[1][upper, 1] - H[upper, 1]).min())
-    assert fall < 0.05 * drop, fall / drop   # 1 % (14.5 % when it followed the face)
     lower = np.setdiff1d(rim, upper)
-    assert float(-(out[1][lower, 1] - H[lower, 1]).min()) > 0.3 * drop   # the jaw opened
+    return (float(-(frame[upper, 1] - H[upper, 1]).min()),
+            float(-(frame[lower, 1] - H[lower, 1]).min()))
+
+
+def test_an_opening_jaw_leaves_the_heads_upper_lip_where_it_is(builtin_fusion):
+    """The tear of `broadcast --faces DIR --head HEAD`: a face scanned with closed lips
+    stretches its lip line across every opening, and the head's upper lip rim, registered
+    onto that line, was dragged down with the lower lip (shreds in the video). The head's own
+    mouth now follows the landmarks on the head, whose lips meet only at the corners."""
+    pair, fu = builtin_fusion
+    opened, drop = _dropped_jaw(pair.face, pair.face_landmarks)
+    out = fuse_frames(fu, np.stack([pair.face.vertices, opened]))
+    np.testing.assert_allclose(out[0], fu.mesh.vertices, atol=1e-12)   # the neutral as fused
+    upper, lower = _rim_moves(pair, fu, out[1])
+    assert upper < 0.05 * drop, upper / drop   # 1 % (14.5 % when it followed the face)
+    assert lower > 0.3 * drop                   # the jaw opened
+
+
+def test_the_landmarks_own_motion_overrides_frames_that_lost_them(builtin_fusion):
+    """A registered open scan can leave an upper inner-lip landmark vertex on the lower lip
+    (chy_6's, 2.5 cm off): the head's upper lip then hung into the opening. Given the
+    landmarks' own motion (the shapes' landmark lists blended as their surfaces are), the
+    head follows it and not the frame's vertices."""
+    pair, fu = builtin_fusion
+    Q = pair.face_landmarks
+    lost, drop = _dropped_jaw(pair.face, Q, upper_follows=False)
+    right, _ = _dropped_jaw(pair.face, Q)
+    frames = np.stack([pair.face.vertices, lost])
+    hung = _rim_moves(pair, fu, fuse_frames(fu, frames)[1])[0]
+    motion = np.stack([np.zeros((Q.size, 3)), right[Q] - pair.face.vertices[Q]])
+    kept = _rim_moves(pair, fu, fuse_frames(fu, frames, landmark_motion=motion)[1])[0]
+    assert hung > 0.5 * drop and kept < 0.05 * drop, (hung / drop, kept / drop)
+    with pytest.raises(ValueError, match="landmark motion of shape"):
+        fuse_frames(fu, frames, landmark_motion=motion[:, :3])

@@ -29,7 +29,7 @@ from bemap.applications.broadcast.text import (
 from bemap.applications.morph import build_morph
 from bemap.applications.palette import MATERIALS
 from bemap.applications.register import Landmarks
-from bemap.errors import LandmarkError
+from bemap.errors import BemapError, LandmarkError
 from bemap.mesh.core import TriMesh
 
 __all__ = ["Broadcast", "broadcast", "broadcast_frames", "viseme_surfaces"]
@@ -281,8 +281,13 @@ def _scanned_animation(timeline: Timeline, fps: int, *, manifest: Any, face_set:
     view = None
     if head is not None:
         assert head_landmarks is not None and lm_points is not None   # checked above
+        Q = _distinct_nearest(surfaces[NEUTRAL], lm_points)
+        # the landmarks' own trajectory: each shape's landmarks blended as its surface is
+        marks = _shape_landmarks(fm, faces_set, surfaces, Q)
+        motion = broadcast_frames(timeline, F, marks, fps, symbol_shape=symbol_shape) \
+            - marks[NEUTRAL]
         F, frames, view, finfo = _fuse_head(head, head_landmarks, F, surfaces[NEUTRAL],
-                                            frames, lm_points, progress)
+                                            frames, Q, motion, progress)
         infos.append(finfo)
     if parts is None:   # a face scan, or a scan fused into a head: all skin
         parts = {"skin": np.arange(len(F))}
@@ -383,17 +388,43 @@ def _manifest_landmark_points(fm) -> FloatArray:
     return mesh.vertices[read_landmark_list(lm_path, mesh, name=mesh_path.stem)]
 
 
+def _shape_landmarks(fm: Any, face_set: Any, surfaces: dict[str, FloatArray], Q: IndexArray
+                     ) -> dict[str, FloatArray]:
+    """(q, 3) landmark positions of every shape in the neutral's landmark order: the shape's
+    own (its scan's ordered list, or the built-in shape's landmarks), else its registered
+    surface at the neutral's landmark vertices `Q` (a registration can leave an inner-lip
+    landmark of an open mouth 2.5 cm away, on the other lip: chy_6's)."""
+    from bemap.applications.landmarks import read_landmark_list
+    from bemap.io import read_mesh
+
+    out: dict[str, FloatArray] = {}
+    for name, X in surfaces.items():
+        own = None
+        if fm is not None:
+            mesh_path, lm_path = fm.neutral if name == NEUTRAL else fm.shapes[name]
+            mesh = read_mesh(mesh_path)
+            try:
+                own = mesh.vertices[read_landmark_list(lm_path, mesh, name=mesh_path.stem)]
+            except (BemapError, ValueError):   # pairs, not an ordered list
+                own = None
+        elif face_set is not None and name in face_set:
+            own = face_set[name].mesh.vertices[face_set[name].landmarks]
+        out[name] = own if own is not None and len(own) == len(Q) else np.asarray(X)[Q]
+    return out
+
+
 def _fuse_head(head: TriMesh, head_landmarks: IndexArray, F: IndexArray, neutral: FloatArray,
-               frames: FloatArray, lm_points: FloatArray,
+               frames: FloatArray, Q: IndexArray, motion: FloatArray,
                progress: Callable[[str], None] | None):
-    """Fuse the neutral frame's face into `head`, then blend every frame into it."""
+    """Fuse the neutral frame's face into `head` (the face's landmarks at its vertices `Q`),
+    then blend every frame into it, its landmarks moved by `motion` (t, q, 3)."""
     from bemap.applications.fuse import face_direction, fuse, fuse_frames, pair_landmarks
 
     face = TriMesh(neutral, F)
-    Q = _distinct_nearest(face.vertices, lm_points)
-    P, Q, _ = pair_landmarks(np.asarray(head_landmarks), Q)
-    fusion = fuse(head, face, P, Q, progress=progress)
-    out = fuse_frames(fusion, frames)
+    P, Qp, _ = pair_landmarks(np.asarray(head_landmarks), Q)
+    fusion = fuse(head, face, P, Qp, progress=progress)
+    where = {int(v): i for i, v in enumerate(Q)}
+    out = fuse_frames(fusion, frames, landmark_motion=motion[:, [where[int(v)] for v in Qp]])
     view = face_direction(head, fusion.region)
     info = {"fusion": dict(fusion.report)}
     if progress is not None:

@@ -232,7 +232,8 @@ def _report(head: TriMesh, deformation: Deformation, fused: TriMesh, region: Fac
     }
 
 
-def fuse_frames(fusion: Fusion, frames: FloatArray, *, redeform: bool = True) -> FloatArray:
+def fuse_frames(fusion: Fusion, frames: FloatArray, *, redeform: bool = True,
+                landmark_motion: FloatArray | None = None) -> FloatArray:
     """(t, n, 3) heads: each frame of the face fused into the head as `fusion` was.
 
     Every frame must have the fused face's connectivity (a morph or broadcast
@@ -246,15 +247,24 @@ def fuse_frames(fusion: Fusion, frames: FloatArray, *, redeform: bool = True) ->
     stretches its lip line across every opening, and the head's lips, registered onto
     that line, tore along it.
 
+    `landmark_motion` (t, q, 3), in the frames' coordinates, is each frame's move of the
+    face landmarks from the fused face, where the frames' own landmark vertices do not
+    follow them (a registration that left a lip landmark on the other lip); by default
+    it is the frames' landmark vertices' move.
+
     Raises
     ------
     ValueError
-        Frames of another vertex count.
+        Frames of another vertex count, or landmark motion of another shape.
     """
     Fr = np.asarray(frames, dtype=np.float64)
     if Fr.ndim != 3 or Fr.shape[1:] != (fusion.face.n_vertices, 3):
         raise ValueError(f"expected frames of shape (t, {fusion.face.n_vertices}, 3), got "
                          f"{Fr.shape}")
+    q = fusion.face_landmarks.size
+    if landmark_motion is not None and np.shape(landmark_motion) != (len(Fr), q, 3):
+        raise ValueError(f"expected landmark motion of shape ({len(Fr)}, {q}, 3), got "
+                         f"{np.shape(landmark_motion)}")
     region = fusion.region
     k = region.mesh.n_vertices
     tri = fusion.registration.target_faces[:k]
@@ -275,13 +285,18 @@ def fuse_frames(fusion: Fusion, frames: FloatArray, *, redeform: bool = True) ->
     q0 = fusion.face.vertices[fusion.face_landmarks]
     out = np.broadcast_to(fusion.deformed, (len(Fr), *fusion.deformed.shape)).copy()
     T = fusion.transform
+    if landmark_motion is None:
+        moves = np.stack([T.apply(f[fusion.face_landmarks]) for f in Fr]) - q0 if len(Fr) \
+            else np.zeros((0, q, 3))
+    else:   # displacements: the similarity's rotation and scale alone
+        d = np.asarray(landmark_motion, dtype=np.float64)
+        moves = T.apply(d.reshape(-1, 3)).reshape(d.shape) - T.apply(np.zeros((1, 3)))
     mouth = None
     if redeform and len(Fr):
         # the head's own mouth follows the landmarks, not the face's surface: a face scanned
         # with closed lips stretches its lip line across every opening, and the head's
         # upper and lower lip rims, registered onto that line, would tear along it
-        motion = np.linalg.norm(np.stack([T.apply(f[fusion.face_landmarks]) for f in Fr])
-                                - q0, axis=2).max(axis=0)
+        motion = np.linalg.norm(moves, axis=2).max(axis=0)
         if motion.max() > 0:
             mouth = mouth_weights(region, fusion.deformed[S], int(PS[np.argmax(motion)]))
         if mouth is not None:   # on S itself, mouth open: the lips meet only at the corners
@@ -291,8 +306,8 @@ def fuse_frames(fusion: Fusion, frames: FloatArray, *, redeform: bool = True) ->
     for i in range(len(Fr)):  # over frames
         X = T.apply(Fr[i])
         VS = fusion.deformed[S]
+        moved = moves[i]
         if deformer is not None:
-            moved = X[fusion.face_landmarks] - q0
             if np.abs(moved).max() > 0:
                 VS = deformer.deform(fusion.deformed[fusion.head_landmarks] + moved,
                                      iterations=fusion.iterations).vertices[:k]
