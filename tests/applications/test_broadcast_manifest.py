@@ -283,3 +283,28 @@ def test_a_fused_heads_landmarks_move_as_the_shapes_own_lists(tmp_path):
                       {"open": (tmp_path / "a.ply", tmp_path / "lm.json")}, {})
     got = _shape_landmarks(fm, None, {"neutral": V, "open": V * 2.0}, Q)
     np.testing.assert_allclose(got["open"], V[[9, 10, 11]].astype(np.float32), rtol=1e-6)
+
+
+def test_a_scanned_face_set_with_ibug_landmarks_is_fused_into_the_built_in_head(tmp_path,
+                                                                                face_dir):
+    """`--faces DIR --head` fused the chy scans (51 ibug points) into nothing: bemap's
+    generated head has 20 landmarks, so it stopped with a count error (and a 20-point face set
+    made an egg with a blurred face). A face set whose list pairs with the ibug layout now
+    goes into the built-in talking head's skin; bemap's own 20-point set keeps its head."""
+    from bemap import write_mesh
+    from bemap.applications.fuse import builtin_pair
+    from bemap.cli._broadcast import _builtin_head_for
+
+    pair = builtin_pair()
+    ict = tmp_path / "ict"   # beside face_dir's own files, in the same folder
+    ict.mkdir()
+    write_mesh(ict / "ict.ply", pair.face)
+    (ict / "ict.json").write_text(json.dumps({"ict": pair.face_landmarks[17:].tolist()}))
+    classes = ("closed", "labiodental", "rounded", "spread", "open", "mid", "alveolar", "velar")
+    (ict / "faces.json").write_text(json.dumps(
+        {"neutral": "ict.ply", "landmarks": "ict.json", "shapes": dict.fromkeys(classes,
+                                                                                "ict.ply")}))
+    head, lm = _builtin_head_for(str(ict / "faces.json"))     # 51 points, no jaw
+    assert head is pair.head and np.array_equal(lm, pair.head_landmarks)
+    head, lm = _builtin_head_for(str(face_dir / "faces.json"))      # bemap's 20 features
+    assert len(lm) == 20 and head.n_vertices != pair.head.n_vertices

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -54,8 +55,9 @@ def add_args(p: argparse.ArgumentParser) -> None:
                         "synthesizer is installed)")
     p.add_argument("--head", nargs="?", const="builtin", metavar="HEAD",
                    help="alone: frame the built-in talking head whole (with --faces: fuse the "
-                        "scanned faces into bemap's own head); with HEAD: fuse every frame "
-                        "into that head model (Section 5.4)")
+                        "scanned faces into the built-in head, or, for a face set of 20 "
+                        "landmarks, bemap's generated one); with HEAD: fuse every frame into "
+                        "that head model (Section 5.4)")
     p.add_argument("--head-landmarks", metavar="A.json",
                    help="the head's landmarks, in the order of the face set's (FILE or FILE#key)")
     p.add_argument("--still", action="store_true",
@@ -124,10 +126,7 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError("--head-landmarks goes with a HEAD file; the built-in head has "
                              "its own")
         if args.faces:
-            from bemap.applications.broadcast.faces import head_surface
-
-            hs = head_surface()
-            head, head_lm = hs.mesh, hs.landmarks
+            head, head_lm = _builtin_head_for(args.faces)
     elif args.head is not None:
         if not args.head_landmarks:
             raise UsageError("--head HEAD needs --head-landmarks")
@@ -157,3 +156,27 @@ def run(args: argparse.Namespace) -> int:
               f"({report['seconds_of_video']:.1f} s of video, "
               f"{'with speech' if b.audio else 'silent'}) -> {args.output}")
     return 0
+
+
+def _builtin_head_for(manifest: str) -> tuple[Any, Any]:
+    """The head `--faces DIR --head` fuses into: the built-in talking head's skin (the ICT
+    FaceKit head, ibug-68 landmarks, eyes and mouth open) where the face set's landmark list
+    pairs with it (68 points, or the 51 without the jaw), else bemap's generated head (the
+    20 landmarks of bemap's own face set)."""
+    from bemap.applications.broadcast.faces import head_surface
+    from bemap.applications.broadcast.manifest import load_manifest
+    from bemap.applications.fuse import builtin_pair, pair_landmarks
+    from bemap.applications.landmarks import read_landmark_list
+    from bemap.errors import BemapError
+    from bemap.io import read_mesh
+
+    try:
+        mesh_path, lm_path = load_manifest(manifest).neutral
+        count = len(read_landmark_list(lm_path, read_mesh(mesh_path), name=mesh_path.stem))
+        pair = builtin_pair()
+        pair_landmarks(pair.head_landmarks, np.arange(count))
+    except (BemapError, ValueError):   # the broadcast says what is wrong with the face set
+        hs = head_surface()
+        return hs.mesh, hs.landmarks
+    return pair.head, pair.head_landmarks
+
