@@ -516,3 +516,32 @@ def test_the_landmarks_own_motion_overrides_frames_that_lost_them(builtin_fusion
     assert hung > 0.5 * drop and kept < 0.05 * drop, (hung / drop, kept / drop)
     with pytest.raises(ValueError, match="landmark motion of shape"):
         fuse_frames(fu, frames, landmark_motion=motion[:, :3])
+
+
+def test_a_fused_built_in_head_talks_with_its_eyeballs_behind_its_lids():
+    """`broadcast --faces DIR --head` into the built-in head's skin showed empty eye holes.
+    Its eyeballs are added as sclera, iris and pupil parts; they move with the head, and
+    when a scan's squint draws the lids back over them they go back as far as the lid point
+    that moved farthest (the iris disc showed through the upper lid with the mean move)."""
+    from bemap.applications.broadcast.pipeline import _with_builtin_eyes
+    from bemap.applications.fuse import builtin_eyes, builtin_pair
+
+    pair, e = builtin_pair(), builtin_eyes()
+    H = pair.head.vertices
+    view = np.array([0.0, 0.0, 1.0])
+    squint = H.copy()
+    lm = e.landmarks[0]
+    squint[lm[[1, 2]]] -= [0.0, 0.002, 0.003]        # the upper lid: down and 3 mm back
+    frames = np.stack([H, squint, H + [0.01, 0.0, 0.0]])
+    F, out, parts, colors = _with_builtin_eyes(pair.head, pair.head.faces, frames, view)
+    n = pair.head.n_vertices
+    assert sorted(np.concatenate(list(parts.values())).tolist()) == list(range(len(F)))
+    assert set(parts) == {"skin", "sclera", "iris", "pupil"}
+    np.testing.assert_array_equal(out[:, :n], frames)                  # the head untouched
+    np.testing.assert_allclose(out[0, n:], e.vertices)                 # at rest: in place
+    np.testing.assert_allclose(out[2, n:], e.vertices + [0.01, 0.0, 0.0])  # with the head
+    ball = n + e.eyes[0]
+    back = out[1, ball, 2] - e.vertices[e.eyes[0], 2]
+    np.testing.assert_allclose(back, -0.003)                           # as far as the lid
+    np.testing.assert_allclose(out[1, n + e.eyes[1]], e.vertices[e.eyes[1]])
+    assert colors["iris"].shape == (len(out[0]), 3)

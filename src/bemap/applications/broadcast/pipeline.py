@@ -289,9 +289,49 @@ def _scanned_animation(timeline: Timeline, fps: int, *, manifest: Any, face_set:
         F, frames, view, finfo = _fuse_head(head, head_landmarks, F, surfaces[NEUTRAL],
                                             frames, Q, motion, progress)
         infos.append(finfo)
+        from bemap.applications.fuse import builtin_pair
+
+        if head is builtin_pair().head:   # its eyeballs in its eye holes
+            F, frames, parts, colors = _with_builtin_eyes(head, F, frames, view)
+            return _Animation(F, frames, view=view, parts=parts, video_parts=parts,
+                              colors=colors, infos=infos)
     if parts is None:   # a face scan, or a scan fused into a head: all skin
         parts = {"skin": np.arange(len(F))}
     return _Animation(F, frames, view=view, parts=parts, video_parts=parts, infos=infos)
+
+
+def _with_builtin_eyes(head: TriMesh, F: IndexArray, frames: FloatArray, view: FloatArray
+                       ) -> tuple[IndexArray, FloatArray, dict[str, IndexArray],
+                                  dict[str, FloatArray]]:
+    """The built-in head's skin fused frames with its eyeballs added, each moved in every
+    frame by the mean move of its eye's six landmarks across the face and, along the face's
+    direction `view`, by the farthest move back of any of them: a scan's squint draws its
+    lids back over the eyeball, whose iris (a flat disc in front) showed through the upper
+    lid with the mean move alone. The parts skin, sclera, iris and pupil, and the eyes'
+    colours (soft iris and pupil edges)."""
+    from bemap.applications.broadcast.head import load_talking_head
+    from bemap.applications.fuse import builtin_eyes
+
+    e = builtin_eyes()
+    n = head.n_vertices
+    d = np.asarray(view, dtype=np.float64) / np.linalg.norm(view)
+    eyes = np.broadcast_to(e.vertices, (len(frames), *e.vertices.shape)).copy()
+    for ball, lm in zip(e.eyes, e.landmarks, strict=True):
+        move = frames[:, lm] - head.vertices[lm]                     # (t, 6, 3)
+        depth = move @ d                                             # (t, 6) along the view
+        shift = move.mean(axis=1) + (depth.min(axis=1) - depth.mean(axis=1))[:, None] * d
+        eyes[:, ball] += shift[:, None, :]
+    out = np.concatenate([frames, eyes], axis=1)
+    th = load_talking_head()   # builtin_eyes' faces: the sclera's, the iris's, the pupil's
+    sizes = [th.parts[p].size for p in ("sclera", "iris", "pupil")]
+    start = len(F) + np.concatenate([[0], np.cumsum(sizes)])
+    parts = {"skin": np.arange(len(F)),
+             **{p: np.arange(start[k], start[k + 1])
+                for k, p in enumerate(("sclera", "iris", "pupil"))}}
+    shade = np.zeros((n + len(e.vertices), 3))
+    shade[n:] = e.colors
+    colors = dict.fromkeys(("sclera", "iris", "pupil"), shade)
+    return np.vstack([F, e.faces + n]), out, parts, colors
 
 
 def _write_video(output: str | os.PathLike[str], a: _Animation, *, fps: int,
