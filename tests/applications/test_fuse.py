@@ -501,8 +501,9 @@ def test_an_opening_jaw_leaves_the_heads_upper_lip_where_it_is(builtin_fusion):
 
 
 def test_the_landmarks_own_motion_overrides_frames_that_lost_them(builtin_fusion):
-    """A registered open scan can leave an upper inner-lip landmark vertex on the lower lip
-    (chy_6's, 2.5 cm off): the head's upper lip then hung into the opening. Given the
+    """The remesh vertex nearest an upper inner-lip landmark of closed lips can lie across
+    their contact line, and an open shape carries it with the lower lip (chy_6's, 2.5 cm
+    off): the head's upper lip then hung into the opening. Given the
     landmarks' own motion (the shapes' landmark lists blended as their surfaces are), the
     head follows it and not the frame's vertices."""
     pair, fu = builtin_fusion

@@ -432,8 +432,9 @@ def _shape_landmarks(fm: Any, face_set: Any, surfaces: dict[str, FloatArray], Q:
                      ) -> dict[str, FloatArray]:
     """(q, 3) landmark positions of every shape in the neutral's landmark order: the shape's
     own (its scan's ordered list, or the built-in shape's landmarks), else its registered
-    surface at the neutral's landmark vertices `Q` (a registration can leave an inner-lip
-    landmark of an open mouth 2.5 cm away, on the other lip: chy_6's)."""
+    surface at the neutral's landmark vertices `Q`. Those are the remesh vertices nearest
+    the neutral's landmarks: on closed lips one can lie across the contact line, and an
+    open shape carries it with the other lip (chy_6's upper inner lip: 2.5 cm off)."""
     from bemap.applications.landmarks import read_landmark_list
     from bemap.io import read_mesh
 
