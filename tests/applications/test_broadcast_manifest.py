@@ -280,7 +280,8 @@ def test_a_fused_heads_landmarks_move_as_the_shapes_own_lists(tmp_path):
     write_mesh(tmp_path / "a.ply", cap)
     (tmp_path / "lm.json").write_text(json.dumps({"a": [9, 10, 11]}))
     fm = FaceManifest((tmp_path / "a.ply", tmp_path / "lm.json"),
-                      {"open": (tmp_path / "a.ply", tmp_path / "lm.json")}, {})
+                      {"open": (tmp_path / "a.ply", tmp_path / "lm.json")},
+                      dict.fromkeys("ㄅㄆㄇ", "open"))
     got = _shape_landmarks(fm, None, {"neutral": V, "open": V * 2.0}, Q)
     np.testing.assert_allclose(got["open"], V[[9, 10, 11]].astype(np.float32), rtol=1e-6)
 

@@ -412,7 +412,7 @@ def test_talking_head_frames_show_the_whole_head_and_move_the_mouth():
     h = head_surface(points=2500)
     neutral = fs["neutral"]
     Q = _distinct_nearest(surf["neutral"], neutral.mesh.vertices[neutral.landmarks])
-    HF, out, _, info = _fuse_head(h.mesh, h.landmarks, F, surf["neutral"], frames, Q,
+    HF, out, _, info, _ = _fuse_head(h.mesh, h.landmarks, F, surf["neutral"], frames, Q,
                                   frames[:, Q] - surf["neutral"][Q], None)
     assert out.shape == (len(frames), h.mesh.n_vertices, 3)
     np.testing.assert_array_equal(HF, h.mesh.faces)
@@ -533,16 +533,65 @@ def test_a_fused_built_in_head_talks_with_its_eyeballs_behind_its_lids():
     squint = H.copy()
     lm = e.landmarks[0]
     squint[lm[[1, 2]]] -= [0.0, 0.002, 0.003]        # the upper lid: down and 3 mm back
-    frames = np.stack([H, squint, H + [0.01, 0.0, 0.0]])
+    step = np.array([0.01, 0.0, 0.0])
+    frames = np.stack([H, squint, H + step])
     F, out, parts, colors = _with_builtin_eyes(pair.head, pair.head.faces, frames, view)
     n = pair.head.n_vertices
     assert sorted(np.concatenate(list(parts.values())).tolist()) == list(range(len(F)))
     assert set(parts) == {"skin", "sclera", "iris", "pupil"}
     np.testing.assert_array_equal(out[:, :n], frames)                  # the head untouched
     np.testing.assert_allclose(out[0, n:], e.vertices)                 # at rest: in place
-    np.testing.assert_allclose(out[2, n:], e.vertices + [0.01, 0.0, 0.0])  # with the head
+    np.testing.assert_allclose(out[2, n:], e.vertices + step)          # with the head
     ball = n + e.eyes[0]
     back = out[1, ball, 2] - e.vertices[e.eyes[0], 2]
     np.testing.assert_allclose(back, -0.003)                           # as far as the lid
     np.testing.assert_allclose(out[1, n + e.eyes[1]], e.vertices[e.eyes[1]])
     assert colors["iris"].shape == (len(out[0]), 3)
+
+
+def test_a_fused_built_in_head_opens_its_own_jaw_behind_the_scanned_lips():
+    """The fused built-in head showed a dark hole for a mouth. Its inside (socket, throat,
+    gums, teeth, tongue) is added: back by TEETH_BACK behind closed lips (a slit shows the
+    dim inside, not the teeth), and opened by the head's jawOpen as far as the fused lower
+    lip drops."""
+    from bemap.applications.broadcast.head import INTERIOR, load_talking_head
+    from bemap.applications.broadcast.pipeline import TEETH_BACK, _with_builtin_mouth
+    from bemap.applications.fuse import builtin_pair
+
+    pair, th = builtin_pair(), load_talking_head()
+    H, P = pair.head.vertices, pair.head_landmarks
+    view = np.array([0.0, 0.0, 1.0])
+    jaw = th.model_offsets[th.model_names.index("jawOpen")]
+    opened = H.copy()
+    opened[P[65:68], 1] -= 0.02                                  # the lower lip 2 cm down
+    frames = np.stack([H, opened])
+    colors = {"skin": np.zeros((len(H), 3))}
+    F, out, parts, shade = _with_builtin_mouth(pair.head, pair.head.faces, frames,
+                                               {"skin": np.arange(pair.head.n_faces)}, colors,
+                                               H, view)
+    assert set(parts) == {"skin", *INTERIOR}
+    n = len(H)
+    used = np.unique(np.concatenate([th.faces[th.parts[p]] for p in INTERIOR]))
+    np.testing.assert_allclose(out[0, n:], th.vertices[used] - [0.0, 0.0, TEETH_BACK])
+    moved = out[1, n:] - out[0, n:]
+    lower = np.abs(jaw[used]).sum(axis=1) > 1e-6                # what jawOpen moves
+    assert moved[lower, 1].min() < -0.005 and np.abs(moved[~lower]).max() < TEETH_BACK + 1e-6
+    assert shade["teeth"].shape == (len(out[0]), 3) and len(F) == sum(map(len, parts.values()))
+
+
+def test_the_bilabial_shapes_landmarks_close_their_lips_as_the_neutrals():
+    """chy_2, the scanned closure, has its inner lips 2.0-2.7 mm apart: through that slit the
+    fused head showed its teeth. The closure's inner-lip pairs meet, as far apart as the
+    neutral's, at their own midpoints; other shapes keep theirs."""
+    from bemap.applications.broadcast.pipeline import _seal_lips
+
+    rng = np.random.default_rng(0)
+    marks = {k: rng.normal(size=(51, 3)) for k in ("neutral", "closed", "open")}
+    before = {k: v.copy() for k, v in marks.items()}
+    _seal_lips(marks, {"closed"})
+    up, lo = [44, 45, 46], [50, 49, 48]
+    N, C, B = marks["neutral"], marks["closed"], before["closed"]
+    np.testing.assert_allclose(C[up] - C[lo], N[up] - N[lo])
+    np.testing.assert_allclose(C[up] + C[lo], B[up] + B[lo])
+    np.testing.assert_array_equal(np.delete(C, up + lo, axis=0), np.delete(B, up + lo, axis=0))
+    np.testing.assert_array_equal(marks["open"], before["open"])

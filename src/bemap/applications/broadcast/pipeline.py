@@ -286,18 +286,77 @@ def _scanned_animation(timeline: Timeline, fps: int, *, manifest: Any, face_set:
         marks = _shape_landmarks(fm, faces_set, surfaces, Q)
         motion = broadcast_frames(timeline, F, marks, fps, symbol_shape=symbol_shape) \
             - marks[NEUTRAL]
-        F, frames, view, finfo = _fuse_head(head, head_landmarks, F, surfaces[NEUTRAL],
-                                            frames, Q, motion, progress)
+        F, frames, view, finfo, fused = _fuse_head(head, head_landmarks, F, surfaces[NEUTRAL],
+                                                   frames, Q, motion, progress)
         infos.append(finfo)
         from bemap.applications.fuse import builtin_pair
 
-        if head is builtin_pair().head:   # its eyeballs in its eye holes
+        if head is builtin_pair().head:   # its eyeballs in its eye holes, its mouth inside
             F, frames, parts, colors = _with_builtin_eyes(head, F, frames, view)
-            return _Animation(F, frames, view=view, parts=parts, video_parts=parts,
+            F, frames, drawn, colors = _with_builtin_mouth(head, F, frames, parts, colors,
+                                                           fused, view / np.linalg.norm(view))
+            # the glb stores every frame's every vertex: the mouth's inside would more than
+            # double it (6.6 -> 15 MB for 1.5 s), so it is the video's alone
+            return _Animation(F, frames, view=view, parts=parts, video_parts=drawn,
                               colors=colors, infos=infos)
     if parts is None:   # a face scan, or a scan fused into a head: all skin
         parts = {"skin": np.arange(len(F))}
     return _Animation(F, frames, view=view, parts=parts, video_parts=parts, infos=infos)
+
+
+#: how far (head units, metres: 5 mm) the built-in mouth's inside sits back behind a
+#: fused face's closed lips (`_with_builtin_mouth`)
+TEETH_BACK = 0.005
+
+
+def _with_builtin_mouth(head: TriMesh, F: IndexArray, frames: FloatArray,
+                        parts: dict[str, IndexArray], colors: dict[str, FloatArray],
+                        fused: FloatArray, view: FloatArray) -> tuple[IndexArray, FloatArray,
+                                                    dict[str, IndexArray],
+                                                    dict[str, FloatArray]]:
+    """The built-in head's mouth inside (socket, throat, gums, teeth, tongue) added to its
+    fused frames: moved with the fused nose (the skull) and opened by the head's own jawOpen
+    shape as far as the fused lower lip drops from the fused neutral face `fused`."""
+    from bemap.applications.broadcast.head import INTERIOR, load_talking_head
+    from bemap.applications.fuse import builtin_pair
+    from bemap.mesh.repair import remove_unreferenced
+
+    th = load_talking_head()
+    P = builtin_pair().head_landmarks
+    kept = remove_unreferenced(TriMesh(th.vertices, th.faces[th.skin_faces])).kept_vertices
+    inner = [th.faces[th.parts[p]] for p in INTERIOR]
+    used = np.unique(np.concatenate(inner))
+    base = th.vertices[used]
+    jaw = th.model_offsets[th.model_names.index("jawOpen")]
+    lower = P[65:68]                                      # the lower inner lip (Multi-PIE)
+    per_unit = float(-jaw[kept[lower], 1].mean())         # its drop at jawOpen = 1
+    drop = -(frames[:, lower, 1] - fused[lower, 1]).mean(axis=1)
+    w = np.clip(drop / per_unit, 0.0, 1.0)
+    nose = P[27:31]                                       # the bridge: the skull's motion
+    skull = (frames[:, nose] - head.vertices[nose]).mean(axis=1)
+    # lips pressed back (a closure) would meet the teeth: all of it goes back as far as
+    # the lip point that went farthest back from the neutral
+    lips = P[48:68]
+    back = np.minimum(((frames[:, lips] - fused[lips]) @ view).min(axis=1), 0.0)
+    # and back by TEETH_BACK while the jaw is closed: a slit left between nearly closed lips
+    # shows the dim inside, not the front teeth's glint (the whole depth at rest, none at
+    # a quarter of the jaw's opening and beyond)
+    back -= TEETH_BACK * np.clip(1.0 - 4.0 * w, 0.0, 1.0)
+    inside = base[None] + (skull + back[:, None] * view)[:, None, :] \
+        + w[:, None, None] * jaw[used][None]
+    n = frames.shape[1]
+    out = np.concatenate([frames, inside], axis=1)
+    faces, start = [F], len(F)
+    parts = dict(parts)
+    for p, Fi in zip(INTERIOR, inner, strict=True):
+        faces.append(np.searchsorted(used, Fi) + n)
+        parts[p] = np.arange(start, start + len(Fi))
+        start += len(Fi)
+    shade = np.zeros((len(out[0]), 3))
+    shade[:n] = next(iter(colors.values()))
+    shade[n:] = th.interior_colors(MATERIALS)[used]
+    colors = {**{k: shade for k in colors}, **dict.fromkeys(INTERIOR, shade)}
+    return np.vstack(faces), out, parts, colors
 
 
 def _with_builtin_eyes(head: TriMesh, F: IndexArray, frames: FloatArray, view: FloatArray
@@ -395,9 +454,10 @@ def _write_glb(glb: str | os.PathLike[str], a: _Animation, *, fps: int,
                               materials=MATERIALS, view=a.view, camera=camera,
                               rotations=anim.rotations() if anim.pose.any() else None,
                               pivot=th.pivot, vertex_colors=a.colors)
-    else:
-        write_glb(glb, glb_faces, frames, t_glb, parts=glb_parts, materials=MATERIALS,
-                  view=a.view, camera=camera)
+    else:   # the vertices of its parts only (a fused head's mouth inside is the video's)
+        used = np.unique(glb_faces)
+        write_glb(glb, np.searchsorted(used, glb_faces), frames[:, used], t_glb,
+                  parts=glb_parts, materials=MATERIALS, view=a.view, camera=camera)
 
 
 def _face_landmark_points(fm: Any, face_set: Any) -> FloatArray:
@@ -451,7 +511,32 @@ def _shape_landmarks(fm: Any, face_set: Any, surfaces: dict[str, FloatArray], Q:
         elif face_set is not None and name in face_set:
             own = face_set[name].mesh.vertices[face_set[name].landmarks]
         out[name] = own if own is not None and len(own) == len(Q) else np.asarray(X)[Q]
+    if fm is not None:
+        from bemap.applications.broadcast.manifest import _sealed_keys
+
+        _seal_lips(out, _sealed_keys(fm))
     return out
+
+
+def _seal_lips(marks: dict[str, FloatArray], sealed: set[str]) -> None:
+    """Close the inner lips of the bilabial shapes' landmarks as the neutral's are: each
+    upper and lower inner-lip pair of the ibug layouts meets at its midpoint, apart as far
+    as the neutral's pair (chy_2, the scanned closure, has them 2.0-2.7 mm apart, and the
+    fused head's lips showed its teeth through the slit)."""
+    from bemap.applications.landmarks import MOUTH_LAYOUTS, MOUTH_LIST_SIZES
+
+    layout = {v: k for k, v in MOUTH_LIST_SIZES.items()}.get(len(marks[NEUTRAL]))
+    if layout is None:
+        return
+    ring = np.asarray(MOUTH_LAYOUTS[layout])   # a corner, 3 upper, the other corner, 3 lower
+    upper, lower = ring[[1, 2, 3]], ring[[7, 6, 5]]
+    N = marks[NEUTRAL]
+    half = 0.5 * (N[upper] - N[lower])
+    for name in sealed & set(marks):
+        X = marks[name].copy()
+        mid = 0.5 * (X[upper] + X[lower])
+        X[upper], X[lower] = mid + half, mid - half
+        marks[name] = X
 
 
 def _fuse_head(head: TriMesh, head_landmarks: IndexArray, F: IndexArray, neutral: FloatArray,
@@ -471,4 +556,4 @@ def _fuse_head(head: TriMesh, head_landmarks: IndexArray, F: IndexArray, neutral
     if progress is not None:
         progress(f"talking head: {head.n_vertices} vertices, the face blended over "
                  f"{fusion.region.vertices.size}")
-    return head.faces, out, view, info
+    return head.faces, out, view, info, fusion.mesh.vertices
