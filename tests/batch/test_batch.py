@@ -153,6 +153,8 @@ def poison(spec: TaskSpec) -> dict:
 
 
 def test_a_task_that_keeps_killing_workers_is_given_up(tmp_path):
+    """The poison is given up; the others all map, even one that Dask placed beside it on a
+    dying worker twice (that failed m1 once: now every killed task is tried again alone)."""
     folder = tmp_path / "in"
     folder.mkdir()
     for i in range(3):

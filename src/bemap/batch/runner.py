@@ -404,15 +404,31 @@ def _run(specs: list[TaskSpec], function: Callable[[TaskSpec], dict[str, Any]],
             remaining = len(futures)
             if progress is not None:
                 progress(summary, remaining)
+            suspects = []
             for fut in as_completed(futures):  # over results as they arrive
                 spec = futures[fut]
                 try:
                     row = fut.result()
+                except KilledWorker:
+                    # it may only have shared a dying worker's turn with the culprit (Dask can
+                    # place a rescheduled task beside a running one): tried again alone below
+                    suspects.append(spec)
+                    continue
+                except Exception as exc:  # the cluster lost the task in another way
+                    row = _failed(spec, type(exc).__name__, f"the task was lost: {exc}")
+                remaining -= 1
+                write(row)
+                if progress is not None:
+                    progress(summary, remaining)
+            for spec in suspects:   # one at a time: a task that kills workers alone is the one
+                try:
+                    row = client.submit(function, spec, key=f"bemap-{spec.task}-{spec.name}-"
+                                        f"{run}-alone", pure=False).result()
                 except KilledWorker as exc:
                     row = _failed(spec, "KilledWorker",
                                   f"the task ended {retries + 1} worker processes (out of memory, "
                                   f"or a crash in a compiled library); given up: {exc}")
-                except Exception as exc:  # the cluster lost the task in another way
+                except Exception as exc:
                     row = _failed(spec, type(exc).__name__, f"the task was lost: {exc}")
                 remaining -= 1
                 write(row)
