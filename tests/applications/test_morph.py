@@ -19,6 +19,7 @@ from bemap.applications.palette import MATERIALS
 from bemap.applications.register import read_landmarks
 from bemap.cli import main
 from bemap.io import CLAY, Material, read_mesh, srgb_to_linear, write_glb, write_mesh
+from bemap.mesh import TriMesh
 from bemap.shapes import bumpy_cap
 from tests.conftest import shared_mesh
 
@@ -51,6 +52,28 @@ def test_two_surfaces_give_the_linear_homotopy():
     assert np.allclose(mid, 0.5 * (mo.keyframes[0] + mo.keyframes[1]))
     ends = interpolate_frames(mo, np.array([0.0, 1.0]))
     assert np.allclose(ends, mo.keyframes)
+
+
+def _on_polyline(X, B):
+    """(k,) each point's distance to the closed polyline B (b, 3)."""
+    a, e = B, np.roll(B, -1, axis=0) - B
+    t = np.clip(np.einsum("psd,sd->ps", X[:, None] - a[None], e) / np.einsum("sd,sd->s", e, e),
+                0, 1)
+    return np.linalg.norm(X[:, None] - (a[None] + t[..., None] * e[None]), axis=2).min(axis=1)
+
+
+def test_every_keyframe_has_its_surfaces_outline():
+    """The remesh's rim lies on each surface's boundary (a staircase inside it, the paper's
+    clipped lattice, made a saw-toothed silhouette in every frame)."""
+    from bemap.mesh.topology import boundary_loops
+
+    ms = _family([0.3, 0.7])
+    mo = build_morph(ms, _centre_landmarks(ms), n_vertices=600)
+    rim = boundary_loops(TriMesh(mo.keyframes[0], mo.faces))[0]
+    assert rim.size > 60
+    for K, m in zip(mo.keyframes, ms, strict=True):
+        B = m.vertices[boundary_loops(m)[0]]
+        assert _on_polyline(K[rim], B).max() < 1e-7
 
 
 def test_pchip_passes_through_keyframes_without_overshoot():

@@ -27,7 +27,7 @@ from bemap.applications.register import (
     pull_back,
     register_landmarks,
 )
-from bemap.applications.remesh import remesh
+from bemap.applications.remesh import boundary_radius, remesh
 from bemap.errors import ResourceLimitError
 from bemap.io import write_mesh
 from bemap.mesh.core import TriMesh
@@ -414,14 +414,28 @@ def _jsonable(x: Any) -> Any:
     return x.tolist() if isinstance(x, np.ndarray | np.generic) else str(x)
 
 
+def _onto_rim(uv: FloatArray, rim: IndexArray, h: FloatArray, boundary: IndexArray
+              ) -> FloatArray:
+    """`uv` with the points `rim` (on the reference's boundary polygon) moved radially onto
+    the boundary polygon of the disk map `h`: the remesh's outline on each surface's own
+    (a chord point of one polygon lies up to a sagitta inside the other)."""
+    out = np.array(uv, dtype=np.float64)
+    a = np.arctan2(out[rim, 1], out[rim, 0])
+    r = boundary_radius(h, boundary, a) * (1.0 - 1e-9)
+    out[rim] = np.column_stack([np.cos(a), np.sin(a)]) * r[:, None]
+    return out
+
+
 def _register_keyframes(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], g: DiskMap,
-                        base_uv: FloatArray, kept: MutableMapping[str, dict[str, np.ndarray]],
+                        base_uv: FloatArray, rim: IndexArray,
+                        kept: MutableMapping[str, dict[str, np.ndarray]],
                         progress: Callable[[str], None] | None
                         ) -> tuple[list[FloatArray], list[dict], list[tuple[Any, Any, TriMesh]]]:
     """`build_morph`'s keyframes after the first: every other surface registered onto the
     first (or its registration taken from `kept`, where a run before kept it) and the
     remesh's vertices (at `base_uv` in g's disk) pulled back onto it; each one's
-    registration info; and every keyframe's (disk map, boundary, surface), the first's too."""
+    registration info; and every keyframe's (disk map, boundary, surface), the first's too.
+    The remesh's outline vertices `rim` land on each surface's boundary."""
     frames = []
     infos = []
     pulls = [(g.uv, g.boundary, meshes[0])]    # each keyframe's disk map and surface
@@ -436,7 +450,8 @@ def _register_keyframes(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks
             kept[f"surface_{k}"] = {"h": h, "boundary": boundary,
                                     "info": np.array(json.dumps(info, default=_jsonable))}
             done = "registered"
-        X, _, _ = pull_back(h, mesh.faces, boundary, mesh.vertices, base_uv)
+        X, _, _ = pull_back(h, mesh.faces, boundary, mesh.vertices,
+                            _onto_rim(base_uv, rim, h, boundary))
         frames.append(X)
         infos.append(info)
         pulls.append((h, boundary, mesh))
@@ -522,8 +537,10 @@ def build_morph(meshes: Sequence[TriMesh], landmarks: Sequence[Landmarks], *,
     else:
         g, _ = disk_map_passing_warnings(meshes[0], "reference surface")
         kept["reference"] = {"uv": np.asarray(g.uv), "boundary": np.asarray(g.boundary)}
-    base = remesh(g, n_vertices=n_vertices)
-    others, infos, pulls = _register_keyframes(meshes, landmarks, g, base.uv, kept, progress)
+    base = remesh(g, n_vertices=n_vertices, rim="circle")   # the surface's own outline
+    rim = np.flatnonzero(base.mesh.boundary_mask)
+    others, infos, pulls = _register_keyframes(meshes, landmarks, g, base.uv, rim, kept,
+                                               progress)
     frames = [np.asarray(base.mesh.vertices), *others]
     F = np.asarray(base.mesh.faces)
     K = np.stack(frames)

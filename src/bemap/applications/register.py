@@ -25,7 +25,7 @@ import scipy.sparse as sp
 
 from bemap._typing import FloatArray, IndexArray
 from bemap.applications.landmarks import landmark_vertices, read_landmark_sets
-from bemap.applications.remesh import locate_points
+from bemap.applications.remesh import boundary_radius, locate_points
 from bemap.errors import LandmarkError, SolverError
 from bemap.mesh.checks import require_disk
 from bemap.mesh.core import TriMesh
@@ -299,19 +299,9 @@ def pull_back(uv: FloatArray, faces: IndexArray, boundary: IndexArray, vertices:
     tri, bary = locate_points(uv, faces, P)
     miss = np.flatnonzero(tri < 0)
     if miss.size:
-        B = boundary
-        ang = np.arctan2(uv[B, 1], uv[B, 0])
-        order = np.argsort(ang)
-        Bs, As = B[order], ang[order]
-        pa = np.arctan2(P[miss, 1], P[miss, 0])
-        k = np.searchsorted(As, pa) % len(Bs)
-        p0, p1 = uv[Bs[k - 1]], uv[Bs[k]]
         d = P[miss] / np.linalg.norm(P[miss], axis=1, keepdims=True)
-        # ray t d meets the chord p0 + s (p1 - p0)
-        e = p1 - p0
-        den = d[:, 0] * e[:, 1] - d[:, 1] * e[:, 0]
-        t = (p0[:, 0] * e[:, 1] - p0[:, 1] * e[:, 0]) / den
-        P[miss] = d * (t * (1 - 1e-9))[:, None]
+        r = boundary_radius(uv, boundary, np.arctan2(d[:, 1], d[:, 0]))
+        P[miss] = d * (r * (1 - 1e-9))[:, None]
         tri2, bary2 = locate_points(uv, faces, P[miss])
         tri[miss], bary[miss] = tri2, bary2
     if (tri < 0).any():

@@ -20,7 +20,8 @@ from bemap.metrics.distortion import triangle_quality
 from bemap.operators.geometry import corner_angles, face_areas, fold_faces
 from bemap.parameterization import DiskMap
 
-__all__ = ["Remesh", "disk_lattice", "locate_points", "remesh", "remesh_quality"]
+__all__ = ["RIMS", "Remesh", "boundary_radius", "disk_lattice", "locate_points", "remesh",
+           "remesh_quality"]
 
 
 @dataclass(frozen=True)
@@ -51,30 +52,34 @@ class Remesh:
     beta: float | None
 
 
-def disk_lattice(n_vertices: int) -> tuple[FloatArray, IndexArray]:
-    """A triangular lattice of about `n_vertices` points in the unit disk.
+#: how far inside the domain's rim the lattice stops when the rim is the circle (`disk_lattice`),
+#: in lattice spacings: the strip to the rim is then 0.5-1.4 spacings wide
+RIM_MARGIN = 0.5
 
-    Returns
-    -------
-    points : (k, 2) float array
-        Lattice points with ``|p| < 1``.
-    triangles : (t, 3) int array
-        Counter-clockwise equilateral lattice triangles with all three points in the disk.
+#: the rims `disk_lattice` and `remesh` lay: the paper's clipped lattice, or the unit circle itself
+RIMS = ("lattice", "circle")
 
-    Raises
-    ------
-    ValueError
-        If `n_vertices` < 7.
 
-    Examples
-    --------
-    >>> P, T = disk_lattice(1000)
-    >>> 900 < len(P) < 1100
-    True
-    """
-    if n_vertices < 7:
-        raise ValueError(f"n_vertices must be at least 7, got {n_vertices}")
-    h = np.sqrt(2.0 * np.pi / (np.sqrt(3.0) * n_vertices))
+def boundary_radius(uv: FloatArray, boundary: IndexArray, angles: FloatArray) -> FloatArray:
+    """(k,) the radius at each of `angles` of a disk map's boundary polygon (its boundary
+    vertices `boundary` at `uv`, star-shaped about the origin): where the ray at that
+    angle meets the chord between the two boundary vertices around it."""
+    B = np.asarray(boundary, dtype=np.int64)
+    ang = np.arctan2(uv[B, 1], uv[B, 0])
+    order = np.argsort(ang)
+    Bs, As = B[order], ang[order]
+    a = np.asarray(angles, dtype=np.float64)
+    k = np.searchsorted(As, np.arctan2(np.sin(a), np.cos(a))) % len(Bs)
+    p0, p1 = uv[Bs[k - 1]], uv[Bs[k]]
+    d = np.column_stack([np.cos(a), np.sin(a)])
+    e = p1 - p0
+    den = d[:, 0] * e[:, 1] - d[:, 1] * e[:, 0]
+    return np.asarray((p0[:, 0] * e[:, 1] - p0[:, 1] * e[:, 0]) / den)
+
+
+def _lattice(n_vertices: int) -> tuple[FloatArray, IndexArray, float]:
+    """Equilateral lattice points covering [-1, 1]^2, its triangles and its spacing."""
+    h = float(np.sqrt(2.0 * np.pi / (np.sqrt(3.0) * n_vertices)))
     J = int(np.ceil(1.0 / (h * np.sqrt(3.0) / 2.0))) + 1
     K = int(np.ceil(1.0 / h)) + 2
     ii, jj = np.meshgrid(np.arange(-K, K + 1), np.arange(-J, J + 1), indexing="xy")
@@ -88,13 +93,121 @@ def disk_lattice(n_vertices: int) -> tuple[FloatArray, IndexArray]:
     up = np.where(even[..., None], np.stack([a, b, c], -1), np.stack([a, b, d], -1))
     down = np.where(even[..., None], np.stack([b, d, c], -1), np.stack([a, d, c], -1))
     T = np.concatenate([up.reshape(-1, 3), down.reshape(-1, 3)])
-    P = np.column_stack([x.ravel(), y.ravel()])
-    inside = np.einsum("pd,pd->p", P, P) < 1.0
+    return np.column_stack([x.ravel(), y.ravel()]), T, h
+
+
+def _zip_loops(Q: FloatArray, inner: IndexArray, outer: IndexArray) -> IndexArray:
+    """(p + q, 3) counter-clockwise triangles joining two loops of points `Q` around the
+    origin, each in counter-clockwise order from about the same angle: walking round, the
+    loop whose next vertex makes the shorter new edge advances, unless that triangle would
+    turn over (the classic stitch; a walk of p + q steps, a few thousand at a million
+    vertices)."""
+    p, q = inner.size, outer.size
+    A, B = Q[np.r_[inner, inner[0]]], Q[np.r_[outer, outer[0]]]
+    ia, ib = np.r_[inner, inner[0]], np.r_[outer, outer[0]]
+
+    def ccw(u: FloatArray, v: FloatArray, w: FloatArray) -> float:
+        return float((v[0] - u[0]) * (w[1] - u[1]) - (v[1] - u[1]) * (w[0] - u[0]))
+
+    out = np.empty((p + q, 3), dtype=np.int64)
+    i = j = 0
+    for t in range(p + q):
+        take_inner = i < p
+        if i < p and j < q:
+            take_inner = (float(np.sum((A[i + 1] - B[j]) ** 2))
+                          <= float(np.sum((B[j + 1] - A[i]) ** 2)))
+            if take_inner and ccw(A[i], B[j], A[i + 1]) <= 0.0:
+                take_inner = False
+            elif not take_inner and ccw(A[i], B[j], B[j + 1]) <= 0.0:
+                take_inner = True
+        out[t] = (ia[i], ib[j], ia[i + 1]) if take_inner else (ia[i], ib[j], ib[j + 1])
+        i, j = (i + 1, j) if take_inner else (i, j + 1)
+    return out
+
+
+def disk_lattice(n_vertices: int, *, rim: str = "lattice",
+                 radius: Any = None) -> tuple[FloatArray, IndexArray]:
+    """A triangular lattice of about `n_vertices` points in the unit disk.
+
+    Parameters
+    ----------
+    n_vertices : int
+        About how many points over the whole unit disk (at least 7).
+    rim : {"lattice", "circle"}
+        ``"lattice"``: the lattice triangles with all three points in the disk (the paper's
+        Section 5.1), whose outline is a staircase; ``"circle"``: the lattice stops
+        `RIM_MARGIN` spacings inside the rim and a ring of points on the rim itself, a
+        spacing apart, is joined to it by a strip of triangles, so the outline is the
+        circle (pulled back, the surface's own boundary).
+    radius : callable, optional
+        ``angles (k,) -> (k,)``: the domain's radius at each angle, for a domain star-shaped
+        about the origin (a disk map's boundary polygon, `boundary_radius`); the unit
+        circle by default. Used with ``rim="circle"``; the ring is laid on it.
+
+    Returns
+    -------
+    points : (k, 2) float array
+        Lattice points inside the domain (and, with ``rim="circle"``, the ring on it).
+    triangles : (t, 3) int array
+        Counter-clockwise triangles: equilateral ones and, with ``rim="circle"``, the
+        strip to the ring.
+
+    Raises
+    ------
+    ValueError
+        If `n_vertices` < 7 or `rim` is not one of `RIMS`.
+
+    Examples
+    --------
+    >>> P, T = disk_lattice(1000)
+    >>> 900 < len(P) < 1100
+    True
+    >>> P, T = disk_lattice(1000, rim="circle")
+    >>> round(float(np.linalg.norm(P[-1])), 12)
+    1.0
+    """
+    if n_vertices < 7:
+        raise ValueError(f"n_vertices must be at least 7, got {n_vertices}")
+    if rim not in RIMS:
+        raise ValueError(f"rim must be one of {RIMS}, got {rim!r}")
+    P, T, h = _lattice(n_vertices)
+    r = np.sqrt(np.einsum("pd,pd->p", P, P))
+    if rim == "lattice":
+        inside = r < 1.0
+    else:
+        edge = (np.ones(len(P)) if radius is None
+                else np.asarray(radius(np.arctan2(P[:, 1], P[:, 0])), dtype=np.float64))
+        inside = r < edge - RIM_MARGIN * h
     T = T[inside[T].all(axis=1)]
     used = np.unique(T)
     new = np.full(len(P), -1, dtype=np.int64)
     new[used] = np.arange(used.size)
-    return P[used], new[T].astype(np.int64)
+    P, T = P[used], new[T].astype(np.int64)
+    if rim == "lattice":
+        return P, T
+    m = max(round(2.0 * np.pi / h), 8)
+    ring_angle = -np.pi + 2.0 * np.pi * (np.arange(m) + 0.5) / m
+    ring_r = (np.ones(m) if radius is None
+              else np.asarray(radius(ring_angle), dtype=np.float64))
+    ring = np.column_stack([np.cos(ring_angle), np.sin(ring_angle)]) * ring_r[:, None]
+    if len(T) == 0:     # too few points for a lattice inside the margin: a fan from the centre
+        k = np.arange(m)
+        return np.vstack([[0.0, 0.0], ring]), np.column_stack([np.zeros(m, np.int64), 1 + k,
+                                                               1 + (k + 1) % m])
+    # the lattice's outline: the vertices of edges on one triangle, in order of angle (the
+    # clipped lattice of a star-shaped domain is star-shaped: each outline edge turns round)
+    E = np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1)
+    key, count = np.unique(E[:, 0] * len(P) + E[:, 1], return_counts=True)
+    loop = np.unique(np.c_[key[count == 1] // len(P), key[count == 1] % len(P)])
+    angle = np.arctan2(P[loop, 1], P[loop, 0])
+    order = np.argsort(angle)
+    loop, angle = loop[order], angle[order]
+    steps = np.sort(np.c_[loop, np.roll(loop, -1)], axis=1)
+    if not np.isin(steps[:, 0] * len(P) + steps[:, 1], key[count == 1]).all():
+        raise MeshError("the lattice's outline is not star-shaped about the disk's centre; "
+                        "use rim='lattice' or more vertices")
+    Q = np.vstack([P, ring])
+    return Q, np.concatenate([T, _zip_loops(Q, loop, len(P) + np.arange(m))])
 
 
 def locate_points(uv: FloatArray, faces: IndexArray, points: FloatArray
@@ -149,7 +262,8 @@ def locate_points(uv: FloatArray, faces: IndexArray, points: FloatArray
     return tri, bary
 
 
-def remesh(disk_map: DiskMap, *, n_vertices: int | None = None) -> Remesh:
+def remesh(disk_map: DiskMap, *, n_vertices: int | None = None, rim: str = "lattice"
+           ) -> Remesh:
     """Remesh a surface by pulling a uniform disk lattice back through its disk map.
 
     Parameters
@@ -159,6 +273,14 @@ def remesh(disk_map: DiskMap, *, n_vertices: int | None = None) -> Remesh:
     n_vertices : int, optional
         Approximate vertex count of the lattice over the whole disk (default: the
         surface's vertex count).
+    rim : {"lattice", "circle"}
+        ``"lattice"``: the lattice triangles whose three points fall inside the map, as the
+        paper's Section 5.1 does (a staircase outline inside the surface's: on the Lion the
+        fairest triangles, corners of 26 degrees and more); ``"circle"``: the lattice stops
+        half a spacing inside the map's boundary polygon and a ring of vertices on the
+        polygon (on the surface's boundary, pulled back) is joined to it, so the remesh has
+        the surface's outline (its strip's corners reach 6 degrees on the Lion, where the
+        map stretches along the boundary).
 
     Returns
     -------
@@ -185,7 +307,12 @@ def remesh(disk_map: DiskMap, *, n_vertices: int | None = None) -> Remesh:
     """
     mesh = disk_map.mesh
     n = mesh.n_vertices if n_vertices is None else int(n_vertices)
-    P, T = disk_lattice(n)
+    if rim == "circle":   # the ring a hair inside the chords, so that point location finds it
+        def radius(a: FloatArray) -> FloatArray:
+            return boundary_radius(disk_map.uv, disk_map.boundary, a) * (1.0 - 1e-9)
+        P, T = disk_lattice(n, rim=rim, radius=radius)
+    else:
+        P, T = disk_lattice(n, rim=rim)
     tri, bary = locate_points(disk_map.uv, mesh.faces, P)
     T = T[(tri[T] >= 0).all(axis=1)]
     if len(T) == 0:

@@ -30,6 +30,10 @@ def add_args(p: argparse.ArgumentParser) -> None:
                    help="the remeshed surface (.obj, .ply, .off, .stl)")
     p.add_argument("--vertices", type=int_arg("vertices"), default=None, metavar="N",
                    help="lattice vertices over the whole disk (default: the input's count)")
+    p.add_argument("--rim", choices=("lattice", "circle"), default="lattice",
+                   help="the remesh's outline: lattice, the paper's lattice triangles inside "
+                        "the map (default; a staircase inside the boundary); circle, a ring "
+                        "of vertices on the surface's boundary joined to the lattice")
     p.add_argument("--compare", action="store_true",
                    help="also remesh with the other two maps and report all three")
 
@@ -47,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     mesh = read_mesh(args.input)
     mesh, repairs, _, _ = apply_repairs(mesh, args, log, fill=False)
     log(f"read {args.input}: {mesh.n_vertices} vertices, {mesh.n_faces} faces")
-    job = remesh_job(mesh, args.method, vertices=args.vertices,
+    job = remesh_job(mesh, args.method, vertices=args.vertices, rim=args.rim,
                      compare=bool(args.compare or args.plot), fill_holes=args.fill_holes,
                      outer_vertex=args.outer_vertex,
                      log=log, **method_call_options(args, log))

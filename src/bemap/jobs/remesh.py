@@ -6,7 +6,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from bemap.applications.remesh import remesh, remesh_quality
+from bemap.applications.remesh import RIMS, remesh, remesh_quality
 from bemap.jobs.holes import fill_report, prepare_holes
 from bemap.mesh.core import TriMesh
 from bemap.parameterization import DiskMap, check_method_options, parameterize_disk
@@ -50,7 +50,7 @@ def map_label(result: DiskMap) -> str:
 
 
 def remesh_job(mesh: TriMesh, method: str = "balanced", *, vertices: int | None = None,
-               compare: bool = False, fill_holes: bool = False,
+               rim: str = "lattice", compare: bool = False, fill_holes: bool = False,
                outer_vertex: int | None = None, log: Callable[[str], None] | None = None,
                **options: Any) -> RemeshJob:
     """Remesh a user's mesh the way ``bemap remesh`` does (Section 5.1).
@@ -63,6 +63,9 @@ def remesh_job(mesh: TriMesh, method: str = "balanced", *, vertices: int | None 
         A registered method (`bemap.parameterization.METHODS`).
     vertices : int, optional
         Lattice vertices over the whole disk (default: the input's count).
+    rim : {"lattice", "circle"}, optional
+        The remesh's outline: the paper's clipped lattice (default) or the surface's own
+        (`bemap.applications.remesh`).
     compare : bool, optional
         Also remesh through the other two BEM maps (their own defaults, with this call's
         ``backend`` and ``paper``) and report them.
@@ -89,12 +92,14 @@ def remesh_job(mesh: TriMesh, method: str = "balanced", *, vertices: int | None 
         From the filling, the map and the remesh.
     """
     check_method_options(method, options)
+    if rim not in RIMS:
+        raise ValueError(f"rim must be one of {RIMS}, got {rim!r}")
     say = log or (lambda _msg: None)
     target, filled = prepare_holes(mesh, fill=fill_holes, outer_vertex=outer_vertex,
                                    log=log)
     result = parameterize_disk(target, method, **options)
-    main = remesh(result, n_vertices=vertices)
-    report: dict[str, Any] = {"method": result.method, "beta": result.beta,
+    main = remesh(result, n_vertices=vertices, rim=rim)
+    report: dict[str, Any] = {"method": result.method, "beta": result.beta, "rim": rim,
                               "raw": remesh_quality(target),
                               "remesh": remesh_quality(main.mesh), "compare": {}}
     meshes = {"raw": target, map_label(result): main.mesh}
@@ -104,7 +109,7 @@ def remesh_job(mesh: TriMesh, method: str = "balanced", *, vertices: int | None 
             if name == method:
                 continue
             other_map = parameterize_disk(target, name, **common)
-            other = remesh(other_map, n_vertices=vertices)
+            other = remesh(other_map, n_vertices=vertices, rim=rim)
             report["compare"][name] = {"beta": other_map.beta, **remesh_quality(other.mesh)}
             meshes[map_label(other_map)] = other.mesh
             say(f"remeshed with the {name} map")

@@ -338,7 +338,8 @@ def _store_cache(path: Path, faces: np.ndarray, names: np.ndarray,
 
 
 #: the layout version of the face-set cache files; a file of another version is rebuilt
-CACHE_FORMAT = 3
+#: (4: the remesh reaches the surface's outline, `bemap.applications.remesh`'s rim)
+CACHE_FORMAT = 4
 
 
 class _CacheInvalidError(Exception):
