@@ -308,6 +308,9 @@ class HeadAnimation:
 #: opening (`talking_head_animation`'s `loudness`): the rest follows the voice
 JAW_FLOOR = 0.55
 
+#: the most the jaw's loudness scale may fall in one frame, as a factor (it rises at once)
+JAW_RELEASE = 0.6
+
 
 def talking_head_animation(timeline: Timeline, fps: int, *, head: TalkingHead | None = None,
                            blink: bool = True, idle: bool = True,
@@ -316,7 +319,8 @@ def talking_head_animation(timeline: Timeline, fps: int, *, head: TalkingHead | 
 
     `loudness` (one value in [0, 1] per frame, `bemap.applications.broadcast.audio.loudness`
     of the synthesized speech) drives the jaw: its opening is scaled from `JAW_FLOOR` (silent)
-    to 1 (the loudest), so it opens with each syllable's sound and closes as it fades.
+    to 1 (the loudest), so it opens with each syllable's sound and closes as it fades
+    (where the loudness falls, by at most a factor `JAW_RELEASE` a frame).
     """
     from bemap.applications.broadcast.idle import idle_motion
 
@@ -328,6 +332,14 @@ def talking_head_animation(timeline: Timeline, fps: int, *, head: TalkingHead | 
         if loud.shape != (len(t),):
             raise ValueError(f"loudness needs one value per frame ({len(t)}), got {loud.shape}")
         j = head.shape_names.index("jawOpen")
+        # rising at once, falling by at most JAW_RELEASE a frame: a syllable's sound ends
+        # within a frame or two, and the jaw closing with it on top of a closure's ramp
+        # moved the lips 12.4 mm in one frame (smoothed both ways, a vowel after a b
+        # opened late)
+        held = loud.copy()
+        for k in range(1, 4):
+            held[k:] = np.maximum(held[k:], loud[:-k] * JAW_RELEASE ** k)
+        loud = held
         W[:, j] *= JAW_FLOOR + (1.0 - JAW_FLOOR) * loud
     if idle:
         motion = idle_motion(timeline, t, head.shape_names)

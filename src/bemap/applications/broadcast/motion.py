@@ -247,8 +247,9 @@ def _voicing(t: FloatArray, rests: list[Segment], speech: list[Segment]) -> Floa
     A rest spans its pause's neutral keyframes; the mouth leaves it `RAMP` seconds
     before the next syllable's first shape (so at most from the pause's start), or while
     the lips are sealed when that shape is a closure (hidden by it: the mouth goes from
-    rest to closed to the vowel), and reaches it at the pause's start, leaving the last
-    shape before at most `RAMP` earlier; smoothstep ramps.
+    rest to closed to the vowel), and reaches it `RAMP` seconds after leaving the last
+    shape before the pause (at most `RAMP` before the pause's start, at the latest half-way
+    into the pause); smoothstep ramps.
     """
     v = np.ones_like(t)
     centres = np.array([s.centre for s in speech])
@@ -262,8 +263,10 @@ def _voicing(t: FloatArray, rests: list[Segment], speech: list[Segment]) -> Floa
         else:
             up1 = nxt.centre if nxt is not None else np.inf     # the next shape, fully there
             up0 = max(up1 - RAMP, a)
-        down1 = a                                                # at rest from the pause on
+        # the mouth closes over RAMP from the last shape (at most RAMP before the pause), into
+        # the pause's first half where that shape comes late: after the sound, as lips lag
         down0 = max(a - RAMP, before.max()) if before.size else -np.inf
+        down1 = min(max(a, down0 + RAMP), 0.5 * (a + b))
         ramp_up = np.clip((t - up0) / max(up1 - up0, 1e-9), 0.0, 1.0)
         ramp_down = np.clip((down1 - t) / max(down1 - down0, 1e-9), 0.0, 1.0)
         x = np.where(t >= up0, ramp_up, np.where(t <= down1, ramp_down, 0.0))
