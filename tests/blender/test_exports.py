@@ -74,3 +74,42 @@ def test_each_blender_export_maps_fold_free_and_its_uvs_score(assets, name, tmp_
         assert score["folds"] == 0
         assert score["angle_mean"] == pytest.approx(rep["angle_mean"], rel=1e-3) or \
             score["faces_mapped"] < score["n_faces"]   # a puncture's fan is not in the map
+
+
+def test_suzannes_head_opened_eye_to_eye_maps_equiareal_in_few_factorizations(assets):
+    """Issue 33's slow case: Blender's Suzanne, her head (856 faces) cut along the shortest
+    edge path from one eye socket to the other, so that one border runs round both; its
+    equiareal map took 5.6 s where the conformal map took 0.27 s. Counted, not timed: the
+    equiareal map factorizes at most 200 times (129 measured on 2026-12-22, 0.36 s) and
+    is fold-free."""
+    import warnings
+
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    from bemap.io import read_mesh
+    from bemap.mesh import keep_largest, weld
+    from bemap.mesh.repair import split_along_path
+    from bemap.mesh.topology import boundary_loops
+    from bemap.mesh.weld import split_nonmanifold
+    from bemap.parameterization import equiareal_disk_map
+
+    folder, _ = assets
+    head = keep_largest(weld(read_mesh(folder / "suzanne_nouv.obj")).mesh).mesh
+    eyes = boundary_loops(head)
+    assert head.n_faces == 856 and len(eyes) == 2
+    E, V = head.edges, head.vertices
+    w = np.linalg.norm(V[E[:, 0]] - V[E[:, 1]], axis=1)
+    G = coo_matrix((np.r_[w, w], (np.r_[E[:, 0], E[:, 1]], np.r_[E[:, 1], E[:, 0]])),
+                   shape=(len(V), len(V))).tocsr()
+    dist, pred, _ = dijkstra(G, indices=eyes[0], return_predecessors=True, min_only=True)
+    path = [int(eyes[1][np.argmin(dist[eyes[1]])])]
+    while path[-1] not in set(eyes[0].tolist()):     # a walk of a few edges
+        path.append(int(pred[path[-1]]))
+    disk = split_nonmanifold(split_along_path(head, np.array(path[::-1])).mesh).mesh
+    assert len(boundary_loops(disk)) == 1
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = equiareal_disk_map(disk)
+    assert result.info["folds"] == 0
+    assert result.info["factorizations"] <= 200
