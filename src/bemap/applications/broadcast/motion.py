@@ -236,7 +236,13 @@ def _seal_envelopes(t: FloatArray, seals: list[Segment]) -> FloatArray:
     close, open_ = (np.array(r)[None, :] for r in zip(*(s.ramps for s in seals), strict=True))
     T = np.asarray(t)[:, None]
     x = np.clip(np.minimum((T - (a - close)) / close, ((b + open_) - T) / open_), 0.0, 1.0)
-    soft = 0.25
+    return _soft_ramp(x)
+
+
+def _soft_ramp(x: FloatArray, soft: float = 0.25) -> FloatArray:
+    """A ramp over x in [0, 1] at a constant speed once under way: a soft start over its
+    first `soft`, linear into 1 (the lowest top speed short of a kink at both ends,
+    1.14 / length where a smoothstep's is 1.5 / length)."""
     top = 1.0 / (1.0 - soft / 2)
     return np.where(x < soft, top * x * x / (2 * soft), top * (x - soft / 2))
 
@@ -249,7 +255,8 @@ def _voicing(t: FloatArray, rests: list[Segment], speech: list[Segment]) -> Floa
     the lips are sealed when that shape is a closure (hidden by it: the mouth goes from
     rest to closed to the vowel), and reaches it `RAMP` seconds after leaving the last
     shape before the pause (at most `RAMP` before the pause's start, at the latest half-way
-    into the pause); smoothstep ramps.
+    into the pause, and `RAMP` before it leaves the rest again); a smoothstep out of the rest
+    and, into it, the soft ramp of a closure (`_soft_ramp`: a lower top speed).
     """
     v = np.ones_like(t)
     centres = np.array([s.centre for s in speech])
@@ -264,11 +271,14 @@ def _voicing(t: FloatArray, rests: list[Segment], speech: list[Segment]) -> Floa
             up1 = nxt.centre if nxt is not None else np.inf     # the next shape, fully there
             up0 = max(up1 - RAMP, a)
         # the mouth closes over RAMP from the last shape (at most RAMP before the pause), into
-        # the pause's first half where that shape comes late: after the sound, as lips lag
+        # the pause where that shape comes late (after the sound, as lips lag), but rests for
+        # RAMP before it leaves the rest again (a closure leaves it as the lips start to press)
+        leave = up0 if nxt is None or nxt.seal is None else up0 - 0.5 * SEAL_RAMP[0]
         down0 = max(a - RAMP, before.max()) if before.size else -np.inf
-        down1 = min(max(a, down0 + RAMP), 0.5 * (a + b))
+        down1 = min(max(a, down0 + RAMP), 0.5 * (a + b), max(a, leave - RAMP))
         ramp_up = np.clip((t - up0) / max(up1 - up0, 1e-9), 0.0, 1.0)
         ramp_down = np.clip((down1 - t) / max(down1 - down0, 1e-9), 0.0, 1.0)
-        x = np.where(t >= up0, ramp_up, np.where(t <= down1, ramp_down, 0.0))
-        v = np.minimum(v, x * x * (3 - 2 * x))
+        up = ramp_up * ramp_up * (3 - 2 * ramp_up)
+        down = 1.0 - _soft_ramp(1.0 - ramp_down)     # leaving the shape softly, into the rest
+        v = np.minimum(v, np.where(t >= up0, up, np.where(t <= down1, down, 0.0)))
     return v
