@@ -27,7 +27,7 @@ from bemap.applications.register import (
     pull_back,
     register_landmarks,
 )
-from bemap.applications.remesh import boundary_radius, remesh
+from bemap.applications.remesh import points_inside_boundary, remesh
 from bemap.errors import ResourceLimitError
 from bemap.io import write_mesh
 from bemap.mesh.core import TriMesh
@@ -420,9 +420,7 @@ def _onto_rim(uv: FloatArray, rim: IndexArray, h: FloatArray, boundary: IndexArr
     the boundary polygon of the disk map `h`: the remesh's outline on each surface's own
     (a chord point of one polygon lies up to a sagitta inside the other)."""
     out = np.array(uv, dtype=np.float64)
-    a = np.arctan2(out[rim, 1], out[rim, 0])
-    r = boundary_radius(h, boundary, a) * (1.0 - 1e-9)
-    out[rim] = np.column_stack([np.cos(a), np.sin(a)]) * r[:, None]
+    out[rim] = points_inside_boundary(h, boundary, np.arctan2(out[rim, 1], out[rim, 0]))
     return out
 
 

@@ -25,7 +25,7 @@ import scipy.sparse as sp
 
 from bemap._typing import FloatArray, IndexArray
 from bemap.applications.landmarks import landmark_vertices, read_landmark_sets
-from bemap.applications.remesh import boundary_radius, locate_points
+from bemap.applications.remesh import locate_points, points_inside_boundary
 from bemap.errors import LandmarkError, SolverError
 from bemap.mesh.checks import require_disk
 from bemap.mesh.core import TriMesh
@@ -299,9 +299,7 @@ def pull_back(uv: FloatArray, faces: IndexArray, boundary: IndexArray, vertices:
     tri, bary = locate_points(uv, faces, P)
     miss = np.flatnonzero(tri < 0)
     if miss.size:
-        d = P[miss] / np.linalg.norm(P[miss], axis=1, keepdims=True)
-        r = boundary_radius(uv, boundary, np.arctan2(d[:, 1], d[:, 0]))
-        P[miss] = d * (r * (1 - 1e-9))[:, None]
+        P[miss] = points_inside_boundary(uv, boundary, np.arctan2(P[miss, 1], P[miss, 0]))
         tri2, bary2 = locate_points(uv, faces, P[miss])
         tri[miss], bary[miss] = tri2, bary2
     if (tri < 0).any():

@@ -16,12 +16,13 @@ import numpy as np
 from bemap._typing import FloatArray, IndexArray
 from bemap.errors import InvalidMeshArrayError, MeshError
 from bemap.mesh.core import TriMesh, extreme_exponent, unit_scaled
+from bemap.mesh.topology import boundary_loops
 from bemap.metrics.distortion import triangle_quality
 from bemap.operators.geometry import corner_angles, face_areas, fold_faces
 from bemap.parameterization import DiskMap
 
-__all__ = ["RIMS", "Remesh", "boundary_radius", "disk_lattice", "locate_points", "remesh",
-           "remesh_quality"]
+__all__ = ["RIMS", "Remesh", "boundary_radius", "disk_lattice", "locate_points",
+           "points_inside_boundary", "remesh", "remesh_quality"]
 
 
 @dataclass(frozen=True)
@@ -75,6 +76,20 @@ def boundary_radius(uv: FloatArray, boundary: IndexArray, angles: FloatArray) ->
     e = p1 - p0
     den = d[:, 0] * e[:, 1] - d[:, 1] * e[:, 0]
     return np.asarray((p0[:, 0] * e[:, 1] - p0[:, 1] * e[:, 0]) / den)
+
+
+#: the factor that moves a point on a boundary chord a hair inside it (point location misses
+#: points exactly on the chords)
+_INSIDE = 1.0 - 1e-9
+
+
+def points_inside_boundary(uv: FloatArray, boundary: IndexArray, angles: FloatArray
+                           ) -> FloatArray:
+    """(k, 2) the points at `angles` on a disk map's boundary polygon (`boundary_radius`),
+    moved `_INSIDE` towards the centre, where point location finds them."""
+    a = np.asarray(angles, dtype=np.float64)
+    r = boundary_radius(uv, boundary, a) * _INSIDE
+    return np.column_stack([np.cos(a), np.sin(a)]) * r[:, None]
 
 
 def _lattice(n_vertices: int) -> tuple[FloatArray, IndexArray, float]:
@@ -194,16 +209,13 @@ def disk_lattice(n_vertices: int, *, rim: str = "lattice",
         k = np.arange(m)
         return np.vstack([[0.0, 0.0], ring]), np.column_stack([np.zeros(m, np.int64), 1 + k,
                                                                1 + (k + 1) % m])
-    # the lattice's outline: the vertices of edges on one triangle, in order of angle (the
-    # clipped lattice of a star-shaped domain is star-shaped: each outline edge turns round)
-    E = np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1)
-    key, count = np.unique(E[:, 0] * len(P) + E[:, 1], return_counts=True)
-    loop = np.unique(np.c_[key[count == 1] // len(P), key[count == 1] % len(P)])
+    # the lattice's outline, counter-clockwise like its triangles, from its vertex nearest
+    # the angle -pi: the clipped lattice of a star-shaped domain is star-shaped, each
+    # outline edge turning round the centre
+    (loop,) = boundary_loops(TriMesh(np.column_stack([P, np.zeros(len(P))]), T))
     angle = np.arctan2(P[loop, 1], P[loop, 0])
-    order = np.argsort(angle)
-    loop, angle = loop[order], angle[order]
-    steps = np.sort(np.c_[loop, np.roll(loop, -1)], axis=1)
-    if not np.isin(steps[:, 0] * len(P) + steps[:, 1], key[count == 1]).all():
+    loop = np.roll(loop, -int(np.argmin(angle)))
+    if not (np.diff(np.arctan2(P[loop, 1], P[loop, 0])) > 0).all():
         raise MeshError("the lattice's outline is not star-shaped about the disk's centre; "
                         "use rim='lattice' or more vertices")
     Q = np.vstack([P, ring])
@@ -307,12 +319,9 @@ def remesh(disk_map: DiskMap, *, n_vertices: int | None = None, rim: str = "latt
     """
     mesh = disk_map.mesh
     n = mesh.n_vertices if n_vertices is None else int(n_vertices)
-    if rim == "circle":   # the ring a hair inside the chords, so that point location finds it
-        def radius(a: FloatArray) -> FloatArray:
-            return boundary_radius(disk_map.uv, disk_map.boundary, a) * (1.0 - 1e-9)
-        P, T = disk_lattice(n, rim=rim, radius=radius)
-    else:
-        P, T = disk_lattice(n, rim=rim)
+    def radius(a: FloatArray) -> FloatArray:   # the ring where point location finds it
+        return boundary_radius(disk_map.uv, disk_map.boundary, a) * _INSIDE
+    P, T = disk_lattice(n, rim=rim, radius=radius)
     tri, bary = locate_points(disk_map.uv, mesh.faces, P)
     T = T[(tri[T] >= 0).all(axis=1)]
     if len(T) == 0:
