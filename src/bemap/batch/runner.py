@@ -404,6 +404,14 @@ def _run(specs: list[TaskSpec], function: Callable[[TaskSpec], dict[str, Any]],
             remaining = len(futures)
             if progress is not None:
                 progress(summary, remaining)
+
+            def finish(row: dict[str, Any]) -> None:
+                nonlocal remaining
+                remaining -= 1
+                write(row)
+                if progress is not None:
+                    progress(summary, remaining)
+
             suspects = []
             for fut in as_completed(futures):  # over results as they arrive
                 spec = futures[fut]
@@ -415,11 +423,8 @@ def _run(specs: list[TaskSpec], function: Callable[[TaskSpec], dict[str, Any]],
                     suspects.append(spec)
                     continue
                 except Exception as exc:  # the cluster lost the task in another way
-                    row = _failed(spec, type(exc).__name__, f"the task was lost: {exc}")
-                remaining -= 1
-                write(row)
-                if progress is not None:
-                    progress(summary, remaining)
+                    row = _lost(spec, exc)
+                finish(row)
             for spec in suspects:   # one at a time: a task that kills workers alone is the one
                 try:
                     row = client.submit(function, spec, key=f"bemap-{spec.task}-{spec.name}-"
@@ -429,16 +434,18 @@ def _run(specs: list[TaskSpec], function: Callable[[TaskSpec], dict[str, Any]],
                                   f"the task ended {retries + 1} worker processes (out of memory, "
                                   f"or a crash in a compiled library); given up: {exc}")
                 except Exception as exc:
-                    row = _failed(spec, type(exc).__name__, f"the task was lost: {exc}")
-                remaining -= 1
-                write(row)
-                if progress is not None:
-                    progress(summary, remaining)
+                    row = _lost(spec, exc)
+                finish(row)
         finally:
             if own_client is not None:
                 own_client.close()
             if own_cluster is not None:
                 own_cluster.close()
+
+
+def _lost(spec: TaskSpec, exc: Exception) -> dict[str, Any]:
+    """The row of a task the cluster lost (not the task's own failure)."""
+    return _failed(spec, type(exc).__name__, f"the task was lost: {exc}")
 
 
 def _failed(spec: TaskSpec, kind: str, message: str) -> dict[str, Any]:
