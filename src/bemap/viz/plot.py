@@ -25,6 +25,7 @@ def _save(fig: Any, path: str | os.PathLike[str], *, dpi: int) -> None:
         fig.savefig(tmp, dpi=dpi, format="png")
     plt.close(fig)
 
+
 #: pixels across each disk panel's raster (the panels are about 300 px wide at 110 dpi)
 PANEL_PIXELS = 600
 

@@ -27,6 +27,7 @@ def rgb_bytes(colors: FloatArray) -> np.ndarray:
     """(n, 3) uint8: display colours in [0, 1], rounded, as VTK's ``rgb`` scalars."""
     return np.clip(np.asarray(colors, dtype=np.float64) * 255 + 0.5, 0, 255).astype(np.uint8)
 
+
 __all__ = ["checkerboard", "plot_checkerboard", "plot_fusion"]
 
 
